@@ -1,0 +1,147 @@
+"""Speed of the SIE fit: chitah's batched analytic fit vs a lenstronomy + scipy peer.
+
+Both fit the same configurations with the same objective (the paper's Eq. 10), the same
+40 starts, the same bounds (the same unbounded reparametrisation) and the same
+explore-then-converge strategy; the peer evaluates the lens with lenstronomy's
+``EPL_NUMBA`` (gamma = 2, i.e. the SIE, with its exact Hessian) inside
+``scipy.optimize.least_squares`` (finite-difference Jacobian), one start at a time.
+
+Usage::
+
+    python benchmarks/bench_lensmodel.py [--n 300] [--n-peer 60] [--seed 1]
+
+Prints median wall time per configuration for ``fit_sie`` (one call per configuration),
+for ``fit_sie_batch`` (all configurations in one call) and for the peer, the ratios, and
+the median chi^2 of each on the configurations both fitted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from scipy.optimize import least_squares  # noqa: E402
+
+from chitah.lensmodel import fit_sie, fit_sie_batch  # noqa: E402
+from chitah.lensmodel.batch import MODELS  # noqa: E402
+from chitah.lensmodel.fit import _best_distinct, _prepare, _Problem, sie_starts  # noqa: E402
+from chitah.lensmodel.solve import solve_lens_equation  # noqa: E402
+
+
+def configurations(n, seed):
+    """Half noisy mock quads (SIE + shear, 0.03" position noise), half random quadruplets."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n // 2:
+        te, q, phi = rng.uniform(0.4, 2.2), rng.uniform(0.35, 0.95), rng.uniform(0, np.pi)
+        b = rng.uniform(-0.25, 0.25, 2) * te * (1 - q)
+        im = solve_lens_equation(b[0], b[1], te, q, phi, (0, 0), *rng.normal(0, 0.05, 2))
+        if len(im) == 4:
+            out.append((im.x + rng.normal(0, 0.03, 4), im.y + rng.normal(0, 0.03, 4),
+                        rng.normal(0, 0.03, 2)))
+    while len(out) < n:
+        r, t = rng.uniform(0.5, 2.0, 4), rng.uniform(0, 2 * np.pi, 4)
+        out.append((r * np.cos(t), r * np.sin(t), rng.normal(0, 0.1, 2)))
+    return out
+
+
+class LenstronomyPeer:
+    """The paper's chi^2 evaluated with lenstronomy, minimised with scipy, start by start."""
+
+    def __init__(self):
+        from lenstronomy.LensModel.lens_model import LensModel
+
+        self.lens = LensModel(["EPL_NUMBA"])
+
+    def residuals(self, p, x, y, c, sigma=0.2, sigma_c=0.2):
+        te, e1, e2, cx, cy = p
+        e = np.hypot(e1, e2)
+        q = (1 - e) / (1 + e)
+        kw = [{"theta_E": np.sqrt(q) * te, "gamma": 2.0, "e1": e1, "e2": e2,
+               "center_x": cx, "center_y": cy}]
+        bx, by = self.lens.ray_shooting(x, y, kw)
+        fxx, fxy, _, fyy = self.lens.hessian(x, y, kw)
+        det = (1 - fxx) * (1 - fyy) - fxy * fxy
+        s = 1.0 / np.sqrt(np.maximum(np.abs(det), 1e-4))
+        mx, my = np.sum(s * bx) / s.sum(), np.sum(s * by) / s.sum()
+        return np.concatenate([s * (bx - mx) / sigma, s * (by - my) / sigma,
+                               [(cx - c[0]) / sigma_c, (cy - c[1]) / sigma_c]])
+
+    def fit(self, x, y, c, n_keep=6, n_explore=8):
+        xx, yy, cc, sig, sigc, _ = _prepare(x, y, c, 0.2, 0.2, 4, "peer", "raise")
+        starts = sie_starts(xx, yy, cc)[0]
+        m = len(starts)
+        prob = _Problem(MODELS["sie"], *(np.repeat(a, m, 0) for a in (xx, yy, cc, sig, sigc)),
+                        "paper", 0.2, 0.3)
+        u0 = prob.to_internal(starts)
+
+        def fun(u):
+            return self.residuals(prob.to_physical(u[None], rows=[0])[0], x, y, c)
+
+        def run(u, nfev):
+            r = least_squares(fun, u, method="trf", max_nfev=nfev, ftol=1e-7, xtol=1e-10)
+            return r.x, 2.0 * r.cost
+
+        explored = [run(u, n_explore + 1) for u in u0]
+        params = prob.to_physical(np.array([e[0] for e in explored]))
+        chi2 = np.array([e[1] for e in explored])
+        rows = _best_distinct(params, chi2, 1, m, n_keep)[0]
+        return min(run(np.array(explored[i][0]), None)[1] for i in rows)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=300, help="configurations (default 300)")
+    ap.add_argument("--n-peer", type=int, default=60,
+                    help="of which the peer fits this many (it is slow; default 60)")
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+    confs = configurations(args.n, args.seed)
+    step = max(1, len(confs) // args.n_peer)
+    peer_idx = list(range(0, len(confs), step))[: args.n_peer]
+
+    fit_sie(*confs[0])  # warm-up
+    t_single, chi_single = [], []
+    for x, y, c in confs:
+        t0 = time.perf_counter()
+        chi_single.append(fit_sie(x, y, c).chi2)
+        t_single.append(time.perf_counter() - t0)
+    xs, ys, cs = (np.array([cf[k] for cf in confs]) for k in range(3))
+    t0 = time.perf_counter()
+    batch = fit_sie_batch(xs, ys, cs)
+    t_batch = (time.perf_counter() - t0) / len(confs)
+
+    peer = LenstronomyPeer()
+    peer.fit(*confs[0])  # numba compilation
+    t_peer, chi_peer = [], []
+    for i in peer_idx:
+        t0 = time.perf_counter()
+        chi_peer.append(peer.fit(*confs[i]))
+        t_peer.append(time.perf_counter() - t0)
+
+    ts, tp = np.array(t_single), np.array(t_peer)
+    cs_, cp = np.array(chi_single), np.array(chi_peer)
+    both = cs_[peer_idx]
+    print(f"configurations: {len(confs)} (half noisy mock quads, half random); "
+          f"peer on {len(peer_idx)} of them")
+    print(f"fit_sie        median {np.median(ts) * 1e3:8.2f} ms/config   "
+          f"(mock quads {np.median(ts[: len(ts) // 2]) * 1e3:.2f}, "
+          f"random {np.median(ts[len(ts) // 2:]) * 1e3:.2f})")
+    print(f"fit_sie_batch  mean   {t_batch * 1e3:8.2f} ms/config   (all {len(confs)} in one call)")
+    print(f"lenstronomy    median {np.median(tp) * 1e3:8.2f} ms/config")
+    print(f"speed-up vs peer: fit_sie {np.median(tp) / np.median(ts[peer_idx]):.1f}x, "
+          f"fit_sie_batch {np.median(tp) / t_batch:.1f}x")
+    print(f"median chi2 on the shared configurations: chitah {np.median(both):.4f}, "
+          f"peer {np.median(cp):.4f}; chitah lower or equal (within 1e-6) in "
+          f"{np.mean(both <= cp + 1e-6) * 100:.0f}% of them")
+    print(f"batch == single calls: max |chi2 difference| "
+          f"{np.max(np.abs(batch.chi2 - cs_)):.2e}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""File input and output: the only part of chitah that touches files."""

@@ -1,0 +1,109 @@
+"""Images of a point source behind an SIE + external shear (the lens equation, solved).
+
+Used to make mock lenses and to test the fitters.  Newton-Raphson with the analytic
+Jacobian ``A = I - H`` is started from a dense polar grid around the lens and the
+converged, distinct roots are kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .profiles import shear_deflection, sie_deflection, sie_hessian
+
+__all__ = ["Images", "lens_map", "solve_lens_equation"]
+
+
+@dataclass(frozen=True)
+class Images:
+    """Images of one source: positions (arcsec) and signed magnifications."""
+
+    x: np.ndarray
+    y: np.ndarray
+    magnification: np.ndarray
+
+    def __len__(self):
+        return self.x.size
+
+
+def lens_map(x, y, theta_e, q, phi, center=(0.0, 0.0), gamma1=0.0, gamma2=0.0):
+    """Source positions and the Jacobian of the lens mapping at image positions.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Image-plane positions (arcsec).
+    theta_e, q, phi : float
+        SIE of Eq. (6): Einstein radius (arcsec), axis ratio, position angle (radians).
+    center : (float, float)
+        Lens centre (arcsec); the shear is centred there too.
+    gamma1, gamma2 : float
+        External shear.
+
+    Returns
+    -------
+    bx, by : ndarray
+        Source positions (arcsec).
+    a11, a22, a12 : ndarray
+        Jacobian ``A = d beta / d theta``.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    cx, cy = center
+    ax, ay = sie_deflection(x, y, theta_e, q, phi, cx, cy)
+    sx, sy = shear_deflection(x, y, gamma1, gamma2, cx, cy)
+    hxx, hyy, hxy = sie_hessian(x, y, theta_e, q, phi, cx, cy)
+    return x - ax - sx, y - ay - sy, 1.0 - hxx - gamma1, 1.0 - hyy + gamma1, -hxy - gamma2
+
+
+def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), gamma1=0.0,
+                        gamma2=0.0, *, n_radii=16, n_angles=48, tol=1e-11):
+    """All images of a point source behind an SIE (+ shear).
+
+    Parameters
+    ----------
+    source_x, source_y : float
+        Source position (arcsec).
+    theta_e, q, phi, center, gamma1, gamma2
+        Lens, as in :func:`lens_map`.
+    n_radii, n_angles : int
+        Size of the polar grid of Newton starts.
+    tol : float
+        Convergence tolerance on the source-plane position (arcsec).
+
+    Returns
+    -------
+    Images
+        Sorted by decreasing |magnification|.  The singular SIE centre is never returned.
+    """
+    cx, cy = center
+    scale = max(theta_e, np.hypot(source_x - cx, source_y - cy))
+    r = scale * np.geomspace(0.05, 3.0 / max(q, 0.1), n_radii)
+    t = np.linspace(0.0, 2 * np.pi, n_angles, endpoint=False)
+    rr, tt = np.meshgrid(r, t)
+    x = cx + (rr * np.cos(tt)).ravel()
+    y = cy + (rr * np.sin(tt)).ravel()
+    max_step = 0.3 * scale
+    for _ in range(60):
+        bx, by, a11, a22, a12 = lens_map(x, y, theta_e, q, phi, center, gamma1, gamma2)
+        fx, fy = bx - source_x, by - source_y
+        det = a11 * a22 - a12 * a12
+        det = np.where(np.abs(det) < 1e-14, 1e-14, det)
+        dx = -(a22 * fx - a12 * fy) / det
+        dy = -(-a12 * fx + a11 * fy) / det
+        step = np.hypot(dx, dy)
+        f = np.minimum(1.0, max_step / np.maximum(step, 1e-300))
+        x, y = x + f * dx, y + f * dy
+    bx, by, a11, a22, a12 = lens_map(x, y, theta_e, q, phi, center, gamma1, gamma2)
+    ok = (np.hypot(bx - source_x, by - source_y) < tol * max(1.0, scale)) \
+        & (np.hypot(x - cx, y - cy) > 1e-4 * theta_e)
+    x, y = x[ok], y[ok]
+    mu = 1.0 / (a11 * a22 - a12 * a12)[ok]
+    keep = []
+    for i in np.argsort(-np.abs(mu)):
+        if all(np.hypot(x[i] - x[j], y[i] - y[j]) > 1e-6 * scale for j in keep):
+            keep.append(i)
+    keep = np.array(keep, dtype=int)
+    return Images(x[keep], y[keep], mu[keep])
