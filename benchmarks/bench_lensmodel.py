@@ -24,13 +24,13 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-from scipy.optimize import least_squares  # noqa: E402
+import numpy as np
+from scipy.optimize import least_squares
 
-from chitah.lensmodel import fit_sie, fit_sie_batch  # noqa: E402
-from chitah.lensmodel.batch import MODELS  # noqa: E402
-from chitah.lensmodel.fit import _best_distinct, _prepare, _Problem, sie_starts  # noqa: E402
-from chitah.lensmodel.solve import solve_lens_equation  # noqa: E402
+from chitah.lensmodel import fit_sie, fit_sie_batch
+from chitah.lensmodel.batch import MODELS
+from chitah.lensmodel.fit import FTOL, _best_distinct, _prepare, _Problem, sie_starts
+from chitah.lensmodel.solve import solve_lens_equation
 
 
 def configurations(n, seed):
@@ -84,7 +84,7 @@ class LenstronomyPeer:
             return self.residuals(prob.to_physical(u[None], rows=[0])[0], x, y, c)
 
         def run(u, nfev):
-            r = least_squares(fun, u, method="trf", max_nfev=nfev, ftol=1e-7, xtol=1e-10)
+            r = least_squares(fun, u, method="trf", max_nfev=nfev, ftol=FTOL, xtol=1e-10)
             return r.x, 2.0 * r.cost
 
         explored = [run(u, n_explore + 1) for u in u0]
@@ -136,9 +136,11 @@ def main():
     print(f"lenstronomy    median {np.median(tp) * 1e3:8.2f} ms/config")
     print(f"speed-up vs peer: fit_sie {np.median(tp) / np.median(ts[peer_idx]):.1f}x, "
           f"fit_sie_batch {np.median(tp) / t_batch:.1f}x")
+    rel = (both - cp) / np.maximum(cp, 1e-3)
     print(f"median chi2 on the shared configurations: chitah {np.median(both):.4f}, "
-          f"peer {np.median(cp):.4f}; chitah lower or equal (within 1e-6) in "
-          f"{np.mean(both <= cp + 1e-6) * 100:.0f}% of them")
+          f"peer {np.median(cp):.4f}; chitah lower or equal (within 1e-4 relative) in "
+          f"{np.mean(rel <= 1e-4) * 100:.0f}%, lower by > 1% in {np.mean(rel < -0.01) * 100:.0f}%, "
+          f"higher by > 1% in {np.mean(rel > 0.01) * 100:.0f}%")
     print(f"batch == single calls: max |chi2 difference| "
           f"{np.max(np.abs(batch.chi2 - cs_)):.2e}")
 

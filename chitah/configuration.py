@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Configuration", "DOUBLE_ANGLE", "DOUBLE_RATIO", "classify_configuration"]
+__all__ = ["DOUBLE_ANGLE", "DOUBLE_RATIO", "Configuration", "classify_configuration"]
 
 #: B4/B1 below this (with a wide theta12) makes a potential double.
 DOUBLE_RATIO = 0.2

@@ -98,7 +98,8 @@ def read_known_lenses(path):
             name=name, image_names=[str(c) for c in ima["component"]],
             x=-np.asarray(ima["RA"], dtype=float), y=np.asarray(ima["DEC"], dtype=float),
             image_mags=mags(ima), lens_names=[str(c) for c in lens["component"]],
-            lens_x=-np.asarray(lens["RA"], dtype=float), lens_y=np.asarray(lens["DEC"], dtype=float),
+            lens_x=-np.asarray(lens["RA"], dtype=float),
+            lens_y=np.asarray(lens["DEC"], dtype=float),
             lens_mags=mags(lens), photometric_system=str(system),
         )
     return out

@@ -25,7 +25,7 @@ __all__ = ["LensFit", "LensFitBatch", "fit_sie", "fit_sie_batch", "fit_sis", "fi
 #: Two images (or an image and the lens centre) closer than this (arcsec) are rejected.
 COINCIDENT_TOL = 1e-6
 #: Relative chi^2 tolerance of the solver.
-FTOL = 1e-7
+FTOL = 1e-6
 #: Starts of a configuration that trail its best converged start by this much are stopped.
 PRUNE = 0.5
 

@@ -89,7 +89,8 @@ def test_tensor_source_is_the_minimiser():
     r, _, src, _ = residuals(ev, p[:, 3:5], np.zeros(2), np.full(4, 0.2), 0.2, "tensor")
     chi2 = np.sum(r[0, :-2] ** 2)
     hxx, hyy, hxy = ev.hess[0].T
-    minv = np.linalg.inv(np.stack([np.stack([1 - hxx, -hxy], -1), np.stack([-hxy, 1 - hyy], -1)], -2))
+    a = np.stack([np.stack([1 - hxx, -hxy], -1), np.stack([-hxy, 1 - hyy], -1)], -2)
+    minv = np.linalg.inv(a)
     for db in RNG.normal(0, 0.01, (10, 2)):
         dev = ev.beta[0] - (src[0] + db)
         other = np.sum(np.einsum("kab,kb->ka", minv, dev) ** 2) / 0.04

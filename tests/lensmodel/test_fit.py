@@ -42,7 +42,7 @@ def test_sie_round_trip(kind):
 
 
 def test_sie_shear_round_trip():
-    for im, te, q, phi, c, g, _ in _quads(8, seed=2, shear=0.08):
+    for im, te, q, _, c, g, _ in _quads(8, seed=2, shear=0.08):
         plain = fit_sie(im.x, im.y, c)
         fit = fit_sie(im.x, im.y, c, shear=True)
         assert fit.model == "sie_shear"

@@ -72,7 +72,8 @@ def test_sie_tends_to_sis():
         assert_allclose(ax, sx, atol=max(tol, 2 * (1 - q)))
         assert_allclose(ay, sy, atol=max(tol, 2 * (1 - q)))
         assert_allclose(np.stack(pr.sie_hessian(XS, YS, 0.9, q, 0.3, 0.05, 0.1)),
-                        np.stack(pr.sis_hessian(XS, YS, 0.9, 0.05, 0.1)), atol=max(tol, 4 * (1 - q)))
+                        np.stack(pr.sis_hessian(XS, YS, 0.9, 0.05, 0.1)),
+                        atol=max(tol, 4 * (1 - q)))
 
 
 def test_sie_magnification_is_one_over_one_minus_two_kappa():
