@@ -1,0 +1,100 @@
+"""Speed and memory of ``chitah classify``.
+
+Usage::
+
+    python benchmarks/bench_classify.py [--n 500] [--big 5000] [--seed 1]
+
+Builds a stack of ``--n`` mixed synthetic objects (1/4 quads, 1/4 doubles, 1/2 galaxies
+with random point sources, CFHTLS-like: 43x43 px of 0.186", Gaussian PSFs 0.8"/0.7"),
+then prints: ms per object on one core (in this process), peak memory (max RSS of a
+``chitah classify`` subprocess) for ``--n`` and ``--big`` objects, and the wall-time
+speed-up of ``--jobs 2``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from synth import make_system
+
+from chitah.io.stack import write_stack
+from chitah.pipeline import classify_stack
+
+
+def build(n, seed):
+    rng = np.random.default_rng(seed)
+    systems = []
+    for i in range(n):
+        kind = ("quad", "double", "none", "none")[i % 4]
+        te = rng.uniform(0.6, 2.2)
+        if kind == "none":
+            k = int(rng.integers(2, 5))
+            pos = (21 + rng.uniform(-12, 12, k), 21 + rng.uniform(-12, 12, k))
+            systems.append(make_system("none", positions=pos, seed=seed * 100000 + i,
+                                       qso_z=rng.uniform(20.5, 23)))
+        else:
+            systems.append(make_system(kind, theta_e=te, seed=seed * 100000 + i,
+                                       qso_z=rng.uniform(20.5, 23)))
+    return systems
+
+
+def write(systems, path, repeat=1):
+    g = np.array([s.g for s in systems] * repeat, dtype=np.float32)
+    z = np.array([s.z for s in systems] * repeat, dtype=np.float32)
+    objects = np.zeros(len(g), dtype=[("id", "U16")])
+    objects["id"] = [f"o{i}" for i in range(len(g))]
+    write_stack(path, objects, {"g": g, "z": z},
+                {"g": systems[0].psf_g, "z": systems[0].psf_z}, 0.186, "g", "z")
+
+
+def run_cli(stack, out, jobs):
+    t0 = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    subprocess.run([sys.executable, "-m", "chitah.cli", "classify", str(stack), "-o", str(out),
+                    "--quiet", "--jobs", str(jobs)], check=True)
+    wall = time.perf_counter() - t0
+    return wall, max(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, before) / 1024
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=500)
+    ap.add_argument("--big", type=int, default=5000)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    tmp = Path(tempfile.mkdtemp(prefix="chitah-bench-"))
+    systems = build(args.n, args.seed)
+    small, big = tmp / "small.h5", tmp / "big.h5"
+    write(systems, small)
+    write(systems, big, repeat=max(1, args.big // args.n))
+
+    t0 = time.perf_counter()
+    summary = classify_stack(small, tmp / "cat.h5", progress=False)
+    t1 = time.perf_counter() - t0
+    print(f"objects: {args.n} (quads, doubles, galaxies with random point sources)")
+    print(f"one core, in process: {t1 / args.n * 1e3:.1f} ms/object "
+          f"({args.n / t1:.1f} objects/s); lens candidates {summary['quad_lenses']} quad, "
+          f"{summary['double_lenses']} double; status {summary['status']}")
+    w1, m1 = run_cli(small, tmp / "c1.h5", 1)
+    w2, _ = run_cli(small, tmp / "c2.h5", 2)
+    print(f"chitah classify --jobs 1: {w1:.1f} s wall; --jobs 2: {w2:.1f} s wall; "
+          f"speed-up {w1 / w2:.2f}x (includes ~1-2 s of start-up)")
+    nb = max(1, args.big // args.n) * args.n
+    wb, mb = run_cli(big, tmp / "cb.h5", 1)
+    print(f"peak memory (max RSS): {m1:.0f} MB for {args.n} objects, {mb:.0f} MB for "
+          f"{nb} objects ({nb / wb:.1f} objects/s)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,97 @@
+"""The classification catalogue (Contract 2): columns, flags and row helpers.
+
+Positions are arcsec relative to the cutout's centre pixel, x to the right (+column) and
+y up (+row); on a North-up, East-left cutout that is x = West, y = North.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["COLUMNS", "DESCRIPTIONS", "FLAGS", "empty_rows", "to_storage"]
+
+#: Bit flags of the ``flags`` column.
+FLAGS = {
+    "masked": 1,            # some pixels were masked (non-finite, zero variance, mask)
+    "edge": 2,              # the cutout crossed a tile edge and was padded
+    "ps_unconverged": 4,    # the point-source fit hit its iteration limit
+    "lens_unconverged": 8,  # the lens fit hit its iteration limit
+}
+
+_F = "f8"
+COLUMNS = [
+    ("id", "U64", "input object id"),
+    ("kind", "U6", "quad, double or none (no fit possible)"),
+    ("case", "i1", "Table 1 case (1-4) of the accepted attempt, 0 if none"),
+    ("chi2", _F, "Eq. (10) chi^2 of the accepted attempt"),
+    ("is_lens", "?", "chi2 below the threshold of its kind"),
+    ("theta_e", _F, "Einstein radius of Eq. (6) (arcsec)"),
+    ("status", "U16", "ok, or why the object could not be classified"),
+    ("attempt", "i1", "accepted attempt: 1 quasar bluer (cases 1/2), 2 redder (3/4)"),
+    ("chi2_1", _F, "chi^2 of attempt 1 (NaN if it failed)"),
+    ("chi2_2", _F, "chi^2 of attempt 2 (NaN if not run or failed)"),
+    ("kind_1", "U6", "kind of attempt 1"),
+    ("kind_2", "U6", "kind of attempt 2"),
+    ("case_1", "i1", "case of attempt 1"),
+    ("case_2", "i1", "case of attempt 2"),
+    ("status_1", "U16", "status of attempt 1"),
+    ("status_2", "U16", "status of attempt 2"),
+    ("chi2_src", _F, "source-plane chi^2, Eq. (7)"),
+    ("chi2_c", _F, "lens-centre prior, Eq. (9)"),
+    ("theta_e_circ", _F, "circularised Einstein radius sqrt(q) theta_e (arcsec)"),
+    ("q", _F, "axis ratio of the mass (1 for the SIS)"),
+    ("pa", _F, "mass position angle (deg, counter-clockwise from +x)"),
+    ("gamma1", _F, "external shear (sie_shear model)"),
+    ("gamma2", _F, "external shear (sie_shear model)"),
+    ("mass_x", _F, "lens mass centre x (arcsec)"),
+    ("mass_y", _F, "lens mass centre y (arcsec)"),
+    ("source_x", _F, "model source position x (arcsec)"),
+    ("source_y", _F, "model source position y (arcsec)"),
+    ("light_x", _F, "lens-light centroid x (arcsec)"),
+    ("light_y", _F, "lens-light centroid y (arcsec)"),
+    ("img_x", (_F, 4), "point-source x, brightest first (arcsec)"),
+    ("img_y", (_F, 4), "point-source y, brightest first (arcsec)"),
+    ("img_flux", (_F, 4), "point-source brightness B1..B4 (quasar-image units)"),
+    ("img_mu", (_F, 4), "model magnification at the fitted images (NaN where unused)"),
+    ("b4_b1", _F, "B4/B1"),
+    ("theta12", _F, "angle between B1 and B2 at the lens centre (deg)"),
+    ("alpha", _F, "scale factor of Eq. (3)"),
+    ("beta", _F, "scale factor of Eq. (4)"),
+    ("fwhm_blue", _F, "measured PSF FWHM of the blue band (pixels)"),
+    ("fwhm_red", _F, "measured PSF FWHM of the red band (pixels)"),
+    ("n_masked", "i4", "masked pixels after PSF matching"),
+    ("flags", "u4", "bit flags: " + ", ".join(f"{v}={k}" for k, v in FLAGS.items())),
+    ("time_ms", _F, "classification time of the object (ms)"),
+    ("note", "U80", "detail of a failure"),
+]
+DESCRIPTIONS = {name: desc for name, _, desc in COLUMNS}
+DTYPE = np.dtype([(name, t) for name, t, _ in COLUMNS])
+
+
+def empty_rows(n):
+    """n rows with NaN numbers, empty strings and zero integers."""
+    rows = np.zeros(n, dtype=DTYPE)
+    for name in DTYPE.names:
+        if DTYPE[name].kind == "f" or (DTYPE[name].subdtype and DTYPE[name].base.kind == "f"):
+            rows[name] = np.nan
+    rows["kind"] = "none"
+    rows["kind_1"] = rows["kind_2"] = "none"
+    return rows
+
+
+def to_storage(rows):
+    """Rows with unicode columns as ASCII bytes (what HDF5 stores)."""
+    descr = []
+    for name in rows.dtype.names:
+        t = rows.dtype[name]
+        if t.kind == "U":
+            descr.append((name, f"S{t.itemsize // 4}"))
+        else:
+            descr.append((name, t.base, t.shape) if t.shape else (name, t))
+    out = np.zeros(rows.shape, dtype=descr)
+    for name in rows.dtype.names:
+        if rows.dtype[name].kind == "U":
+            out[name] = np.char.encode(rows[name], "ascii", errors="replace")
+        else:
+            out[name] = rows[name]
+    return out

@@ -1,0 +1,404 @@
+"""Classification of cutouts (Sections 2.1-2.4): Cases 1/2, then a Case 3/4 retry.
+
+For a batch of objects: PSF matching (one kernel per distinct PSF pair), then for each
+colour hypothesis the image stage (separation, four point sources, lens centroid, the
+quad/double rule) object by object and the lens stage (SIE for potential quads, SIS for
+potential doubles) for the whole batch in one vectorised fit.  Objects that are not
+lenses under "quasar bluer" are tried again under "quasar redder".
+
+The result of every object is a row of :data:`chitah.catalog.COLUMNS`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.ndimage import binary_dilation
+
+from .catalog import FLAGS, empty_rows
+from .centroid import lens_centroid
+from .configuration import classify_configuration
+from .lensmodel import fit_sie_batch, fit_sis_batch
+from .matching import PSFMatch, convolve_stack, match_psfs
+from .pointsources import ShiftedPSF, fit_point_sources
+from .psf import check_psf
+from .separation import separate
+from .settings import Settings
+
+__all__ = ["Attempt", "classify_batch", "classify_object", "decide"]
+
+
+@dataclass
+class Attempt:
+    """One colour hypothesis for one object."""
+
+    hypothesis: str
+    status: str = "ok"
+    case: int = 0
+    kind: str = "none"
+    x: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # arcsec
+    y: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    flux: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    center: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  # arcsec
+    b4_b1: float = np.nan
+    theta12: float = np.nan
+    alpha: float = np.nan
+    beta: float = np.nan
+    chi2: float = np.nan
+    fit: object = None
+    flags: int = 0
+
+    def is_lens(self, settings):
+        if self.status != "ok" or not np.isfinite(self.chi2):
+            return False
+        th = settings.chi2_quad if self.kind == "quad" else settings.chi2_double
+        return bool(self.chi2 < th)
+
+    def score(self, settings):
+        """chi2 over its threshold (inf when the attempt failed): lower is more lens-like."""
+        if self.status != "ok" or not np.isfinite(self.chi2):
+            return np.inf
+        th = settings.chi2_quad if self.kind == "quad" else settings.chi2_double
+        return self.chi2 / th
+
+
+def decide(first, second, settings):
+    """Index (0 or 1) of the accepted attempt of ``(first, second)``.
+
+    The first lens wins; without one, the attempt with the lower ``chi2 / chi2_th``;
+    without any fitted attempt, the first.  ``second`` may be None (no retry).
+    """
+    if first.is_lens(settings) or second is None:
+        return 0
+    if second.is_lens(settings):
+        return 1
+    return 1 if second.score(settings) < first.score(settings) else 0
+
+
+class _Matcher:
+    """PSF matching with one kernel (and one point-source model) per distinct PSF pair."""
+
+    def __init__(self, settings):
+        self.settings = settings
+        self.cache = {}
+
+    def get(self, psf_g, psf_z):
+        key = (hash(psf_g.tobytes()), psf_g.shape, hash(psf_z.tobytes()), psf_z.shape)
+        if key not in self.cache:
+            m = match_psfs(check_psf(psf_g, "psf of the blue band"),
+                           check_psf(psf_z, "psf of the red band"),
+                           ratio_level=self.settings.kernel_ratio_level,
+                           gauss_level=self.settings.kernel_gauss_level)
+            psf = m.psf
+            if psf.shape[0] != psf.shape[1]:
+                n = max(psf.shape)
+                sq = np.zeros((n, n))
+                oy, ox = (n - psf.shape[0]) // 2, (n - psf.shape[1]) // 2
+                sq[oy:oy + psf.shape[0], ox:ox + psf.shape[1]] = psf
+                psf = sq
+            self.cache[key] = (m, ShiftedPSF(psf), _dilation_radius(m), max(m.fwhm))
+        return self.cache[key]
+
+
+def _dilation_radius(match: PSFMatch):
+    """Pixels around a masked pixel contaminated by the matching convolution."""
+    if match.kernel is None:
+        return 0
+    k = np.abs(match.kernel)
+    yy, xx = np.indices(k.shape)
+    c = k.shape[0] // 2
+    big = k > 0.02 * k.max()
+    return int(np.ceil(np.max(np.hypot(yy[big] - c, xx[big] - c))))
+
+
+def _matched(g, z, var_g, var_z, match, dilate):
+    """PSF-matched images, variances and the mask of unusable pixels."""
+    bad = ~(np.isfinite(g) & np.isfinite(z))
+    if var_g is not None:
+        bad |= ~(np.isfinite(var_g) & (var_g > 0) & np.isfinite(var_z) & (var_z > 0))
+    g = np.where(bad, 0.0, g)
+    z = np.where(bad, 0.0, z)
+    vg = None if var_g is None else np.where(bad, 0.0, var_g)
+    vz = None if var_z is None else np.where(bad, 0.0, var_z)
+    if match.kernel is not None:
+        k2 = match.kernel**2
+        if match.narrow == 0:
+            g = convolve_stack(g, match.kernel)
+            vg = None if vg is None else convolve_stack(vg, k2)
+        else:
+            z = convolve_stack(z, match.kernel)
+            vz = None if vz is None else convolve_stack(vz, k2)
+        if bad.any() and dilate > 0:
+            yy, xx = np.ogrid[-dilate:dilate + 1, -dilate:dilate + 1]
+            bad = binary_dilation(bad, structure=xx**2 + yy**2 <= dilate**2)
+    return g, z, vg, vz, bad
+
+
+def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, settings):
+    """Separation, point sources, centroid and the quad/double rule for one object."""
+    att = Attempt(hypothesis)
+    ny, nx = g.shape
+    cy, cx = (ny - 1) / 2.0, (nx - 1) / 2.0
+    smooth = shifted.stamp if settings.smooth_peaks else None
+    try:
+        sep = separate(g, z, hypothesis, var_g=vg, var_z=vz, mask=bad, smooth=smooth)
+    except ValueError:
+        att.status = "no_peak"
+        return att
+    att.case, att.alpha, att.beta = sep.case, sep.alpha, sep.beta
+    if settings.use_variance and sep.var_q is not None:
+        w = np.where(bad | ~(sep.var_q > 0), 0.0, 1.0 / np.where(sep.var_q > 0, sep.var_q, 1.0))
+    else:
+        w = np.where(bad, 0.0, 1.0)
+    try:
+        ps = fit_point_sources(np.where(bad, np.nan, sep.q), shifted, settings.n_sources,
+                               weights=w, min_separation=settings.merge_fwhm * fwhm)
+        lx, ly, _ = lens_centroid(sep.l, settings.centroid_radius / pixel_scale,
+                                  start=(sep.peak_z[1], sep.peak_z[0]) if sep.case in (1, 3)
+                                  else None, mask=bad)
+    except ValueError:
+        att.status = "bad_fit"
+        return att
+    if not ps.converged:
+        att.flags |= FLAGS["ps_unconverged"]
+    att.x = (ps.x - cx) * pixel_scale
+    att.y = (ps.y - cy) * pixel_scale
+    att.flux = ps.flux
+    att.center = np.array([(lx - cx) * pixel_scale, (ly - cy) * pixel_scale])
+    if not np.any(ps.flux > 0):
+        att.status = "no_quasar"
+        return att
+    try:
+        conf = classify_configuration(att.x, att.y, ps.flux, att.center,
+                                      ratio=settings.double_ratio, angle=settings.double_angle)
+    except ValueError:
+        att.status = "bad_fit"
+        return att
+    att.kind = str(conf.kind[0])
+    att.b4_b1, att.theta12 = float(conf.b4_b1[0]), float(conf.theta12[0])
+    order = conf.order[0]
+    att.x, att.y, att.flux = att.x[order], att.y[order], att.flux[order]
+    return att
+
+
+def _lens_stage(attempts, settings):
+    """Fit SIEs to the potential quads and SISs to the potential doubles, all at once."""
+    for kind in ("quad", "double"):
+        todo = [a for a in attempts if a is not None and a.status == "ok" and a.kind == kind]
+        if not todo:
+            continue
+        k = 4 if kind == "quad" else 2
+        x = np.array([a.x[:k] for a in todo])
+        y = np.array([a.y[:k] for a in todo])
+        c = np.array([a.center for a in todo])
+        common = {"sigma_image": settings.sigma_image, "sigma_center": settings.sigma_center,
+                  "chi2": settings.chi2_kind, "errors": "mask"}
+        if kind == "quad":
+            fits = fit_sie_batch(x, y, c, shear=settings.quad_model == "sie_shear",
+                                 q_min=settings.q_min, gamma_max=settings.gamma_max, **common)
+        else:
+            fits = fit_sis_batch(x, y, c, **common)
+        for i, a in enumerate(todo):
+            if fits.error[i]:
+                a.status = "bad_fit"
+                continue
+            a.fit = fits[i]
+            a.chi2 = a.fit.chi2
+            if not a.fit.converged:
+                a.flags |= FLAGS["lens_unconverged"]
+
+
+def _check_inputs(g, z, var_g, var_z):
+    g = np.asarray(g, dtype=float)
+    z = np.asarray(z, dtype=float)
+    if g.ndim == 2:
+        g, z = g[None], z[None]
+        var_g = None if var_g is None else np.asarray(var_g, dtype=float)[None]
+        var_z = None if var_z is None else np.asarray(var_z, dtype=float)[None]
+    if g.shape != z.shape or g.ndim != 3:
+        msg = f"g and z must both be (N, ny, nx) stacks of one shape, got {g.shape}, {z.shape}"
+        raise ValueError(msg)
+    if g.shape[1] % 2 == 0 or g.shape[2] % 2 == 0:
+        msg = f"cutouts must have odd sides (object on the centre pixel), got {g.shape[1:]}"
+        raise ValueError(msg)
+    if (var_g is None) != (var_z is None):
+        msg = "give the variance of both bands or of neither"
+        raise ValueError(msg)
+    if var_g is not None:
+        var_g, var_z = np.asarray(var_g, dtype=float), np.asarray(var_z, dtype=float)
+        if var_g.shape != g.shape or var_z.shape != g.shape:
+            msg = f"variances must have the images' shape {g.shape}"
+            raise ValueError(msg)
+    return g, z, var_g, var_z
+
+
+def _psf_of(psf, i):
+    psf = np.asarray(psf, dtype=float)
+    return psf if psf.ndim == 2 else psf[i]
+
+
+def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, ids=None,
+                   settings=None, matcher=None):
+    """Classify a batch of objects.
+
+    Parameters
+    ----------
+    g, z : ndarray, (N, ny, nx)
+        Sky-subtracted cutouts of the blue and red band on one pixel grid, object at the
+        centre pixel (odd sides); not PSF-matched.  Non-finite pixels are masked.
+    psf_g, psf_z : ndarray, (py, px) or (N, py, px)
+        PSF stamps of the two bands (odd sides, centred, unit sum).
+    pixel_scale : float
+        Arcsec per pixel.
+    var_g, var_z : ndarray, (N, ny, nx), optional
+        Pixel variances; non-finite or <= 0 marks a pixel as masked.
+    ids : sequence of str, optional
+        Object ids (default: running numbers).
+    settings : Settings, optional
+        Defaults to the paper's (``Settings()``).
+    matcher : optional
+        A kernel cache shared between batches (internal).
+
+    Returns
+    -------
+    ndarray
+        Structured rows of :data:`chitah.catalog.COLUMNS`, one per object, in input order.
+        Objects that cannot be classified have ``kind == "none"`` and a ``status``.
+
+    Raises
+    ------
+    ValueError
+        For input that no object could survive (shapes, a bad shared PSF).
+    """
+    settings = settings or Settings()
+    g, z, var_g, var_z = _check_inputs(g, z, var_g, var_z)
+    n = g.shape[0]
+    if not (np.isfinite(pixel_scale) and pixel_scale > 0):
+        msg = f"pixel_scale must be a positive number of arcsec, got {pixel_scale!r}"
+        raise ValueError(msg)
+    matcher = matcher or _Matcher(settings)
+    rows = empty_rows(n)
+    rows["id"] = [str(i) for i in range(n)] if ids is None else [str(i) for i in ids]
+    first, second = [None] * n, [None] * n
+    prepared = [None] * n
+    t0 = np.zeros(n)
+    for i in range(n):
+        start = time.perf_counter()
+        try:
+            match, shifted, dilate, fwhm = matcher.get(_psf_of(psf_g, i), _psf_of(psf_z, i))
+        except ValueError as exc:
+            if np.asarray(psf_g).ndim == 2 and np.asarray(psf_z).ndim == 2:
+                raise
+            rows["status"][i] = "bad_psf"
+            rows["note"][i] = str(exc)[:80]
+            continue
+        rows["fwhm_blue"][i], rows["fwhm_red"][i] = match.fwhm
+        vg = None if var_g is None else var_g[i]
+        vz = None if var_z is None else var_z[i]
+        mg, mz, mvg, mvz, bad = _matched(g[i], z[i], vg, vz, match, dilate)
+        status = _object_status(g[i], z[i], bad, settings)
+        if bad.any():
+            rows["flags"][i] |= FLAGS["masked"]
+        rows["n_masked"][i] = int(bad.sum())
+        if status != "ok":
+            rows["status"][i] = status
+            continue
+        prepared[i] = (mg, mz, mvg, mvz, bad, shifted, fwhm)
+        first[i] = _image_stage(*prepared[i], pixel_scale, "bluer", settings)
+        t0[i] += time.perf_counter() - start
+    _timed_lens_stage(first, settings, t0)
+    if settings.retry:
+        for i in range(n):
+            if first[i] is not None and not first[i].is_lens(settings):
+                start = time.perf_counter()
+                second[i] = _image_stage(*prepared[i], pixel_scale, "redder", settings)
+                t0[i] += time.perf_counter() - start
+        _timed_lens_stage(second, settings, t0)
+    for i in range(n):
+        if first[i] is not None:
+            _fill_row(rows[i], first[i], second[i], settings)
+    rows["time_ms"] = t0 * 1e3
+    return rows
+
+
+def _timed_lens_stage(attempts, settings, t0):
+    todo = [i for i, a in enumerate(attempts) if a is not None and a.status == "ok"]
+    start = time.perf_counter()
+    _lens_stage(attempts, settings)
+    if todo:
+        t0[todo] += (time.perf_counter() - start) / len(todo)
+
+
+def _object_status(g, z, bad, settings):
+    good = ~bad
+    if bad.mean() > settings.max_bad_fraction:
+        return "nan_pixels"
+    ny, nx = g.shape
+    cy, cx = ny // 2, nx // 2
+    if bad[cy - 1:cy + 2, cx - 1:cx + 2].all():
+        return "nan_pixels"
+    if np.ptp(g[good]) == 0 or np.ptp(z[good]) == 0:
+        return "blank"
+    return "ok"
+
+
+def _fill_row(row, first, second, settings):
+    which = decide(first, second, settings)
+    acc = (first, second)[which]
+    for k, a in ((1, first), (2, second)):
+        if a is None:
+            continue
+        row[f"chi2_{k}"] = a.chi2
+        row[f"kind_{k}"] = a.kind
+        row[f"case_{k}"] = a.case
+        row[f"status_{k}"] = a.status
+    row["attempt"] = which + 1
+    row["status"] = acc.status
+    row["kind"] = acc.kind
+    row["case"] = acc.case
+    row["chi2"] = acc.chi2
+    row["is_lens"] = acc.is_lens(settings)
+    row["flags"] |= acc.flags
+    row["img_x"], row["img_y"], row["img_flux"] = acc.x, acc.y, acc.flux
+    row["light_x"], row["light_y"] = acc.center
+    row["b4_b1"], row["theta12"] = acc.b4_b1, acc.theta12
+    row["alpha"], row["beta"] = acc.alpha, acc.beta
+    fit = acc.fit
+    if fit is not None:
+        row["theta_e"] = fit.theta_e
+        row["theta_e_circ"] = fit.theta_e_circ
+        row["q"], row["pa"] = fit.q, fit.pa
+        row["chi2_src"], row["chi2_c"] = fit.chi2_src, fit.chi2_c
+        row["mass_x"], row["mass_y"] = fit.center
+        row["source_x"], row["source_y"] = fit.source
+        row["gamma1"], row["gamma2"] = fit.gamma1, fit.gamma2
+        k = fit.magnification.size
+        row["img_mu"][:k] = fit.magnification
+
+
+def classify_object(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None,
+                    settings=None):
+    """Classify one object; returns its catalogue row as a dict.
+
+    Parameters are those of :func:`classify_batch` for a single pair of cutouts
+    ``g, z`` of shape (ny, nx).
+
+    Examples
+    --------
+    >>> from chitah.psf import gaussian_psf
+    >>> import numpy as np
+    >>> g = np.random.default_rng(0).normal(0, 1, (43, 43))
+    >>> z = np.random.default_rng(1).normal(0, 1, (43, 43))
+    >>> r = classify_object(g, z, gaussian_psf(25, 4.3), gaussian_psf(25, 3.8), 0.186)
+    >>> r["status"] in ("ok", "no_peak", "bad_fit", "no_quasar")
+    True
+    """
+    rows = classify_batch(np.asarray(g)[None], np.asarray(z)[None], psf_g, psf_z, pixel_scale,
+                          var_g=None if var_g is None else np.asarray(var_g)[None],
+                          var_z=None if var_z is None else np.asarray(var_z)[None],
+                          settings=settings)
+    row = rows[0]
+    return {name: (row[name].tolist() if np.ndim(row[name]) else row[name].item())
+            for name in rows.dtype.names}

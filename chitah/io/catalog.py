@@ -1,0 +1,97 @@
+"""Writing and reading classification catalogues (Contract 2), streamed and atomic."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+from astropy.table import Table
+
+from ..catalog import DESCRIPTIONS, to_storage
+
+__all__ = ["CatalogWriter", "read_catalog"]
+
+
+class CatalogWriter:
+    """Append rows to ``/candidates`` of a new HDF5 file; renamed into place on success.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Final file name; rows go to ``path + ".tmp"`` until :meth:`close`.
+    attrs : dict
+        Root attributes (thresholds, version, settings); dicts are stored as JSON.
+
+    Use as a context manager: on an exception the temporary file is removed and nothing
+    is left at ``path``.
+    """
+
+    def __init__(self, path, attrs=None):
+        self.path = Path(path)
+        self.tmp = self.path.with_name(self.path.name + ".tmp")
+        self.file = h5py.File(self.tmp, "w")
+        self.file.attrs["chitah_format"] = "candidates"
+        self.file.attrs["format_version"] = 1
+        for k, v in (attrs or {}).items():
+            self.file.attrs[k] = json.dumps(v) if isinstance(v, dict | list) else v
+        self.dset = None
+        self.n = 0
+
+    def append(self, rows):
+        stored = to_storage(rows)
+        if self.dset is None:
+            self.dset = self.file.create_dataset("candidates", shape=(0,), maxshape=(None,),
+                                                 dtype=stored.dtype, chunks=(1024,),
+                                                 compression="gzip", compression_opts=1)
+            self.dset.attrs["columns"] = json.dumps(
+                {k: DESCRIPTIONS.get(k, "input column") for k in stored.dtype.names})
+        self.dset.resize(self.n + stored.size, axis=0)
+        self.dset[self.n:] = stored
+        self.n += stored.size
+
+    def close(self):
+        if self.dset is None:  # no rows: still a valid, empty catalogue
+            self.file.create_dataset("candidates", data=to_storage(_empty()))
+        self.file.attrs["n_objects"] = self.n
+        self.file.close()
+        os.replace(self.tmp, self.path)
+
+    def abort(self):
+        self.file.close()
+        self.tmp.unlink(missing_ok=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, *exc):
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def _empty():
+    from ..catalog import empty_rows
+
+    return empty_rows(0)
+
+
+def read_catalog(path):
+    """The ``/candidates`` table as an astropy Table with ``str`` text columns.
+
+    Root attributes are in ``table.meta`` (JSON values decoded).
+    """
+    table = Table.read(path, path="candidates", character_as_bytes=False)
+    with h5py.File(path, "r") as f:
+        for k, v in f.attrs.items():
+            v = v.decode() if isinstance(v, bytes) else v
+            if isinstance(v, str) and v[:1] in "{[":
+                try:
+                    v = json.loads(v)
+                except json.JSONDecodeError:
+                    pass
+            table.meta[k] = v.item() if isinstance(v, np.generic) else v
+    return table

@@ -1,0 +1,225 @@
+"""Cutout stacks (Contract 1 of the design): an HDF5 file holding N objects in two bands.
+
+Layout::
+
+    attrs: chitah_format="cutouts", format_version=1, pixel_scale, blue_band, red_band
+    /objects           structured (N,): id (required), ra, dec, tile, x, y, ... (optional)
+    /images/<band>     float32 (N, ny, nx), sky-subtracted, object at the centre pixel
+    /variance/<band>   optional float32 (N, ny, nx); non-finite or <= 0 = masked
+    /psf/<band>        float32 (py, px) shared, or (N, py, px) per object
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+__all__ = ["FORMAT", "VERSION", "CutoutStack", "StackError", "write_stack"]
+
+FORMAT = "cutouts"
+VERSION = 1
+
+
+class StackError(ValueError):
+    """A cutout stack that does not follow Contract 1 (the message names file and part)."""
+
+
+def _decode(a):
+    if a.dtype.kind in ("S", "O"):
+        return np.array([v.decode() if isinstance(v, bytes) else str(v) for v in a])
+    return a
+
+
+def _encode_table(objects):
+    """A structured array with unicode fields stored as bytes."""
+    descr = []
+    for name in objects.dtype.names:
+        t = objects.dtype[name]
+        if t.kind in ("U", "O"):
+            width = max(1, max((len(str(v)) for v in objects[name]), default=1))
+            descr.append((name, f"S{width}"))
+        else:
+            descr.append((name, t))
+    out = np.zeros(objects.shape, dtype=descr)
+    for name in objects.dtype.names:
+        t = objects.dtype[name]
+        out[name] = (np.char.encode(np.asarray(objects[name], dtype=str), "utf-8")
+                     if t.kind in ("U", "O") else objects[name])
+    return out
+
+
+def write_stack(path, objects, images, psfs, pixel_scale, blue_band, red_band, *,
+                variances=None, attrs=None):
+    """Write a cutout stack atomically (to ``path + ".tmp"``, then renamed).
+
+    Parameters
+    ----------
+    path : str or path-like
+    objects : numpy structured array or astropy Table, (N,)
+        Must have an ``id`` column of unique values.
+    images : dict of str -> ndarray (N, ny, nx)
+        The two bands' cutouts, keyed by band name.
+    psfs : dict of str -> ndarray (py, px) or (N, py, px)
+    pixel_scale : float
+        Arcsec per pixel.
+    blue_band, red_band : str
+        Keys of ``images`` for the blue (e.g. "g") and red (e.g. "z") band.
+    variances : dict of str -> ndarray, optional
+    attrs : dict, optional
+        Extra root attributes (provenance).
+    """
+    objects = np.asarray(objects) if not hasattr(objects, "as_array") else objects.as_array()
+    if objects.dtype.names is None or "id" not in objects.dtype.names:
+        msg = f"{path}: the objects table needs an 'id' column"
+        raise StackError(msg)
+    ids = [str(v) for v in objects["id"]]
+    if len(set(ids)) != len(ids):
+        msg = f"{path}: object ids must be unique"
+        raise StackError(msg)
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    n = len(ids)
+    with h5py.File(tmp, "w") as f:
+        f.attrs["chitah_format"] = FORMAT
+        f.attrs["format_version"] = VERSION
+        f.attrs["pixel_scale"] = float(pixel_scale)
+        f.attrs["blue_band"] = blue_band
+        f.attrs["red_band"] = red_band
+        for k, v in (attrs or {}).items():
+            f.attrs[k] = v
+        f.create_dataset("objects", data=_encode_table(objects))
+        for group, data in (("images", images), ("variance", variances or {}), ("psf", psfs)):
+            for band, arr in data.items():
+                arr = np.asarray(arr, dtype=np.float32)
+                chunks = (1, *arr.shape[1:]) if arr.ndim == 3 and arr.shape[0] == n else None
+                f.create_dataset(f"{group}/{band}", data=arr, chunks=chunks)
+    os.replace(tmp, path)
+
+
+class CutoutStack:
+    """Reader of a cutout stack, checking Contract 1 on open.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Attributes
+    ----------
+    n : int
+    ids : ndarray of str
+    objects : numpy structured array (string fields decoded)
+    pixel_scale : float
+    blue, red : str
+        Band names.
+    shape : (int, int)
+        Cutout shape.
+    has_variance : bool
+
+    Raises
+    ------
+    StackError
+        Naming the file and the part that breaks the contract.
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        try:
+            self.file = h5py.File(self.path, "r")
+        except (OSError, FileNotFoundError) as exc:
+            msg = f"{self.path}: cannot open as HDF5 ({exc})"
+            raise StackError(msg) from exc
+        try:
+            self._check()
+        except Exception:
+            self.file.close()
+            raise
+
+    def _fail(self, what):
+        raise StackError(f"{self.path}: {what}")
+
+    def _check(self):
+        f = self.file
+        fmt = f.attrs.get("chitah_format")
+        fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
+        if fmt != FORMAT:
+            self._fail(f"not a cutout stack (chitah_format = {fmt!r}, expected {FORMAT!r})")
+        if int(f.attrs.get("format_version", -1)) != VERSION:
+            self._fail(f"format_version {f.attrs.get('format_version')!r} is not {VERSION}")
+        for key in ("pixel_scale", "blue_band", "red_band"):
+            if key not in f.attrs:
+                self._fail(f"root attribute {key!r} is missing")
+        self.pixel_scale = float(f.attrs["pixel_scale"])
+        if not (np.isfinite(self.pixel_scale) and self.pixel_scale > 0):
+            self._fail(f"pixel_scale must be positive, got {self.pixel_scale}")
+        self.blue, self.red = (str(v.decode() if isinstance(v, bytes) else v)
+                               for v in (f.attrs["blue_band"], f.attrs["red_band"]))
+        if "objects" not in f:
+            self._fail("dataset /objects is missing")
+        obj = f["objects"][()]
+        if obj.dtype.names is None or "id" not in obj.dtype.names:
+            self._fail("/objects has no 'id' column")
+        self.objects = obj
+        self.ids = _decode(obj["id"])
+        if len(set(self.ids.tolist())) != self.ids.size:
+            self._fail("object ids in /objects are not unique")
+        self.n = self.ids.size
+        shapes = {}
+        for band in (self.blue, self.red):
+            key = f"images/{band}"
+            if key not in f:
+                self._fail(f"band {band!r} is missing (no /{key}; has "
+                           f"{sorted(f['images']) if 'images' in f else 'no /images'})")
+            shapes[band] = f[key].shape
+            if f"psf/{band}" not in f:
+                self._fail(f"PSF of band {band!r} is missing (no /psf/{band})")
+        s = shapes[self.blue]
+        if len(s) != 3 or s[0] != self.n or shapes[self.red] != s:
+            self._fail(f"images must be (N={self.n}, ny, nx) in both bands, got {shapes}")
+        if s[1] % 2 == 0 or s[2] % 2 == 0:
+            self._fail(f"cutouts must have odd sides (object on the centre pixel), got {s[1:]}")
+        self.shape = s[1:]
+        self.has_variance = all(f"variance/{b}" in f for b in (self.blue, self.red))
+        if self.has_variance:
+            for b in (self.blue, self.red):
+                if f[f"variance/{b}"].shape != s:
+                    self._fail(f"/variance/{b} has shape {f[f'variance/{b}'].shape}, not {s}")
+        for b in (self.blue, self.red):
+            ps = f[f"psf/{b}"].shape
+            if not (len(ps) == 2 or (len(ps) == 3 and ps[0] == self.n)):
+                self._fail(f"/psf/{b} must be (py, px) or (N, py, px), got {ps}")
+            if ps[-1] % 2 == 0 or ps[-2] % 2 == 0:
+                self._fail(f"/psf/{b} must have odd sides, got {ps[-2:]}")
+            if len(ps) == 2:
+                total = float(np.sum(f[f"psf/{b}"][()], dtype=float))
+                if abs(total - 1.0) > 1e-3:
+                    self._fail(f"/psf/{b} must sum to 1, sums to {total:.6g}")
+
+    def chunk(self, start, stop):
+        """Arrays of objects ``start:stop``: g, z, var_g, var_z, psf_g, psf_z, ids."""
+        f = self.file
+        sl = slice(start, stop)
+
+        def psf(b):
+            d = f[f"psf/{b}"]
+            return d[()] if d.ndim == 2 else d[sl]
+
+        out = {"g": f[f"images/{self.blue}"][sl].astype(float),
+               "z": f[f"images/{self.red}"][sl].astype(float),
+               "psf_g": psf(self.blue).astype(float), "psf_z": psf(self.red).astype(float),
+               "ids": self.ids[sl], "var_g": None, "var_z": None}
+        if self.has_variance:
+            out["var_g"] = f[f"variance/{self.blue}"][sl].astype(float)
+            out["var_z"] = f[f"variance/{self.red}"][sl].astype(float)
+        return out
+
+    def close(self):
+        self.file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

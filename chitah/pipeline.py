@@ -1,0 +1,131 @@
+"""Classification of a whole cutout stack: streamed, in chunks, optionally in parallel."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from . import __version__
+from .catalog import COLUMNS
+from .classify import _Matcher, classify_batch
+from .io.catalog import CatalogWriter
+from .io.stack import CutoutStack
+from .progress import Progress
+from .settings import Settings
+
+__all__ = ["classify_stack"]
+
+_WORKER = {}
+
+
+def _passthrough_dtype(objects):
+    names = {c[0] for c in COLUMNS}
+    out = []
+    for name in objects.dtype.names:
+        if name == "id":
+            continue
+        t = objects.dtype[name]
+        new = name if name not in names else f"in_{name}"
+        if t.kind in ("S", "O", "U"):
+            width = t.itemsize if t.kind == "S" else 64
+            out.append((name, new, f"U{max(width, 1)}"))
+        else:
+            out.append((name, new, t.str))
+    return out
+
+
+def _with_passthrough(rows, objects, extra):
+    if not extra:
+        return rows
+    dtype = rows.dtype.descr + [(new, t) for _, new, t in extra]
+    out = np.zeros(rows.shape, dtype=dtype)
+    for name in rows.dtype.names:
+        out[name] = rows[name]
+    for name, new, _ in extra:
+        col = objects[name]
+        out[new] = np.char.decode(col) if col.dtype.kind == "S" else col
+    return out
+
+
+def _classify_chunk(path, start, stop, settings):
+    """Worker: classify objects start:stop of the stack at ``path``."""
+    state = _WORKER.get(path)
+    if state is None:
+        state = _WORKER[path] = (CutoutStack(path), _Matcher(settings))
+    stack, matcher = state
+    c = stack.chunk(start, stop)
+    rows = classify_batch(c["g"], c["z"], c["psf_g"], c["psf_z"], stack.pixel_scale,
+                          var_g=c["var_g"], var_z=c["var_z"], ids=c["ids"], settings=settings,
+                          matcher=matcher)
+    return _with_passthrough(rows, stack.objects[start:stop],
+                             _passthrough_dtype(stack.objects))
+
+
+def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64,
+                   progress=True, extra_attrs=None):
+    """Classify every object of a cutout stack into a catalogue file.
+
+    Parameters
+    ----------
+    stack_path : str or path-like
+        Cutout stack (Contract 1).
+    out_path : str or path-like
+        Catalogue to write (Contract 2); written atomically.
+    settings : Settings, optional
+    jobs : int
+        Worker processes (1: in this process).  Results are identical for any value.
+    chunk_size : int
+        Objects per work unit (memory stays ~ jobs * chunk_size cutouts).
+    progress : bool
+        Report progress on stderr.
+    extra_attrs : dict, optional
+        More root attributes for the catalogue (provenance).
+
+    Returns
+    -------
+    dict
+        Summary: number of objects, lenses per kind, statuses, wall time.
+    """
+    settings = settings or Settings()
+    stack_path = os.fspath(stack_path)
+    with CutoutStack(stack_path) as stack:
+        n = stack.n
+    attrs = {"chi2_quad": settings.chi2_quad, "chi2_double": settings.chi2_double,
+             "chitah_version": __version__, "settings": settings.to_dict(),
+             "settings_hash": settings.digest(), "input": os.path.basename(stack_path),
+             **(extra_attrs or {})}
+    bounds = [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
+    bar = Progress(n, "classify", enabled=progress)
+    counts = Counter()
+    t0 = time.perf_counter()
+    with CatalogWriter(out_path, attrs) as writer:
+        if jobs <= 1:
+            results = (_classify_chunk(stack_path, a, b, settings) for a, b in bounds)
+            executor = None
+        else:
+            executor = ProcessPoolExecutor(max_workers=jobs)
+            results = executor.map(_classify_chunk, [stack_path] * len(bounds),
+                                   [a for a, _ in bounds], [b for _, b in bounds],
+                                   [settings] * len(bounds))
+        try:
+            for rows in results:
+                writer.append(rows)
+                counts.update(f"{k}:{bool(v)}" for k, v in zip(rows["kind"], rows["is_lens"],
+                                                                strict=True))
+                counts.update(f"status:{s}" for s in rows["status"])
+                bar.update(rows.size)
+        finally:
+            if executor is not None:
+                executor.shutdown(cancel_futures=True)
+            bar.close()
+    state = _WORKER.pop(stack_path, None)
+    if state is not None:
+        state[0].close()
+    return {"n_objects": n, "quad_lenses": counts.get("quad:True", 0),
+            "double_lenses": counts.get("double:True", 0),
+            "status": {k[7:]: v for k, v in counts.items() if k.startswith("status:")},
+            "seconds": time.perf_counter() - t0}

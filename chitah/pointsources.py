@@ -1,0 +1,317 @@
+"""Least-squares fit of N PSF-smeared point sources to an image (Section 2.2).
+
+The model is ``sum_i f_i P(x - x_i, y - y_i)`` with ``P`` the (matched) PSF stamp shifted
+by Fourier interpolation (exact for band-limited stamps, with analytic position
+derivatives).  Positions are fitted by Levenberg-Marquardt; after every step the fluxes
+are re-solved by linear weighted least squares, so they are always optimal for the
+positions.  Starting positions come from a CLEAN-like search of the matched-filtered
+residual.  Weights are inverse variances when given and uniform (the paper) otherwise;
+masked pixels have zero weight.
+
+Pixel coordinates: ``x`` is the column and ``y`` the row of a pixel centre.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import fft as sfft
+from scipy.signal import fftconvolve
+
+__all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "fit_point_sources"]
+
+
+def _odd_fast_size(n):
+    """Smallest odd integer >= n whose prime factors are 3 and 5."""
+    m = n + (n % 2 == 0)
+    while True:
+        k = m
+        for p in (3, 5):
+            while k % p == 0:
+                k //= p
+        if k == 1:
+            return m
+        m += 2
+
+
+class ShiftedPSF:
+    """A PSF stamp that can be rendered at sub-pixel positions with its derivatives.
+
+    Parameters
+    ----------
+    psf : ndarray
+        Odd-sided stamp, centred.
+    pad : int
+        Least zero padding (pixels) around the stamp before the Fourier shift, so that
+        sub-pixel shifts do not wrap the wings around; the padded side is rounded up to an
+        odd size with prime factors 3 and 5 (fast transforms, no Nyquist row).
+    """
+
+    def __init__(self, psf, pad=1):
+        psf = np.asarray(psf, dtype=float)
+        if psf.ndim != 2 or psf.shape[0] != psf.shape[1] or psf.shape[0] % 2 == 0:
+            msg = f"point-source PSF must be square with odd sides, got {psf.shape}"
+            raise ValueError(msg)
+        self.size = _odd_fast_size(psf.shape[0] + 2 * pad)
+        off = (self.size - psf.shape[0]) // 2
+        stamp = np.zeros((self.size, self.size))
+        stamp[off:off + psf.shape[0], off:off + psf.shape[1]] = psf
+        self.half = self.size // 2
+        self.fhat = sfft.rfft2(np.fft.ifftshift(stamp))
+        self.ky = np.fft.fftfreq(self.size)[:, None]
+        self.kx = np.fft.rfftfreq(self.size)[None, :]
+        self.stamp = psf
+        # for CLEAN: the matched filter and the PSF's autocorrelation
+        self.flip = psf[::-1, ::-1]
+        self.auto = fftconvolve(psf, self.flip, mode="full")
+        self.norm = float(np.sum(psf**2))
+
+    def render(self, dx, dy, derivatives=False):
+        """Stamps of the PSF shifted by sub-pixel ``(dx, dy)`` (arrays of length n).
+
+        Returns ``(n, size, size)`` values, and with ``derivatives`` also their
+        derivatives with respect to the source ``x`` and ``y``.  The PSF centre sits at
+        pixel ``(half + dy, half + dx)`` of each stamp.
+        """
+        # shift by half + (dx, dy): the stamp's centre lands on pixel (half + dy, half + dx)
+        # (the transform holds the PSF centred on pixel 0); the shift theorem, separably
+        dx = np.asarray(dx, dtype=float)[:, None, None] + self.half
+        dy = np.asarray(dy, dtype=float)[:, None, None] + self.half
+        ex, ey = np.exp(-2j * np.pi * self.kx * dx), np.exp(-2j * np.pi * self.ky * dy)
+        phase = self.fhat * (ex * ey)
+        if derivatives:
+            phase = np.concatenate([phase, -2j * np.pi * self.kx * phase,
+                                    -2j * np.pi * self.ky * phase])
+        out = sfft.irfft2(phase, s=(self.size, self.size))
+        if not derivatives:
+            return out
+        n = dx.shape[0]
+        return out[:n], out[n:2 * n], out[2 * n:]
+
+
+def _place(stamps, iy, ix, shape, half):
+    """Add stamps centred at integer pixels (iy, ix) into (n, ny, nx) frames."""
+    n = stamps.shape[0]
+    ny, nx = shape
+    out = np.zeros((n, ny, nx))
+    size = stamps.shape[-1]
+    for k in range(n):
+        y0, x0 = iy[k] - half, ix[k] - half
+        ya, xa = max(y0, 0), max(x0, 0)
+        yb, xb = min(y0 + size, ny), min(x0 + size, nx)
+        if ya < yb and xa < xb:
+            out[k, ya:yb, xa:xb] = stamps[k, ya - y0:yb - y0, xa - x0:xb - x0]
+    return out
+
+
+def _basis(psf, x, y, shape, derivatives):
+    ix, iy = np.rint(x).astype(int), np.rint(y).astype(int)
+    if not derivatives:
+        return _place(psf.render(x - ix, y - iy), iy, ix, shape, psf.half)
+    v, dvx, dvy = psf.render(x - ix, y - iy, derivatives=True)
+    return tuple(_place(s, iy, ix, shape, psf.half) for s in (v, dvx, dvy))
+
+
+def _fluxes(basis, data, w):
+    """Weighted linear least-squares fluxes for a (n, ny, nx) basis."""
+    b = basis.reshape(basis.shape[0], -1)
+    bw = b * w
+    a = bw @ b.T
+    rhs = bw @ data
+    try:
+        return np.linalg.solve(a + 1e-12 * np.trace(a) * np.eye(a.shape[0]), rhs)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(a, rhs, rcond=None)[0]
+
+
+def _add_box(target, box, iy, ix, scale):
+    """``target[iy + u, ix + v] += scale * box[h + u, h + v]`` where it overlaps."""
+    h = box.shape[0] // 2
+    ny, nx = target.shape
+    ya, yb, xa, xb = max(iy - h, 0), min(iy + h + 1, ny), max(ix - h, 0), min(ix + h + 1, nx)
+    target[ya:yb, xa:xb] += scale * box[ya - iy + h:yb - iy + h, xa - ix + h:xb - ix + h]
+
+
+def clean_peaks(image, psf, n, *, weights=None, min_separation=1.0):
+    """Starting positions of n point sources by CLEAN on the matched-filtered image.
+
+    The brightest peak of the PSF-matched-filtered residual is taken, a PSF with the flux
+    implied by the filter peak is subtracted there (in the filtered image: the PSF's
+    autocorrelation), and the search repeats.  Returns ``(x, y)`` pixel arrays of length
+    n; a pixel is never picked twice (``min_separation`` pixels apart).  ``psf`` is a
+    stamp or a :class:`ShiftedPSF`.
+    """
+    image = np.asarray(image, dtype=float)
+    psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
+    w = np.ones_like(image) if weights is None else weights
+    filt = fftconvolve(np.where(w > 0, image, 0.0), psf.flip, mode="same")
+    auto, norm = psf.auto, psf.norm
+    taken = np.zeros(image.shape, dtype=bool)
+    yy, xx = np.indices(image.shape)
+    xs, ys = [], []
+    for _ in range(n):
+        iy, ix = np.unravel_index(int(np.argmax(np.where(taken, -np.inf, filt))), filt.shape)
+        xs.append(ix)
+        ys.append(iy)
+        _add_box(filt, auto, iy, ix, -filt[iy, ix] / norm)
+        taken |= (yy - iy) ** 2 + (xx - ix) ** 2 < min_separation**2
+    return np.array(xs, dtype=float), np.array(ys, dtype=float)
+
+
+@dataclass(frozen=True)
+class PointSources:
+    """Fitted point sources.
+
+    Attributes
+    ----------
+    x, y : ndarray
+        Positions (pixels: column, row).
+    flux : ndarray
+        Brightnesses (image units times pixels: the PSF sums to one).
+    chi2 : float
+        Weighted sum of squared residuals (uniform weights: in image units squared).
+    model : ndarray
+        The model image.
+    n_iter : int
+    converged : bool
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    flux: np.ndarray
+    chi2: float
+    model: np.ndarray
+    n_iter: int
+    converged: bool
+
+
+def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_iter=15,
+                      ftol=1e-5, min_separation=None, max_reseed=2):
+    """Fit ``n_sources`` PSF-smeared point sources to an image.
+
+    Parameters
+    ----------
+    image : ndarray, (ny, nx)
+        The quasar image ``Q`` (non-finite pixels are masked).
+    psf : ndarray or ShiftedPSF
+        The PSF of the image (odd, centred, unit sum).
+    n_sources : int
+        Number of point sources (the paper: 4).
+    weights : ndarray, optional
+        Inverse variances (0 = masked); uniform when omitted (Eq. 5 of the paper).
+    init : (ndarray, ndarray), optional
+        Starting ``(x, y)`` (pixels); by default :func:`clean_peaks`.
+    max_iter : int
+        Iteration limit of one fit.
+    ftol : float
+        Relative chi^2 change that ends a fit.
+    min_separation : float, optional
+        Two sources that end closer than this (pixels) describe one image: they are
+        merged and the freed source is restarted at the brightest remaining peak of the
+        residual, up to ``max_reseed`` times.  None disables this.
+    max_reseed : int
+        Limit of merge-and-restart rounds.
+
+    Returns
+    -------
+    PointSources
+    """
+    image = np.asarray(image, dtype=float)
+    psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
+    good = np.isfinite(image)
+    w = np.ones_like(image) if weights is None else np.where(np.isfinite(weights), weights, 0.0)
+    w = np.where(good, np.clip(w, 0.0, None), 0.0)
+    data = np.where(good, image, 0.0)
+    if not np.any(w > 0):
+        msg = "fit_point_sources: every pixel is masked"
+        raise ValueError(msg)
+    if init is None:
+        x, y = clean_peaks(data, psf, n_sources, weights=w,
+                           min_separation=min_separation or 1.0)
+    else:
+        x, y = (np.asarray(a, dtype=float).copy() for a in init)
+    out = _fit(data, w, psf, x, y, max_iter, ftol)
+    total_iter = out.n_iter
+    for _ in range(max_reseed if min_separation else 0):
+        pair = _closest_pair(out.x, out.y, min_separation)
+        if pair is None:
+            break
+        i, j = pair
+        x, y = out.x.copy(), out.y.copy()
+        fi, fj = abs(out.flux[i]), abs(out.flux[j])
+        wsum = max(fi + fj, 1e-300)
+        x[i], y[i] = (fi * x[i] + fj * x[j]) / wsum, (fi * y[i] + fj * y[j]) / wsum
+        keep = np.arange(x.size) != j
+        xr, yr = _residual_peak(data - out.model, w, psf, x[keep], y[keep], min_separation)
+        x[j], y[j] = xr, yr
+        out = _fit(data, w, psf, x, y, max_iter, ftol)
+        total_iter += out.n_iter
+    return PointSources(out.x, out.y, out.flux, out.chi2, out.model, total_iter, out.converged)
+
+
+def _closest_pair(x, y, dmin):
+    d = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
+    d[np.diag_indices_from(d)] = np.inf
+    k = int(np.argmin(d))
+    i, j = divmod(k, d.shape[1])
+    return (min(i, j), max(i, j)) if d[i, j] < dmin else None
+
+
+def _residual_peak(residual, w, psf, xs, ys, dmin):
+    """Brightest matched-filter peak of the residual at least ``dmin`` from the sources."""
+    filt = fftconvolve(np.where(w > 0, residual, 0.0), psf.flip, mode="same")
+    yy, xx = np.indices(residual.shape)
+    for x0, y0 in zip(xs, ys, strict=True):
+        filt[(xx - x0) ** 2 + (yy - y0) ** 2 < dmin**2] = -np.inf
+    iy, ix = np.unravel_index(int(np.argmax(filt)), filt.shape)
+    return float(ix), float(iy)
+
+
+def _fit(data, w, psf, x, y, max_iter, ftol):
+    """Levenberg-Marquardt on the positions, fluxes re-solved linearly at every step."""
+    ny, nx = data.shape
+    wf, df = w.ravel(), data.ravel()
+    n_good = max(int(np.count_nonzero(wf)), 1)
+
+    def evaluate(x, y, derivatives):
+        parts = _basis(psf, x, y, data.shape, derivatives)
+        basis = parts[0] if derivatives else parts
+        flux = _fluxes(basis, df, wf)
+        model = np.tensordot(flux, basis, axes=1)
+        r = (data - model).ravel()
+        return flux, model, r, float(np.sum(wf * r * r)), parts
+
+    flux, model, r, chi2, parts = evaluate(x, y, True)
+    lam, converged, it = 1e-3, False, 0
+    for it in range(1, max_iter + 1):  # noqa: B007 - reported
+        _, dvx, dvy = parts
+        n = x.size
+        jac = np.concatenate([flux[:, None, None] * dvx, flux[:, None, None] * dvy]).reshape(
+            2 * n, -1)
+        jw = jac * wf
+        a = jw @ jac.T
+        g = jw @ r
+        d = np.maximum(np.diag(a), 1e-12 * max(np.max(np.diag(a)), 1e-300))
+        while True:
+            step = np.linalg.solve(a + lam * np.diag(d), g)
+            xn = np.clip(x + step[:n], 0.0, nx - 1.0)
+            yn = np.clip(y + step[n:], 0.0, ny - 1.0)
+            cn = evaluate(xn, yn, False)[3]
+            if cn < chi2:
+                break
+            lam *= 8.0
+            if lam > 1e10:
+                break
+        if not cn < chi2:
+            converged = True
+            break
+        # stop when the gain is statistically insignificant: 0.1 in reduced-chi^2 units
+        small = chi2 - cn <= max(ftol * chi2, 0.1 * chi2 / n_good)
+        x, y = xn, yn
+        flux, model, r, chi2, parts = evaluate(x, y, True)
+        lam = max(lam * 0.2, 1e-9)
+        if small:
+            converged = True
+            break
+    return PointSources(x, y, flux, chi2, model, it, converged)

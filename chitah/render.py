@@ -1,0 +1,87 @@
+"""Rendering of synthetic cutouts: Sersic galaxies, point sources, noise.
+
+Used by the mock generator (:mod:`chitah.simulate`) and the tests.  Images are in flux
+units per pixel with positions in pixels (x = column, y = row).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import fftconvolve
+from scipy.special import gammaincinv
+
+from .pointsources import ShiftedPSF, _basis
+
+__all__ = ["mag_to_flux", "point_sources", "sersic", "sersic_b"]
+
+
+def mag_to_flux(mag, zeropoint=30.0):
+    """Flux for an AB magnitude with the given zero point (default: 1 count = mag 30)."""
+    return 10.0 ** (-0.4 * (np.asarray(mag, dtype=float) - zeropoint))
+
+
+def sersic_b(n):
+    """The Sersic ``b_n`` for which ``r_eff`` is the half-light radius."""
+    return gammaincinv(2.0 * n, 0.5)
+
+
+def sersic(shape, x0, y0, flux, r_eff, n, q=1.0, pa=0.0, *, psf=None, oversample=5):
+    """A PSF-convolved elliptical Sersic profile of total flux ``flux``.
+
+    Parameters
+    ----------
+    shape : (int, int)
+        Image shape (ny, nx).
+    x0, y0 : float
+        Centre (pixels).
+    flux : float
+        Total flux of the (infinite) profile; the image holds what falls on it.
+    r_eff : float
+        Half-light radius along the major axis (pixels).
+    n : float
+        Sersic index.
+    q : float
+        Axis ratio (minor/major).
+    pa : float
+        Major-axis position angle (radians, counter-clockwise from +x).
+    psf : ndarray, optional
+        PSF stamp to convolve with.
+    oversample : int
+        Sub-pixel sampling per side (more in the central pixel).
+
+    Returns
+    -------
+    ndarray
+    """
+    ny, nx = shape
+    o = oversample
+    sub = (np.arange(o) + 0.5) / o - 0.5
+    yy = (np.arange(ny)[:, None] + sub[None, :]).ravel() - y0
+    xx = (np.arange(nx)[:, None] + sub[None, :]).ravel() - x0
+    c, s = np.cos(pa), np.sin(pa)
+    xr = c * xx[None, :] + s * yy[:, None]
+    yr = -s * xx[None, :] + c * yy[:, None]
+    r = np.sqrt(xr**2 + (yr / q) ** 2)
+    b = sersic_b(n)
+    # core: soften the cusp below a hundredth of r_eff (integrates the centre sensibly)
+    prof = np.exp(-b * ((np.maximum(r, 0.01 * r_eff) / r_eff) ** (1.0 / n) - 1.0))
+    img = prof.reshape(ny, o, nx, o).mean(axis=(1, 3))
+    # normalisation of the analytic profile: L = 2 pi q r_e^2 n e^b b^-2n Gamma(2n)
+    from scipy.special import gamma
+
+    total = 2 * np.pi * q * r_eff**2 * n * np.exp(b) * b ** (-2 * n) * gamma(2 * n)
+    img *= flux / total
+    if psf is not None:
+        img = fftconvolve(img, psf, mode="same")
+    return img
+
+
+def point_sources(shape, x, y, flux, psf):
+    """Point sources at sub-pixel positions, smeared by ``psf`` (stamp or ShiftedPSF)."""
+    psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    y = np.atleast_1d(np.asarray(y, dtype=float))
+    flux = np.atleast_1d(np.asarray(flux, dtype=float))
+    if x.size == 0:
+        return np.zeros(shape)
+    return np.tensordot(flux, _basis(psf, x, y, shape, False), axes=1)

@@ -1,0 +1,113 @@
+"""Settings of the classification, with the paper's values as defaults."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, fields, replace
+
+__all__ = ["Settings"]
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Every number the classifier uses (Chan et al. 2015 defaults).
+
+    Attributes
+    ----------
+    chi2_quad, chi2_double : float
+        Thresholds ``chi2_th`` for potential quads and doubles (Section 4: ~4 and ~1).
+    sigma_image, sigma_center : float
+        ``sigma_image`` of Eq. (7) and ``sigma_c`` of Eq. (9) (arcsec).
+    chi2_kind : {"paper", "tensor"}
+        Source-plane chi^2 of Eqs. (7)-(8), or with the full magnification tensor.
+    quad_model : {"sie", "sie_shear"}
+        Mass model of potential quads (the paper: SIE).
+    q_min : float
+        Smallest axis ratio of the SIE.
+    gamma_max : float
+        Largest external shear of ``sie_shear``.
+    double_ratio, double_angle : float
+        The Section 2.3 rule: ``B4/B1 < double_ratio`` and ``theta12 > double_angle`` (deg)
+        make a potential double.
+    n_sources : int
+        Point sources fitted to the quasar image (the paper: 4).
+    merge_fwhm : float
+        Two fitted point sources closer than this many PSF FWHM describe one image: they
+        are merged and the freed source restarted on the residual (0 disables it; the
+        paper does not say what it did).
+    centroid_radius : float
+        Radius of the aperture of the lens-light first moments (arcsec).
+    smooth_peaks : bool
+        Locate the brightest pixels of step b) and d) (and read alpha, beta) on images
+        smoothed by the matched PSF; False is the paper's raw-pixel rule.
+    use_variance : bool
+        Weight the point-source fit by the inverse variance when the stack has one; False
+        is the paper's uniform weighting.
+    retry : bool
+        Classify the objects that fail as Cases 1/2 again as Cases 3/4.
+    max_bad_fraction : float
+        Objects with more non-finite / masked pixels than this are not classified.
+    kernel_ratio_level, kernel_gauss_level : float
+        Levels of the hybrid PSF-matching kernel (see :mod:`chitah.matching`).
+    """
+
+    chi2_quad: float = 4.0
+    chi2_double: float = 1.0
+    sigma_image: float = 0.2
+    sigma_center: float = 0.2
+    chi2_kind: str = "paper"
+    quad_model: str = "sie"
+    q_min: float = 0.2
+    gamma_max: float = 0.3
+    double_ratio: float = 0.2
+    double_angle: float = 120.0
+    n_sources: int = 4
+    merge_fwhm: float = 0.5
+    centroid_radius: float = 1.0
+    smooth_peaks: bool = False
+    use_variance: bool = True
+    retry: bool = True
+    max_bad_fraction: float = 0.3
+    kernel_ratio_level: float = 0.1
+    kernel_gauss_level: float = 0.01
+
+    def __post_init__(self):
+        checks = [
+            (self.chi2_quad > 0 and self.chi2_double > 0, "chi2 thresholds must be positive"),
+            (self.sigma_image > 0 and self.sigma_center > 0, "sigmas must be positive"),
+            (self.chi2_kind in ("paper", "tensor"), "chi2_kind must be 'paper' or 'tensor'"),
+            (self.quad_model in ("sie", "sie_shear"), "quad_model must be 'sie' or 'sie_shear'"),
+            (0 < self.q_min < 1, "q_min must be in (0, 1)"),
+            (self.n_sources >= 2, "n_sources must be at least 2"),
+            (self.merge_fwhm >= 0, "merge_fwhm must be >= 0"),
+            (self.centroid_radius > 0, "centroid_radius must be positive"),
+            (0 <= self.max_bad_fraction < 1, "max_bad_fraction must be in [0, 1)"),
+            (0 < self.kernel_gauss_level < self.kernel_ratio_level < 1,
+             "kernel levels must satisfy 0 < gauss_level < ratio_level < 1"),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise ValueError(f"Settings: {msg}")
+
+    def to_dict(self):
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d):
+        """Build from a mapping; unknown keys raise ``ValueError`` naming them."""
+        names = {f.name for f in fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            msg = f"Settings: unknown key(s) {sorted(unknown)}; known: {sorted(names)}"
+            raise ValueError(msg)
+        return cls(**d)
+
+    def with_(self, **changes):
+        """A copy with some values changed."""
+        return replace(self, **changes)
+
+    def digest(self):
+        """Short SHA-256 of the settings (recorded with every catalogue)."""
+        text = json.dumps(self.to_dict(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -1,0 +1,93 @@
+"""Four-point-source fits (Section 2.2)."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from synth import SCALE, make_system, psfs
+
+from chitah.pointsources import ShiftedPSF, clean_peaks, fit_point_sources
+from chitah.psf import gaussian_psf
+from chitah.render import point_sources
+
+
+def test_fourier_shift_renders_the_shifted_psf():
+    psf = gaussian_psf(25, 4.0)
+    sp = ShiftedPSF(psf)
+    out = point_sources((43, 43), [20.3], [22.6], [1.0], sp)
+    ref = np.zeros((43, 43))
+    ref[11:36, 8:33] = gaussian_psf(25, 4.0, center=(12.3, 11.6))  # centre at (20.3, 22.6)
+    assert_allclose(out, ref, atol=1e-6 * ref.max())
+    # derivatives against finite differences
+    _, dx, dy = sp.render(np.array([0.2]), np.array([-0.1]), derivatives=True)
+    h = 1e-5
+    vp = sp.render(np.array([0.2 + h]), np.array([-0.1]))
+    vm = sp.render(np.array([0.2 - h]), np.array([-0.1]))
+    assert_allclose(dx, (vp - vm) / (2 * h), atol=1e-8)
+    up = sp.render(np.array([0.2]), np.array([-0.1 + h]))
+    um = sp.render(np.array([0.2]), np.array([-0.1 - h]))
+    assert_allclose(dy, (up - um) / (2 * h), atol=1e-8)
+
+
+def _match(fx, fy, tx, ty):
+    """Distance (pixels) from every true position to the nearest fitted one."""
+    return np.array([np.min(np.hypot(fx - x, fy - y)) for x, y in zip(tx, ty, strict=True)])
+
+
+@pytest.mark.parametrize("kind", ["quad", "double"])
+@pytest.mark.parametrize("psf_kind", ["gaussian", "moffat"])
+@pytest.mark.parametrize("masked", [False, True])
+def test_positions_within_0p05_arcsec_at_high_snr(kind, psf_kind, masked):
+    s = make_system(kind, psf=psf_kind, qso_z=20.0, noise=(0, 0))
+    _, pz = psfs(psf_kind)
+    rng = np.random.default_rng(1)
+    q = s.qso_z + rng.normal(0, 1.0, s.qso_z.shape)  # SNR of the faintest image ~ 200
+    w = np.ones_like(q)
+    if masked:
+        q[:, 24:26] = np.nan            # a bad column pair through the field
+        w[rng.random(q.shape) < 0.05] = 0.0  # and 5% scattered dead pixels
+    fit = fit_point_sources(q, pz, 4, weights=w, min_separation=0.5 * 3.8)
+    d = _match(fit.x, fit.y, s.x, s.y) * SCALE
+    assert np.all(d < 0.05), d
+    # the true images carry the flux; extra sources of a double are faint
+    order = np.argsort(-fit.flux)
+    assert set(np.argsort(-fit.flux)[: s.n_images]) == {
+        int(np.argmin(np.hypot(fit.x - x, fit.y - y))) for x, y in zip(s.x, s.y, strict=True)}
+    if kind == "double":
+        assert fit.flux[order[2]] < 0.02 * fit.flux[order[0]]
+
+
+def test_variance_weighting_is_used():
+    s = make_system("quad", qso_z=20.5, noise=(0, 0))
+    _, pz = psfs("gaussian")
+    rng = np.random.default_rng(2)
+    sigma = np.full(s.qso_z.shape, 0.5)
+    sigma[:, :20] = 50.0  # a very noisy left half
+    q = s.qso_z + rng.normal(0, 1, s.qso_z.shape) * sigma
+    weighted = fit_point_sources(q, pz, 4, weights=1 / sigma**2, min_separation=1.9)
+    flat = fit_point_sources(q, pz, 4, min_separation=1.9)
+    right = s.x > 22  # images on the clean side
+    dw = _match(weighted.x, weighted.y, s.x[right], s.y[right])
+    df = _match(flat.x, flat.y, s.x[right], s.y[right])
+    assert np.max(dw) < np.max(df) or np.max(dw) < 0.05
+
+
+def test_merging_keeps_two_sources_off_one_image():
+    """A bright image must not take two of the four sources (that breaks theta12)."""
+    _, pz = psfs("gaussian")
+    q = point_sources((43, 43), [28.9, 19.6], [24.1, 20.4], [5e4, 4e3], pz)
+    q = q + np.random.default_rng(0).normal(0, 2.0, q.shape) + 0.002 * np.roll(q, 1, axis=0)
+    fit = fit_point_sources(q, pz, 4, min_separation=1.9)
+    d = np.hypot(fit.x[:, None] - fit.x[None], fit.y[:, None] - fit.y[None])
+    d[np.diag_indices(4)] = np.inf
+    assert d.min() >= 1.9
+
+
+def test_clean_peaks_and_bad_input():
+    _, pz = psfs("gaussian")
+    q = point_sources((43, 43), [10.0, 30.0], [12.0, 25.0], [100.0, 50.0], pz)
+    x, y = clean_peaks(q, pz, 2)
+    assert sorted(zip(x.tolist(), y.tolist(), strict=True)) == [(10.0, 12.0), (30.0, 25.0)]
+    with pytest.raises(ValueError, match="every pixel is masked"):
+        fit_point_sources(np.full((43, 43), np.nan), pz)
+    with pytest.raises(ValueError, match="odd sides"):
+        ShiftedPSF(np.ones((4, 4)) / 16)

@@ -1,0 +1,114 @@
+"""Cutout stacks (Contract 1), catalogues (Contract 2) and ``chitah classify``."""
+
+import h5py
+import numpy as np
+import pytest
+from astropy.table import Table
+from synth import make_system
+
+from chitah.cli import main
+from chitah.io.catalog import read_catalog
+from chitah.io.stack import CutoutStack, StackError, write_stack
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    systems = [make_system("quad", seed=0), make_system("double", seed=1),
+               make_system("none", positions=([12.0, 30.0], [14.0, 29.0]), seed=2),
+               make_system("quad", theta_e=1.6, seed=3), make_system("double", seed=4)]
+    g = np.array([s.g for s in systems])
+    z = np.array([s.z for s in systems])
+    g[2, :, :] = np.nan  # one unusable object
+    objects = np.zeros(5, dtype=[("id", "U12"), ("ra", "f8"), ("dec", "f8"), ("tile", "U8")])
+    objects["id"] = [f"obj-{i}" for i in range(5)]
+    objects["ra"], objects["dec"], objects["tile"] = np.arange(5.0), -np.arange(5.0), "t0"
+    path = tmp_path_factory.mktemp("stack") / "stack.h5"
+    write_stack(path, objects, {"g": g, "z": z}, {"g": systems[0].psf_g, "z": systems[0].psf_z},
+                0.186, "g", "z", variances={"g": np.array([s.var_g for s in systems]),
+                                            "z": np.array([s.var_z for s in systems])})
+    return path
+
+
+def test_classify_command_writes_contract_2(stack, tmp_path, capsys):
+    out = tmp_path / "cat.h5"
+    assert main(["classify", str(stack), "-o", str(out), "--chi2-quad", "4",
+                 "--chi2-double", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "classify: 5/5 objects" in err and "quad" in err
+    t = Table.read(out, path="candidates")  # the contract's reader
+    assert len(t) == 5
+    for col in ("id", "kind", "case", "chi2", "is_lens", "theta_e", "status"):
+        assert col in t.colnames
+    c = read_catalog(out)
+    assert c["id"].tolist() == [f"obj-{i}" for i in range(5)]
+    assert c["status"].tolist() == ["ok", "ok", "nan_pixels", "ok", "ok"]
+    assert c["kind"].tolist()[:2] == ["quad", "double"] and c["is_lens"][[0, 1, 3]].all()
+    assert c["tile"].tolist() == ["t0"] * 5 and np.allclose(c["ra"], np.arange(5.0))
+    assert c.meta["chi2_quad"] == 4.0 and c.meta["chi2_double"] == 1.0
+    assert len(c.meta["settings_hash"]) == 16 and c.meta["settings"]["chi2_kind"] == "paper"
+    assert not (tmp_path / "cat.h5.tmp").exists()
+
+
+def test_jobs_give_identical_results(stack, tmp_path):
+    a, b = tmp_path / "a.h5", tmp_path / "b.h5"
+    assert main(["classify", str(stack), "-o", str(a), "--quiet"]) == 0
+    assert main(["classify", str(stack), "-o", str(b), "--quiet", "--jobs", "2",
+                 "--chunk-size", "2"]) == 0
+    ta, tb = read_catalog(a), read_catalog(b)
+    for col in ta.colnames:
+        if col != "time_ms":
+            x, y = np.asarray(ta[col]), np.asarray(tb[col])
+            same = np.array_equal(x, y, equal_nan=True) if x.dtype.kind == "f" else \
+                np.array_equal(x, y)
+            assert same, col
+
+
+def _copy_with(src, dst, edit):
+    with h5py.File(src) as f, h5py.File(dst, "w") as g:
+        for k, v in f.attrs.items():
+            g.attrs[k] = v
+        def copy(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                g.create_dataset(name, data=obj[()])
+
+        f.visititems(copy)
+        edit(g)
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda g: g.__delitem__("images/z"), "band 'z' is missing"),
+        (lambda g: g.__delitem__("psf/g"), "PSF of band 'g'"),
+        (lambda g: (g.__delitem__("psf/z"), g.create_dataset("psf/z", data=np.ones((4, 4)) / 16)),
+         "odd sides"),
+        (lambda g: (g.__delitem__("psf/z"), g.create_dataset("psf/z", data=np.ones((5, 5)))),
+         "sum to 1"),
+        (lambda g: (g.__delitem__("objects"), g.create_dataset(
+            "objects", data=np.zeros(5, dtype=[("name", "S5")]))), "no 'id' column"),
+        (lambda g: (g.__delitem__("images/z"), g.create_dataset("images/z",
+                                                                data=np.zeros((5, 43, 41)))),
+         "both bands"),
+        (lambda g: g.attrs.__setitem__("chitah_format", "other"), "not a cutout stack"),
+    ],
+)
+def test_bad_stacks_name_file_and_part(stack, tmp_path, edit, match, capsys):
+    bad = tmp_path / "bad.h5"
+    _copy_with(stack, bad, edit)
+    with pytest.raises(StackError, match=match) as info:
+        CutoutStack(bad)
+    assert str(bad) in str(info.value)
+    assert main(["classify", str(bad), "-o", str(tmp_path / "x.h5"), "--quiet"]) == 1
+    assert match.split("|")[0].split("'")[0] in capsys.readouterr().err
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_unreadable_and_truncated_files(tmp_path, stack):
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"not hdf5 at all")
+    with pytest.raises(StackError, match="cannot open"):
+        CutoutStack(junk)
+    cut = tmp_path / "cut.h5"
+    cut.write_bytes(stack.read_bytes()[:2000])
+    with pytest.raises(StackError, match=str(cut)):
+        CutoutStack(cut)
