@@ -57,13 +57,23 @@ def write(systems, path, repeat=1):
                 {"g": systems[0].psf_g, "z": systems[0].psf_z}, 0.186, "g", "z")
 
 
+_MEASURE = """
+import re, resource, subprocess, sys
+p = subprocess.run(sys.argv[1:], capture_output=True, text=True, check=True)
+secs = re.search(r"in ([0-9.]+) s", p.stderr).group(1)
+print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, secs)
+"""
+
+
 def run_cli(stack, out, jobs):
+    """Wall time, classification time (s) and peak RSS (MB, the process and its workers)."""
     t0 = time.perf_counter()
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    subprocess.run([sys.executable, "-m", "chitah.cli", "classify", str(stack), "-o", str(out),
-                    "--quiet", "--jobs", str(jobs)], check=True)
-    wall = time.perf_counter() - t0
-    return wall, max(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, before) / 1024
+    cmd = [sys.executable, "-m", "chitah.cli", "classify", str(stack), "-o", str(out),
+           "--jobs", str(jobs), "--quiet"]
+    res = subprocess.run([sys.executable, "-c", _MEASURE, *cmd], capture_output=True,
+                         text=True, check=True)
+    rss_kb, secs = res.stdout.split()
+    return time.perf_counter() - t0, float(secs), int(rss_kb) / 1024
 
 
 def main():
@@ -86,14 +96,15 @@ def main():
     print(f"one core, in process: {t1 / args.n * 1e3:.1f} ms/object "
           f"({args.n / t1:.1f} objects/s); lens candidates {summary['quad_lenses']} quad, "
           f"{summary['double_lenses']} double; status {summary['status']}")
-    w1, m1 = run_cli(small, tmp / "c1.h5", 1)
-    w2, _ = run_cli(small, tmp / "c2.h5", 2)
-    print(f"chitah classify --jobs 1: {w1:.1f} s wall; --jobs 2: {w2:.1f} s wall; "
-          f"speed-up {w1 / w2:.2f}x (includes ~1-2 s of start-up)")
+    w1, s1, m1 = run_cli(small, tmp / "c1.h5", 1)
+    w2, s2, m2 = run_cli(small, tmp / "c2.h5", 2)
+    print(f"chitah classify --jobs 1: {s1:.1f} s ({w1:.1f} s wall with start-up); "
+          f"--jobs 2: {s2:.1f} s ({w2:.1f} s wall); speed-up {s1 / s2:.2f}x "
+          f"({w1 / w2:.2f}x wall)")
     nb = max(1, args.big // args.n) * args.n
-    wb, mb = run_cli(big, tmp / "cb.h5", 1)
-    print(f"peak memory (max RSS): {m1:.0f} MB for {args.n} objects, {mb:.0f} MB for "
-          f"{nb} objects ({nb / wb:.1f} objects/s)")
+    wb, sb, mb = run_cli(big, tmp / "cb.h5", 1)
+    print(f"peak memory (max RSS of the largest process): {m1:.0f} MB for {args.n} objects, "
+          f"{mb:.0f} MB for {nb} objects ({nb / sb:.1f} objects/s); --jobs 2: {m2:.0f} MB")
 
 
 if __name__ == "__main__":
