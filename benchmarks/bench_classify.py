@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -102,7 +101,7 @@ def main():
           f"--jobs 2: {s2:.1f} s ({w2:.1f} s wall); speed-up {s1 / s2:.2f}x "
           f"({w1 / w2:.2f}x wall)")
     nb = max(1, args.big // args.n) * args.n
-    wb, sb, mb = run_cli(big, tmp / "cb.h5", 1)
+    _, sb, mb = run_cli(big, tmp / "cb.h5", 1)
     print(f"peak memory (max RSS of the largest process): {m1:.0f} MB for {args.n} objects, "
           f"{mb:.0f} MB for {nb} objects ({nb / sb:.1f} objects/s); --jobs 2: {m2:.0f} MB")
 

@@ -311,7 +311,7 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     _timed_lens_stage(first, settings, t0)
     if settings.retry:
         for i in range(n):
-            if first[i] is not None and not first[i].is_lens(settings):
+            if first[i] is not None and (settings.retry_all or not first[i].is_lens(settings)):
                 start = time.perf_counter()
                 second[i] = _image_stage(*prepared[i], pixel_scale, "redder", settings)
                 t0[i] += time.perf_counter() - start

@@ -15,9 +15,12 @@ def _settings_from(args):
     from .settings import Settings
 
     base = {}
+    preset = getattr(args, "preset", None)
+    if preset == "paper":
+        base = Settings.paper().to_dict()
     if getattr(args, "settings", None):
         with open(args.settings) as fh:
-            base = json.load(fh)
+            base.update(json.load(fh))
     for key in ("chi2_quad", "chi2_double", "chi2_kind", "quad_model"):
         value = getattr(args, key, None)
         if value is not None:
@@ -39,6 +42,83 @@ def _cmd_classify(args):
     return 0
 
 
+def _cmd_simulate(args):
+    from .simulate import PopulationConfig, SurveyConfig
+    from .study import write_mocks
+
+    cfg = {}
+    if args.config:
+        with open(args.config) as fh:
+            cfg = json.load(fh)
+    unknown = set(cfg) - {"survey", "population"}
+    if unknown:
+        raise ValueError(f"simulation config {args.config}: unknown section(s) {sorted(unknown)}")
+    survey = SurveyConfig(**{**cfg.get("survey", {}), "psf": args.psf})
+    population = PopulationConfig(**cfg.get("population", {}))
+    truth = args.truth or str(args.output).removesuffix(".h5") + "_truth.ecsv"
+    write_mocks(args.output, truth, n_quads=args.n_quads, n_doubles=args.n_doubles,
+                n_duds=args.n_duds, survey=survey, population=population, seed=args.seed,
+                progress=not args.quiet)
+    print(f"wrote {args.n_quads + args.n_doubles + args.n_duds} mocks -> {args.output}, "
+          f"truth -> {truth}", file=sys.stderr)
+    return 0
+
+
+def _cmd_evaluate(args):
+    from pathlib import Path
+
+    from astropy.table import Table
+
+    from .evaluate import evaluate
+    from .io.catalog import read_catalog
+    from .plots import roc_figure, tpr_theta_e_figure
+    from .study import _write_tables
+
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    truth = Table.read(args.truth, format="ascii.ecsv")
+    cat = read_catalog(args.catalogue)
+    if len(truth) != len(cat) or list(truth["id"]) != list(cat["id"]):
+        raise ValueError(f"{args.truth} and {args.catalogue} do not list the same objects")
+    result = evaluate(truth, cat)
+    with open(out / f"{args.label}.json", "w") as fh:
+        json.dump(result, fh, indent=1)
+    _write_tables(result, out / f"{args.label}.ecsv")
+    roc_figure(result, out / f"{args.label}_roc.png", args.label)
+    tpr_theta_e_figure(result, out / f"{args.label}_tpr_theta_e.png", args.label)
+    _print_headline(result)
+    return 0
+
+
+def _print_headline(result):
+    q = result["headline"]["quad_bright_large_chi2_4"]
+    d = result["headline"]["double_bright_large_chi2_1"]
+    print(f"bright large-separation quads, chi2_th = 4: TPR {q['tpr']:.3f}, FPR {q['fpr']:.3f}",
+          file=sys.stderr)
+    print(f"bright large-separation doubles, chi2_th = 1: TPR {d['tpr']:.3f}, "
+          f"FPR {d['fpr']:.3f}", file=sys.stderr)
+
+
+def _cmd_study(args):
+    from .study import run_study
+
+    for psf in args.psf:
+        result = run_study(args.output, psf=psf, n_quads=args.n_quads, n_doubles=args.n_doubles,
+                           n_duds=args.n_duds, seed=args.seed, settings=_settings_from(args),
+                           jobs=args.jobs, label=f"{args.label}_{psf}" if args.label else psf,
+                           progress=not args.quiet)
+        print(f"[{psf} PSF]", file=sys.stderr)
+        _print_headline(result)
+    return 0
+
+
+def _add_mock_options(p):
+    p.add_argument("--n-quads", type=int, default=2000, help="mock quads (default 2000)")
+    p.add_argument("--n-doubles", type=int, default=3000, help="mock doubles (default 3000)")
+    p.add_argument("--n-duds", type=int, default=400, help="duds (default 400)")
+    p.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
+
+
 def _add_settings_options(p):
     p.add_argument("--chi2-quad", type=float, default=None, metavar="X",
                    help="chi^2 threshold of potential quads (default 4)")
@@ -53,6 +133,9 @@ def _add_settings_options(p):
                    help="do not retry failed objects as Cases 3/4 (quasar redder)")
     p.add_argument("--settings", metavar="JSON",
                    help="a JSON file of chitah.settings.Settings values (options override it)")
+    p.add_argument("--preset", choices=["default", "paper"], default="default",
+                   help="'paper': the method exactly as published (the reference); the "
+                        "settings file and options apply on top")
 
 
 def build_parser():
@@ -76,6 +159,43 @@ def build_parser():
                    help="objects per work unit (default 64)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_classify)
+
+    p = sub.add_parser("simulate", help="make CFHTLS-like mock lenses and duds",
+                       description="Simulate mock quads, doubles and duds (paper Section 3) "
+                                   "into a cutout stack and a truth table.")
+    p.add_argument("-o", "--output", required=True, help="cutout stack to write (HDF5)")
+    p.add_argument("--truth", help="truth table to write (ECSV; default <output>_truth.ecsv)")
+    p.add_argument("--psf", choices=["gaussian", "moffat"], default="gaussian")
+    p.add_argument("--config", help="JSON with 'survey' and 'population' sections "
+                                    "(chitah.simulate.SurveyConfig / PopulationConfig fields)")
+    _add_mock_options(p)
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("evaluate", help="TPR/FPR/ROC of a classified mock set",
+                       description="Evaluate a catalogue of classified mocks against their "
+                                   "truth (Section 4): ROC curves, TPR vs theta_e, failures.")
+    p.add_argument("catalogue", help="catalogue of the mocks (classify them with "
+                                     "--settings containing {\"retry_all\": true})")
+    p.add_argument("--truth", required=True, help="truth table (ECSV) of the mocks")
+    p.add_argument("-o", "--output", required=True, help="folder for figures and tables")
+    p.add_argument("--label", default="evaluation", help="file name stem (default evaluation)")
+    p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("study", help="the whole performance study: simulate, classify, "
+                                     "evaluate", description="Reproduce the paper's performance"
+                       " study (mocks, classification, ROC curves) for one or both PSFs; "
+                       "reuses mocks and catalogues already in the output folder.")
+    p.add_argument("-o", "--output", default="results/study", help="folder (default "
+                                                                   "results/study)")
+    p.add_argument("--psf", nargs="+", choices=["gaussian", "moffat"],
+                   default=["gaussian", "moffat"])
+    _add_mock_options(p)
+    _add_settings_options(p)
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--label", default="", help="prefix of the result files")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=_cmd_study)
     return parser
 
 

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.signal import fftconvolve
-from scipy.special import gammaincinv
+from scipy.special import gamma, gammaincinv
 
 from .pointsources import ShiftedPSF, _basis
 
-__all__ = ["mag_to_flux", "point_sources", "sersic", "sersic_b"]
+__all__ = ["add_noise", "mag_to_flux", "point_sources", "ring", "sersic", "sersic_b"]
 
 
 def mag_to_flux(mag, zeropoint=30.0):
@@ -67,8 +67,6 @@ def sersic(shape, x0, y0, flux, r_eff, n, q=1.0, pa=0.0, *, psf=None, oversample
     prof = np.exp(-b * ((np.maximum(r, 0.01 * r_eff) / r_eff) ** (1.0 / n) - 1.0))
     img = prof.reshape(ny, o, nx, o).mean(axis=(1, 3))
     # normalisation of the analytic profile: L = 2 pi q r_e^2 n e^b b^-2n Gamma(2n)
-    from scipy.special import gamma
-
     total = 2 * np.pi * q * r_eff**2 * n * np.exp(b) * b ** (-2 * n) * gamma(2 * n)
     img *= flux / total
     if psf is not None:
@@ -85,3 +83,43 @@ def point_sources(shape, x, y, flux, psf):
     if x.size == 0:
         return np.zeros(shape)
     return np.tensordot(flux, _basis(psf, x, y, shape, False), axes=1)
+
+
+def ring(shape, x0, y0, flux, radius, width, q=1.0, pa=0.0, *, psf=None, oversample=3):
+    """An elliptical Gaussian annulus (a star-forming ring) of total flux ``flux``.
+
+    ``radius`` and ``width`` (Gaussian sigma across the ring) in pixels along the major
+    axis; ``q`` and ``pa`` as in :func:`sersic`.
+    """
+    ny, nx = shape
+    o = oversample
+    sub = (np.arange(o) + 0.5) / o - 0.5
+    yy = (np.arange(ny)[:, None] + sub[None, :]).ravel() - y0
+    xx = (np.arange(nx)[:, None] + sub[None, :]).ravel() - x0
+    c, s = np.cos(pa), np.sin(pa)
+    xr = c * xx[None, :] + s * yy[:, None]
+    yr = -s * xx[None, :] + c * yy[:, None]
+    r = np.sqrt(xr**2 + (yr / q) ** 2)
+    img = np.exp(-0.5 * ((r - radius) / width) ** 2).reshape(ny, o, nx, o).mean(axis=(1, 3))
+    total = img.sum()
+    img = img * (flux / total) if total > 0 else img
+    if psf is not None:
+        img = fftconvolve(img, psf, mode="same")
+    return img
+
+
+def add_noise(model, sigma_sky, gain, rng):
+    """Sky plus source Poisson noise: returns ``(image, variance)``.
+
+    Parameters
+    ----------
+    model : ndarray
+        Noise-free image (counts).
+    sigma_sky : float
+        Sky noise per pixel (counts).
+    gain : float
+        Electrons per count (source Poisson variance = model / gain).
+    rng : numpy.random.Generator
+    """
+    var = sigma_sky**2 + np.clip(model, 0.0, None) / gain
+    return model + rng.normal(0.0, 1.0, model.shape) * np.sqrt(var), var

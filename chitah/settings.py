@@ -46,6 +46,9 @@ class Settings:
         is the paper's uniform weighting.
     retry : bool
         Classify the objects that fail as Cases 1/2 again as Cases 3/4.
+    retry_all : bool
+        Run the Case 3/4 attempt for every object (so that the decision can be re-made
+        at any threshold afterwards, as ``chitah evaluate`` does).
     max_bad_fraction : float
         Objects with more non-finite / masked pixels than this are not classified.
     kernel_ratio_level, kernel_gauss_level : float
@@ -68,6 +71,7 @@ class Settings:
     smooth_peaks: bool = False
     use_variance: bool = True
     retry: bool = True
+    retry_all: bool = False
     max_bad_fraction: float = 0.3
     kernel_ratio_level: float = 0.1
     kernel_gauss_level: float = 0.01
@@ -89,6 +93,15 @@ class Settings:
         for ok, msg in checks:
             if not ok:
                 raise ValueError(f"Settings: {msg}")
+
+    @classmethod
+    def paper(cls, **changes):
+        """The method exactly as Chan et al. (2015) describe it (the reference).
+
+        Uniform pixel weights in the point-source fit, raw-pixel scale factors, no merging
+        of point sources that fall on one image; chi^2 of Eqs. (7)-(10) with an SIE.
+        """
+        return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, **changes)
 
     def to_dict(self):
         return asdict(self)

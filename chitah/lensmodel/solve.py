@@ -59,7 +59,7 @@ def lens_map(x, y, theta_e, q, phi, center=(0.0, 0.0), gamma1=0.0, gamma2=0.0):
 
 
 def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), gamma1=0.0,
-                        gamma2=0.0, *, n_radii=16, n_angles=48, tol=1e-11):
+                        gamma2=0.0, *, n_radii=16, n_angles=48, n_iter=40, tol=1e-11):
     """All images of a point source behind an SIE (+ shear).
 
     Parameters
@@ -70,6 +70,8 @@ def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), 
         Lens, as in :func:`lens_map`.
     n_radii, n_angles : int
         Size of the polar grid of Newton starts.
+    n_iter : int
+        Newton iterations.
     tol : float
         Convergence tolerance on the source-plane position (arcsec).
 
@@ -86,7 +88,7 @@ def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), 
     x = cx + (rr * np.cos(tt)).ravel()
     y = cy + (rr * np.sin(tt)).ravel()
     max_step = 0.3 * scale
-    for _ in range(60):
+    for _ in range(n_iter):
         bx, by, a11, a22, a12 = lens_map(x, y, theta_e, q, phi, center, gamma1, gamma2)
         fx, fy = bx - source_x, by - source_y
         det = a11 * a22 - a12 * a12
@@ -101,9 +103,12 @@ def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), 
         & (np.hypot(x - cx, y - cy) > 1e-4 * theta_e)
     x, y = x[ok], y[ok]
     mu = 1.0 / (a11 * a22 - a12 * a12)[ok]
+    # distinct roots: many starts converge to each; snap to a grid, then merge neighbours
+    cell = 1e-6 * scale
+    _, first = np.unique(np.round(np.column_stack([x, y]) / cell), axis=0, return_index=True)
     keep = []
-    for i in np.argsort(-np.abs(mu)):
-        if all(np.hypot(x[i] - x[j], y[i] - y[j]) > 1e-6 * scale for j in keep):
+    for i in first[np.argsort(-np.abs(mu[first]), kind="stable")]:
+        if all(np.hypot(x[i] - x[j], y[i] - y[j]) > 10 * cell for j in keep):
             keep.append(i)
     keep = np.array(keep, dtype=int)
     return Images(x[keep], y[keep], mu[keep])

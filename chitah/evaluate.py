@@ -1,0 +1,208 @@
+"""The performance study of Section 4: TPR, FPR and ROC curves from a classified mock set.
+
+Definitions (Eqs. 12-13 and the text after them): for quads the positives are the mock
+quads and the negatives the duds plus the mock doubles; for doubles the positives are the
+mock doubles and the negatives the duds plus the mock quads.  A positive is correctly
+identified when it is classified as a lens of its own kind; a negative is incorrectly
+identified when it is classified as a lens of that kind.  Curves are computed per
+brightness group (z magnitude of the faintest image) and separation class (theta_e
+above or below 1.1"); the negatives of a panel are all duds and the mock lenses of the
+other kind in the same group and class.
+
+The classification is re-decided at every threshold from both attempts stored in the
+catalogue (classify with ``Settings(retry_all=True)``), exactly as ``chitah classify``
+decides: sweeping the quad threshold keeps the double one at its default and vice versa.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .simulate import BRIGHTNESS_GROUPS
+
+__all__ = ["DEFAULT_THRESHOLDS", "accepted", "diagnose", "evaluate", "rates"]
+
+DEFAULT_THRESHOLDS = np.unique(np.concatenate([np.geomspace(0.01, 1000.0, 121), [1, 4, 7]]))
+MARKED = (1.0, 4.0, 7.0)
+SEPARATIONS = ("large", "small")
+
+
+def _col(cat, name):
+    a = np.asarray(cat[name])
+    return a.astype(str) if a.dtype.kind in ("S", "O", "U") else a
+
+
+def accepted(cat, chi2_quad=4.0, chi2_double=1.0):
+    """Kind and lens decision of every catalogue row at the given thresholds.
+
+    The vectorised form of :func:`chitah.classify.decide`.
+
+    Returns
+    -------
+    kind : ndarray of str
+        The accepted attempt's kind (``"none"`` when no attempt was fitted).
+    is_lens : ndarray of bool
+    """
+    out = []
+    for k in (1, 2):
+        kind, chi2, status = _col(cat, f"kind_{k}"), _col(cat, f"chi2_{k}"), \
+            _col(cat, f"status_{k}")
+        th = np.where(kind == "quad", chi2_quad, chi2_double)
+        ok = (status == "ok") & np.isfinite(chi2)
+        lens = ok & (chi2 < th)
+        score = np.where(ok, chi2 / th, np.inf)
+        out.append((kind, lens, score, status != ""))
+    (k1, l1, s1, _), (k2, l2, s2, ran2) = out
+    take2 = ran2 & ~l1 & (l2 | (s2 < s1))
+    kind = np.where(take2, k2, k1)
+    return np.where(kind == "", "none", kind), np.where(take2, l2, l1)
+
+
+def rates(truth, cat, kind, thresholds=DEFAULT_THRESHOLDS, *, other=None):
+    """TPR and FPR of ``kind`` ("quad" or "double") against the threshold, per panel.
+
+    Parameters
+    ----------
+    truth, cat : tables (astropy or structured), same row order
+    kind : str
+    thresholds : array_like
+    other : float, optional
+        Threshold of the other kind (default: 1 for doubles, 4 for quads).
+
+    Returns
+    -------
+    dict
+        ``{(group, sep): {"tpr": array, "fpr": array, "n_pos": int, "n_neg": int}}``.
+    """
+    ttype, group, sep = _col(truth, "type"), _col(truth, "group"), _col(truth, "sep")
+    other_kind = "double" if kind == "quad" else "quad"
+    other = (1.0 if kind == "quad" else 4.0) if other is None else other
+    hits = []
+    for t in thresholds:
+        th = (t, other) if kind == "quad" else (other, t)
+        k, lens = accepted(cat, *th)
+        hits.append(lens & (k == kind))
+    hits = np.array(hits)
+    out = {}
+    for g in BRIGHTNESS_GROUPS:
+        for s in SEPARATIONS:
+            pos = (ttype == kind) & (group == g) & (sep == s)
+            neg = (ttype == "dud") | ((ttype == other_kind) & (group == g) & (sep == s))
+            out[(g, s)] = {
+                "tpr": hits[:, pos].mean(axis=1) if pos.any() else np.full(len(hits), np.nan),
+                "fpr": hits[:, neg].mean(axis=1) if neg.any() else np.full(len(hits), np.nan),
+                "n_pos": int(pos.sum()), "n_neg": int(neg.sum())}
+    return out
+
+
+def tpr_vs_theta_e(truth, cat, kind, bins, chi2_quad=4.0, chi2_double=1.0):
+    """TPR of ``kind`` in theta_e bins per brightness group, at the given thresholds."""
+    ttype, group = _col(truth, "type"), _col(truth, "group")
+    te = np.asarray(truth["theta_e"], dtype=float)
+    k, lens = accepted(cat, chi2_quad, chi2_double)
+    hit = lens & (k == kind)
+    out = {}
+    for g in BRIGHTNESS_GROUPS:
+        sel = (ttype == kind) & (group == g)
+        idx = np.digitize(te[sel], bins) - 1
+        n = np.bincount(idx, minlength=len(bins) - 1)[: len(bins) - 1]
+        h = np.bincount(idx, weights=hit[sel], minlength=len(bins) - 1)[: len(bins) - 1]
+        out[g] = {"n": n.astype(int), "tpr": np.where(n > 0, h / np.maximum(n, 1), np.nan)}
+    return out
+
+
+def diagnose(truth, cat, *, chi2_quad=4.0, chi2_double=1.0, match=0.2):
+    """Which stage went wrong for every mock lens that is not found (paper Fig. 6).
+
+    The attempt examined is the one of the true colour hypothesis (attempt 1 for Cases
+    1/2, attempt 2 for Cases 3/4).  Stages, in the order they are tested: ``status`` (no
+    fit was possible), ``case`` (the wrong case of Table 1), ``kind`` (quad taken for
+    double or back), ``positions`` (a true image with no fitted point source within
+    ``match`` arcsec), ``centre`` (lens-light centroid off by more than ``match``),
+    ``model`` (all of that right, chi^2 still above the threshold).  Found lenses get
+    ``found``, duds ``dud``.  Positions and centre are those of the accepted attempt
+    when it is the examined one, else of the catalogue row (the accepted attempt).
+
+    Returns
+    -------
+    ndarray of str
+    """
+    ttype = _col(truth, "type")
+    k, lens = accepted(cat, chi2_quad, chi2_double)
+    out = np.full(ttype.size, "dud", dtype="U10")
+    expected = np.asarray(truth["expected_case"])
+    for i in np.flatnonzero(ttype != "dud"):
+        if lens[i] and k[i] == ttype[i]:
+            out[i] = "found"
+            continue
+        a = 1 if expected[i] in (1, 2) else 2
+        status, case, kind = (str(cat[f"{f}_{a}"][i]) if f != "case" else int(cat[f"case_{a}"][i])
+                              for f in ("status", "case", "kind"))
+        n = int(truth["n_images"][i])
+        tx = np.asarray(truth["img_x"][i])[:n]
+        ty = np.asarray(truth["img_y"][i])[:n]
+        fx, fy = np.asarray(cat["img_x"][i]), np.asarray(cat["img_y"][i])
+        d = np.hypot(tx[:, None] - fx[None], ty[:, None] - fy[None]).min(axis=1) \
+            if np.isfinite(fx).any() else np.full(n, np.inf)
+        dc = np.hypot(cat["light_x"][i] - truth["light_x"][i], cat["light_y"][i]
+                      - truth["light_y"][i])
+        if status != "ok":
+            out[i] = "status"
+        elif case != expected[i]:
+            out[i] = "case"
+        elif kind != ttype[i]:
+            out[i] = "kind"
+        elif np.any(d > match):
+            out[i] = "positions"
+        elif not dc <= match:
+            out[i] = "centre"
+        else:
+            out[i] = "model"
+    return out
+
+
+def _at(thresholds, curve, t):
+    return float(curve[int(np.argmin(np.abs(np.asarray(thresholds) - t)))])
+
+
+def evaluate(truth, cat, *, thresholds=DEFAULT_THRESHOLDS, theta_bins=None):
+    """Every number of the study: ROC curves, marked points, TPR vs theta_e, diagnoses.
+
+    Returns
+    -------
+    dict
+        JSON-serialisable: ``thresholds``; ``roc[kind][group][sep]`` with ``tpr``,
+        ``fpr``, ``n_pos``, ``n_neg`` and ``marked`` (TPR/FPR at chi2_th = 1, 4, 7);
+        ``tpr_theta_e[kind][group]``; ``headline`` (the paper's quoted numbers);
+        ``failures`` (counts per stage and kind) and ``false_positives`` per dud kind.
+    """
+    theta_bins = np.arange(0.3, 2.51, 0.2) if theta_bins is None else theta_bins
+    res = {"thresholds": np.asarray(thresholds).tolist(), "roc": {}, "tpr_theta_e": {},
+           "theta_bins": np.asarray(theta_bins).tolist()}
+    for kind in ("quad", "double"):
+        r = rates(truth, cat, kind, thresholds)
+        res["roc"][kind] = {}
+        for (g, s), v in r.items():
+            marked = {str(m): {"tpr": _at(thresholds, v["tpr"], m),
+                               "fpr": _at(thresholds, v["fpr"], m)} for m in MARKED}
+            res["roc"][kind].setdefault(g, {})[s] = {
+                "tpr": v["tpr"].tolist(), "fpr": v["fpr"].tolist(), "n_pos": v["n_pos"],
+                "n_neg": v["n_neg"], "marked": marked}
+        t = tpr_vs_theta_e(truth, cat, kind, theta_bins)
+        res["tpr_theta_e"][kind] = {g: {"n": v["n"].tolist(), "tpr": v["tpr"].tolist()}
+                                    for g, v in t.items()}
+    q = res["roc"]["quad"]["bright"]["large"]["marked"]["4.0"]
+    d = res["roc"]["double"]["bright"]["large"]["marked"]["1.0"]
+    res["headline"] = {"quad_bright_large_chi2_4": q, "double_bright_large_chi2_1": d}
+    stage = diagnose(truth, cat)
+    ttype = _col(truth, "type")
+    res["failures"] = {kind: {s: int(np.sum((stage == s) & (ttype == kind)))
+                              for s in ("found", "status", "case", "kind", "positions",
+                                        "centre", "model")} for kind in ("quad", "double")}
+    k, lens = accepted(cat)
+    dk = _col(truth, "dud_kind")
+    res["false_positives"] = {
+        d: {"n": int(np.sum(dk == d)), "as_quad": int(np.sum((dk == d) & lens & (k == "quad"))),
+            "as_double": int(np.sum((dk == d) & lens & (k == "double")))}
+        for d in sorted(set(dk[ttype == "dud"]))}
+    return res

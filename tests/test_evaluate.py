@@ -1,0 +1,112 @@
+"""TPR / FPR / ROC and the decision logic on hand-built catalogues."""
+
+import numpy as np
+import pytest
+from astropy.table import Table
+
+from chitah.classify import Attempt, decide
+from chitah.evaluate import accepted, diagnose, evaluate, rates
+from chitah.settings import Settings
+
+
+def _cat(rows):
+    """rows: (kind_1, chi2_1, status_1, kind_2, chi2_2, status_2)."""
+    t = Table(rows=rows, names=("kind_1", "chi2_1", "status_1", "kind_2", "chi2_2", "status_2"))
+    n = len(t)
+    for col, val in (("case_1", 1), ("case_2", 3), ("case", 1), ("status", "ok"),
+                     ("light_x", 0.0), ("light_y", 0.0)):
+        t[col] = [val] * n
+    t["img_x"] = np.zeros((n, 4))
+    t["img_y"] = np.zeros((n, 4))
+    return t
+
+
+def _truth(types, groups=None, seps=None):
+    n = len(types)
+    t = Table({"type": types, "group": groups or ["bright"] * n, "sep": seps or ["large"] * n,
+               "theta_e": np.full(n, 1.5), "dud_kind": ["chance" if x == "dud" else ""
+                                                        for x in types],
+               "expected_case": [0 if x == "dud" else 1 for x in types],
+               "n_images": [4 if x == "quad" else 2 if x == "double" else 0 for x in types],
+               "light_x": np.zeros(n), "light_y": np.zeros(n)})
+    t["img_x"] = np.zeros((n, 4))
+    t["img_y"] = np.zeros((n, 4))
+    return t
+
+
+CAT = _cat([
+    ("quad", 0.5, "ok", "quad", 9.0, "ok"),      # quad 1: found at 1
+    ("quad", 3.0, "ok", "quad", 9.0, "ok"),      # quad 2: found at 4
+    ("quad", 6.0, "ok", "quad", 9.0, "ok"),      # quad 3: found at 7
+    ("double", 0.5, "ok", "quad", 9.0, "ok"),    # quad 4: taken for a double
+    ("quad", 2.0, "ok", "quad", 9.0, "ok"),      # dud: a quad FP from chi2_th = 2
+    ("double", 0.5, "ok", "double", 5.0, "ok"),  # dud: a double FP
+    ("quad", 10.0, "ok", "quad", 12.0, "ok"),    # dud
+    ("none", np.nan, "no_peak", "none", np.nan, "no_peak"),  # dud that failed
+    ("double", 0.3, "ok", "double", 3.0, "ok"),  # double 1: found
+    ("quad", 1.5, "ok", "double", 0.2, "ok"),    # double 2: a quad FP (at chi2_th >= 1.5)
+])
+TRUTH = _truth(["quad"] * 4 + ["dud"] * 4 + ["double"] * 2)
+
+
+def test_quad_rates_by_hand():
+    r = rates(TRUTH, CAT, "quad", [1.0, 4.0, 7.0])[("bright", "large")]
+    assert r["n_pos"] == 4 and r["n_neg"] == 6  # 4 duds + 2 mock doubles
+    assert r["tpr"].tolist() == [0.25, 0.5, 0.75]
+    assert r["fpr"].tolist() == [0.0, 2 / 6, 2 / 6]
+
+
+def test_double_rates_by_hand():
+    r = rates(TRUTH, CAT, "double", [0.25, 1.0, 4.0])[("bright", "large")]
+    assert r["n_pos"] == 2 and r["n_neg"] == 8  # 4 duds + 4 mock quads
+    # double 2: attempt 1 is a quad (not a lens at chi2_quad = 4? 1.5 < 4: it is) -> quad
+    assert r["tpr"].tolist() == [0.0, 0.5, 0.5]
+    # FPs: the dud with a double at 0.5, and quad 4 taken for a double at 0.5
+    assert r["fpr"].tolist() == [0.0, 2 / 8, 2 / 8]
+
+
+def test_empty_panels_are_nan_and_groups_separate():
+    truth = _truth(["quad", "quad", "dud"], groups=["bright", "faint", ""],
+                   seps=["large", "small", ""])
+    cat = _cat([("quad", 0.5, "ok", "quad", 9.0, "ok")] * 3)
+    r = rates(truth, cat, "quad", [4.0])
+    assert r[("bright", "large")]["tpr"].tolist() == [1.0]
+    assert r[("faint", "small")]["tpr"].tolist() == [1.0]
+    assert np.isnan(r[("ultrafaint", "large")]["tpr"][0])
+    assert r[("bright", "large")]["fpr"].tolist() == [1.0]  # the one dud
+
+
+def test_accepted_is_the_classifier_decision():
+    rng = np.random.default_rng(0)
+    rows, attempts = [], []
+    for _ in range(400):
+        pair = []
+        for _ in range(2):
+            a = Attempt("bluer", kind=str(rng.choice(["quad", "double"])),
+                        chi2=float(rng.uniform(0, 8)),
+                        status=str(rng.choice(["ok", "ok", "ok", "bad_fit"])))
+            if a.status != "ok":
+                a.chi2 = np.nan
+            pair.append(a)
+        attempts.append(pair)
+        rows.append((pair[0].kind, pair[0].chi2, pair[0].status, pair[1].kind, pair[1].chi2,
+                     pair[1].status))
+    cat = _cat(rows)
+    for th in ((4.0, 1.0), (2.0, 0.5), (7.0, 3.0)):
+        s = Settings(chi2_quad=th[0], chi2_double=th[1])
+        kind, lens = accepted(cat, *th)
+        for i, (a, b) in enumerate(attempts):
+            pick = (a, b)[decide(a, b, s)]
+            assert kind[i] == pick.kind
+            assert lens[i] == pick.is_lens(s)
+
+
+def test_evaluate_marks_and_diagnoses():
+    res = evaluate(TRUTH, CAT, thresholds=[0.5, 1.0, 4.0, 7.0])
+    m = res["roc"]["quad"]["bright"]["large"]["marked"]
+    assert m["4.0"] == {"tpr": 0.5, "fpr": pytest.approx(2 / 6)}
+    assert res["headline"]["quad_bright_large_chi2_4"]["tpr"] == 0.5
+    assert res["failures"]["quad"]["found"] == 2 and res["failures"]["quad"]["kind"] == 1
+    assert res["false_positives"]["chance"] == {"n": 4, "as_quad": 1, "as_double": 1}
+    stage = diagnose(TRUTH, CAT)
+    assert stage.tolist()[:4] == ["found", "found", "model", "kind"]

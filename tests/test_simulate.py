@@ -1,0 +1,89 @@
+"""The mock generator: physics of the mocks, populations, determinism."""
+
+import hashlib
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from chitah.duds import DUD_KINDS
+from chitah.lensmodel.solve import lens_map
+from chitah.simulate import BRIGHTNESS_GROUPS, SurveyConfig, simulate, truth_table
+from chitah.study import write_mocks
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return simulate(36, 36, 12, seed=7)
+
+
+def test_images_solve_the_lens_equation(sim):
+    t = truth_table(sim["truth"])
+    lenses = t[t["type"] != "dud"]
+    assert len(lenses) == 72
+    for row in lenses:
+        n = row["n_images"]
+        x = np.asarray(row["img_x"])[:n] - row["light_x"]
+        y = np.asarray(row["img_y"])[:n] - row["light_y"]
+        off = (row["mass_x"] - row["light_x"], row["mass_y"] - row["light_y"])
+        bx, by, *_ = lens_map(x, y, row["theta_e"], row["q"], np.deg2rad(row["pa"]), off,
+                              row["gamma1"], row["gamma2"])
+        assert_allclose(bx, row["source_x"] - row["light_x"], atol=1e-6)
+        assert_allclose(by, row["source_y"] - row["light_y"], atol=1e-6)
+        assert n == (4 if row["type"] == "quad" else 2)
+
+
+def test_fluxes_scale_with_magnification(sim):
+    t = truth_table(sim["truth"])
+    for row in t[t["type"] != "dud"]:
+        n = row["n_images"]
+        mu = np.abs(np.asarray(row["img_mu"])[:n])
+        mag = np.asarray(row["img_zmag"])[:n]
+        assert_allclose(mag - mag.max(), -2.5 * np.log10(mu / mu.min()), atol=1e-9)
+        assert_allclose(mag.max(), row["faintest_zmag"], atol=1e-9)
+
+
+def test_groups_classes_and_duds_are_populated():
+    t = truth_table(simulate(60, 60, 12, seed=3)["truth"])
+    for kind in ("quad", "double"):
+        sub = t[t["type"] == kind]
+        for g in BRIGHTNESS_GROUPS:
+            for s in ("large", "small"):
+                assert np.sum((sub["group"] == g) & (sub["sep"] == s)) >= 3, (kind, g, s)
+        lo, hi = BRIGHTNESS_GROUPS["faint"]
+        faint = sub[sub["group"] == "faint"]["faintest_zmag"]
+        assert np.all((faint >= lo) & (faint <= hi))
+        assert np.all((sub["theta_e"] >= 0.3) & (sub["theta_e"] <= 2.5))
+        assert np.all((sub["sep"] == "large") == (sub["theta_e"] > 1.1))
+    duds = t[t["type"] == "dud"]
+    assert set(duds["dud_kind"]) == set(DUD_KINDS)
+    assert {1, 2}.issubset(set(t["expected_case"][t["type"] != "dud"]))
+    assert t["red_qso"].sum() > 0  # some Case 3/4 lenses
+
+
+def test_noise_matches_the_stated_depth():
+    survey = SurveyConfig()
+    sky_g, sky_z = survey.sky_sigma()
+    sim = simulate(0, 0, 6, survey=survey, seed=2)
+    corner = sim["images"]["z"][:, :6, :6]  # far from the galaxy: sky only
+    assert_allclose(corner.std(), sky_z, rtol=0.15)
+    assert_allclose(np.sqrt(sim["variances"]["g"][:, 0, 0]), sky_g, rtol=0.05)
+
+
+def test_same_seed_same_bytes(tmp_path):
+    paths = []
+    for k in range(2):
+        s, t = tmp_path / f"m{k}.h5", tmp_path / f"t{k}.ecsv"
+        write_mocks(s, t, n_quads=3, n_doubles=3, n_duds=3, seed=11, progress=False)
+        paths.append((s, t))
+    digest = [[hashlib.sha256(p.read_bytes()).hexdigest() for p in pair] for pair in paths]
+    assert digest[0] == digest[1]
+    other = simulate(3, 3, 3, seed=12)["images"]["g"]
+    assert not np.allclose(other, simulate(3, 3, 3, seed=11)["images"]["g"])
+
+
+def test_object_i_does_not_depend_on_the_run_size():
+    a = simulate(5, 2, 2, seed=4)
+    b = simulate(2, 4, 2, seed=4)
+    assert np.array_equal(a["images"]["z"][1], b["images"]["z"][1])  # quad00001
+    assert np.array_equal(a["images"]["z"][6], b["images"]["z"][3])  # double00001
