@@ -16,6 +16,7 @@ FLAGS = {
     "edge": 2,              # the cutout crossed a tile edge and was padded
     "ps_unconverged": 4,    # the point-source fit hit its iteration limit
     "lens_unconverged": 8,  # the lens fit hit its iteration limit
+    "templates": 16,        # the accepted attempt fitted lens-residual templates
 }
 
 _F = "f8"
@@ -38,6 +39,10 @@ COLUMNS = [
     ("status_2", "U16", "status of attempt 2"),
     ("chi2_src", _F, "source-plane chi^2, Eq. (7)"),
     ("chi2_c", _F, "lens-centre prior, Eq. (9)"),
+    ("chi2_source", _F, "Eq. (10) of the source-plane fit (= chi2 unless image_plane)"),
+    ("chi2_image", _F, "image-plane chi^2 + Eq. (9) (NaN unless refined; inf: no fit)"),
+    ("chi2_flux", _F, "image magnitudes vs model magnifications (flux_sigma > 0 only)"),
+    ("n_model_images", "i1", "images of the best model (image-plane refinement only)"),
     ("theta_e_circ", _F, "circularised Einstein radius sqrt(q) theta_e (arcsec)"),
     ("q", _F, "axis ratio of the mass (1 for the SIS)"),
     ("pa", _F, "mass position angle (deg, counter-clockwise from +x)"),
@@ -52,6 +57,7 @@ COLUMNS = [
     ("img_x", (_F, 4), "point-source x, brightest first (arcsec)"),
     ("img_y", (_F, 4), "point-source y, brightest first (arcsec)"),
     ("img_flux", (_F, 4), "point-source brightness B1..B4 (quasar-image units)"),
+    ("img_snr", (_F, 4), "point-source flux signal-to-noise ratio"),
     ("img_mu", (_F, 4), "model magnification at the fitted images (NaN where unused)"),
     ("b4_b1", _F, "B4/B1"),
     ("theta12", _F, "angle between B1 and B2 at the lens centre (deg)"),

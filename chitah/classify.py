@@ -21,8 +21,9 @@ from .catalog import FLAGS, empty_rows
 from .centroid import lens_centroid
 from .configuration import classify_configuration
 from .lensmodel import fit_sie_batch, fit_sis_batch
+from .lensmodel.imageplane import refine_image_plane
 from .matching import PSFMatch, convolve_stack, match_psfs
-from .pointsources import ShiftedPSF, fit_point_sources
+from .pointsources import ShiftedPSF, fit_point_sources, lens_templates
 from .psf import check_psf
 from .separation import separate
 from .settings import Settings
@@ -41,14 +42,20 @@ class Attempt:
     x: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # arcsec
     y: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
     flux: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    snr: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
     center: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  # arcsec
     b4_b1: float = np.nan
     theta12: float = np.nan
     alpha: float = np.nan
     beta: float = np.nan
     chi2: float = np.nan
+    chi2_source: float = np.nan
+    chi2_image: float = np.nan
+    chi2_flux: float = np.nan
+    n_model_images: int = 0
     fit: object = None
     flags: int = 0
+    templates: bool = False
 
     def is_lens(self, settings):
         if self.status != "ok" or not np.isfinite(self.chi2):
@@ -136,9 +143,11 @@ def _matched(g, z, var_g, var_z, match, dilate):
     return g, z, vg, vz, bad
 
 
-def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, settings):
+def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, settings,
+                 templates=False):
     """Separation, point sources, centroid and the quad/double rule for one object."""
     att = Attempt(hypothesis)
+    att.templates = templates
     ny, nx = g.shape
     cy, cx = (ny - 1) / 2.0, (nx - 1) / 2.0
     smooth = shifted.stamp if settings.smooth_peaks else None
@@ -153,11 +162,14 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
     else:
         w = np.where(bad, 0.0, 1.0)
     try:
-        ps = fit_point_sources(np.where(bad, np.nan, sep.q), shifted, settings.n_sources,
-                               weights=w, min_separation=settings.merge_fwhm * fwhm)
         lx, ly, _ = lens_centroid(sep.l, settings.centroid_radius / pixel_scale,
                                   start=(sep.peak_z[1], sep.peak_z[0]) if sep.case in (1, 3)
                                   else None, mask=bad)
+        tpl = lens_templates(np.where(bad, 0.0, sep.l), lx, ly, shifted.stamp) \
+            if templates else None
+        ps = fit_point_sources(np.where(bad, np.nan, sep.q), shifted, settings.n_sources,
+                               weights=w, min_separation=settings.merge_fwhm * fwhm,
+                               templates=tpl, template_exclusion=1.2 * fwhm)
     except ValueError:
         att.status = "bad_fit"
         return att
@@ -166,6 +178,7 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
     att.x = (ps.x - cx) * pixel_scale
     att.y = (ps.y - cy) * pixel_scale
     att.flux = ps.flux
+    att.snr = ps.flux / np.where(ps.flux_err > 0, ps.flux_err, np.inf)
     att.center = np.array([(lx - cx) * pixel_scale, (ly - cy) * pixel_scale])
     if not np.any(ps.flux > 0):
         att.status = "no_quasar"
@@ -179,7 +192,11 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
     att.kind = str(conf.kind[0])
     att.b4_b1, att.theta12 = float(conf.b4_b1[0]), float(conf.theta12[0])
     order = conf.order[0]
-    att.x, att.y, att.flux = att.x[order], att.y[order], att.flux[order]
+    att.x, att.y, att.flux, att.snr = att.x[order], att.y[order], att.flux[order], \
+        att.snr[order]
+    if settings.min_snr > 0 and np.any(att.snr[: 4 if att.kind == "quad" else 2]
+                                       < settings.min_snr):
+        att.status = "faint_images"
     return att
 
 
@@ -205,9 +222,38 @@ def _lens_stage(attempts, settings):
                 a.status = "bad_fit"
                 continue
             a.fit = fits[i]
-            a.chi2 = a.fit.chi2
+            a.chi2 = a.chi2_source = a.fit.chi2
             if not a.fit.converged:
                 a.flags |= FLAGS["lens_unconverged"]
+        if settings.image_plane:
+            _refine(todo, fits, x, y, c, settings)
+
+
+def _refine(todo, fits, x, y, c, settings):
+    """Image-plane refinement of the fits below ``settings.image_plane_below``."""
+    sel = [i for i, a in enumerate(todo) if a.fit is not None
+           and a.chi2_source < settings.image_plane_below]
+    if not sel:
+        return
+    ip = refine_image_plane(fits.model, x[sel], y[sel], c[sel], fits.params[sel],
+                            fits.source[sel], settings.sigma_image, settings.sigma_center,
+                            q_min=settings.q_min, gamma_max=settings.gamma_max)
+    for j, i in enumerate(sel):
+        a = todo[i]
+        a.chi2 = a.chi2_image = float(ip.chi2[j])
+        a.n_model_images = int(ip.n_images[j])
+        if settings.flux_sigma > 0 and np.isfinite(a.chi2):
+            a.chi2_flux = _flux_chi2(a.flux[: x.shape[1]], ip.magnification[j],
+                                     settings.flux_sigma)
+            a.chi2 = a.chi2 + a.chi2_flux
+
+
+def _flux_chi2(flux, mu, sigma_mag):
+    """chi^2 of the image magnitudes against the model magnifications (source flux free)."""
+    if np.any(flux <= 0):
+        return np.inf
+    d = 2.5 * np.log10(flux / np.abs(mu))
+    return float(np.sum((d - d.mean()) ** 2) / sigma_mag**2)
 
 
 def _check_inputs(g, z, var_g, var_z):
@@ -306,16 +352,16 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
             rows["status"][i] = status
             continue
         prepared[i] = (mg, mz, mvg, mvz, bad, shifted, fwhm)
-        first[i] = _image_stage(*prepared[i], pixel_scale, "bluer", settings)
         t0[i] += time.perf_counter() - start
-    _timed_lens_stage(first, settings, t0)
+    todo = [i for i in range(n) if prepared[i] is not None]
+    for i, a in zip(todo, _hypothesis(prepared, todo, "bluer", pixel_scale, settings, t0),
+                    strict=True):
+        first[i] = a
     if settings.retry:
-        for i in range(n):
-            if first[i] is not None and (settings.retry_all or not first[i].is_lens(settings)):
-                start = time.perf_counter()
-                second[i] = _image_stage(*prepared[i], pixel_scale, "redder", settings)
-                t0[i] += time.perf_counter() - start
-        _timed_lens_stage(second, settings, t0)
+        todo = [i for i in todo if settings.retry_all or not first[i].is_lens(settings)]
+        for i, a in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
+                        strict=True):
+            second[i] = a
     for i in range(n):
         if first[i] is not None:
             _fill_row(rows[i], first[i], second[i], settings)
@@ -323,12 +369,44 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     return rows
 
 
-def _timed_lens_stage(attempts, settings, t0):
-    todo = [i for i, a in enumerate(attempts) if a is not None and a.status == "ok"]
+def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
+    """Attempts of one colour hypothesis for the objects ``todo``.
+
+    With ``settings.lens_templates == "best"`` the objects that are not lenses without
+    the lens-residual templates are tried again with them, and the attempt with the lower
+    chi^2 / chi2_th is kept.
+    """
+    attempts = []
+    for i in todo:
+        start = time.perf_counter()
+        attempts.append(_image_stage(*prepared[i], pixel_scale, hypothesis, settings,
+                                     templates=settings.lens_templates == "always"))
+        t0[i] += time.perf_counter() - start
+    _timed_lens_stage(attempts, settings, todo, t0)
+    if settings.lens_templates != "best":
+        return attempts
+    again = [k for k, a in enumerate(attempts) if a.status == "ok" and not a.is_lens(settings)]
+    extra = []
+    for k in again:
+        start = time.perf_counter()
+        extra.append(_image_stage(*prepared[todo[k]], pixel_scale, hypothesis, settings,
+                                  templates=True))
+        t0[todo[k]] += time.perf_counter() - start
+    _timed_lens_stage(extra, settings, [todo[k] for k in again], t0)
+    for k, b in zip(again, extra, strict=True):
+        if b.score(settings) < attempts[k].score(settings):
+            b.flags |= FLAGS["templates"]
+            attempts[k] = b
+    return attempts
+
+
+def _timed_lens_stage(attempts, settings, index, t0):
+    """The lens stage; its time shared among the fitted objects ``index``."""
     start = time.perf_counter()
     _lens_stage(attempts, settings)
-    if todo:
-        t0[todo] += (time.perf_counter() - start) / len(todo)
+    ok = [i for i, a in zip(index, attempts, strict=True) if a.status == "ok"]
+    if ok:
+        t0[ok] += (time.perf_counter() - start) / len(ok)
 
 
 def _object_status(g, z, bad, settings):
@@ -359,9 +437,13 @@ def _fill_row(row, first, second, settings):
     row["kind"] = acc.kind
     row["case"] = acc.case
     row["chi2"] = acc.chi2
+    row["chi2_source"], row["chi2_image"] = acc.chi2_source, acc.chi2_image
+    row["chi2_flux"] = acc.chi2_flux
+    row["n_model_images"] = acc.n_model_images
     row["is_lens"] = acc.is_lens(settings)
     row["flags"] |= acc.flags
     row["img_x"], row["img_y"], row["img_flux"] = acc.x, acc.y, acc.flux
+    row["img_snr"] = acc.snr
     row["light_x"], row["light_y"] = acc.center
     row["b4_b1"], row["theta12"] = acc.b4_b1, acc.theta12
     row["alpha"], row["beta"] = acc.alpha, acc.beta

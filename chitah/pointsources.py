@@ -19,7 +19,7 @@ import numpy as np
 from scipy import fft as sfft
 from scipy.signal import fftconvolve
 
-__all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "fit_point_sources"]
+__all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "fit_point_sources", "lens_templates"]
 
 
 def _odd_fast_size(n):
@@ -175,6 +175,9 @@ class PointSources:
         The model image.
     n_iter : int
     converged : bool
+    flux_err : ndarray or None
+        1-sigma flux uncertainties at the fitted positions, scaled by the reduced chi^2
+        of the fit (so right also with uniform weights).
     """
 
     x: np.ndarray
@@ -184,10 +187,27 @@ class PointSources:
     model: np.ndarray
     n_iter: int
     converged: bool
+    flux_err: np.ndarray | None = None
+
+
+def _with_errors(ps, psf, data, w):
+    """``ps`` with ``flux_err`` from the weighted normal matrix at its positions."""
+    basis = _basis(psf, ps.x, ps.y, data.shape, False).reshape(ps.x.size, -1)
+    wf = w.ravel()
+    a = (basis * wf) @ basis.T
+    r = (data - ps.model).ravel()
+    dof = max(int(np.count_nonzero(wf)) - 3 * ps.x.size, 1)
+    s2 = float(np.sum(wf * r * r)) / dof
+    try:
+        err = np.sqrt(np.clip(np.diag(np.linalg.inv(a)), 0.0, None) * s2)
+    except np.linalg.LinAlgError:
+        err = np.full(ps.x.size, np.inf)
+    return PointSources(ps.x, ps.y, ps.flux, ps.chi2, ps.model, ps.n_iter, ps.converged, err)
 
 
 def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_iter=15,
-                      ftol=1e-5, min_separation=None, max_reseed=2):
+                      ftol=1e-5, min_separation=None, max_reseed=2, templates=None,
+                      template_exclusion=None, template_rounds=2):
     """Fit ``n_sources`` PSF-smeared point sources to an image.
 
     Parameters
@@ -212,6 +232,16 @@ def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_i
         residual, up to ``max_reseed`` times.  None disables this.
     max_reseed : int
         Limit of merge-and-restart rounds.
+    templates : ndarray, (m, ny, nx), optional
+        Fixed images fitted linearly together with the point sources (with free, possibly
+        negative amplitudes), e.g. the lens-light residual shapes of
+        :func:`lens_templates`; they are part of ``model`` but not of ``flux``.
+    template_exclusion : float, optional
+        Fit the template amplitudes only on pixels farther than this (pixels) from every
+        point source, then the point sources on the image minus the templates, and
+        repeat ``template_rounds`` times (the first fit has no templates).  Keeps compact
+        images from being absorbed by the smooth templates.  None: fit both jointly.
+    template_rounds : int
 
     Returns
     -------
@@ -226,12 +256,22 @@ def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_i
     if not np.any(w > 0):
         msg = "fit_point_sources: every pixel is masked"
         raise ValueError(msg)
+    tpl = None if templates is None else np.asarray(templates, dtype=float).reshape(
+        -1, *image.shape)
+    if tpl is not None and template_exclusion is not None:
+        ps = _fit_excluding(image, psf, n_sources, w, data, tpl, template_exclusion,
+                            template_rounds, max_iter=max_iter, ftol=ftol,
+                            min_separation=min_separation, max_reseed=max_reseed)
+        return _with_errors(ps, psf, data, w)
     if init is None:
-        x, y = clean_peaks(data, psf, n_sources, weights=w,
-                           min_separation=min_separation or 1.0)
+        start = data
+        if tpl is not None and tpl.size:
+            coef = _fluxes(tpl, data.ravel(), w.ravel())
+            start = data - np.tensordot(coef, tpl, axes=1)
+        x, y = clean_peaks(start, psf, n_sources, weights=w, min_separation=min_separation or 1.0)
     else:
         x, y = (np.asarray(a, dtype=float).copy() for a in init)
-    out = _fit(data, w, psf, x, y, max_iter, ftol)
+    out = _fit(data, w, psf, x, y, max_iter, ftol, tpl)
     total_iter = out.n_iter
     for _ in range(max_reseed if min_separation else 0):
         pair = _closest_pair(out.x, out.y, min_separation)
@@ -245,9 +285,29 @@ def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_i
         keep = np.arange(x.size) != j
         xr, yr = _residual_peak(data - out.model, w, psf, x[keep], y[keep], min_separation)
         x[j], y[j] = xr, yr
-        out = _fit(data, w, psf, x, y, max_iter, ftol)
+        out = _fit(data, w, psf, x, y, max_iter, ftol, tpl)
         total_iter += out.n_iter
-    return PointSources(out.x, out.y, out.flux, out.chi2, out.model, total_iter, out.converged)
+    return _with_errors(PointSources(out.x, out.y, out.flux, out.chi2, out.model, total_iter,
+                                     out.converged), psf, data, w)
+
+
+def _fit_excluding(image, psf, n_sources, w, data, tpl, radius, rounds, **options):
+    """Alternate template amplitudes (away from the sources) and point-source fits."""
+    ps = fit_point_sources(image, psf, n_sources, weights=w, **options)
+    yy, xx = np.indices(data.shape)
+    total = ps.n_iter
+    for _ in range(rounds):
+        wt = w.copy()
+        for x0, y0 in zip(ps.x, ps.y, strict=True):
+            wt[(xx - x0) ** 2 + (yy - y0) ** 2 < radius**2] = 0.0
+        if not np.any(wt > 0):
+            break
+        smooth = np.tensordot(_fluxes(tpl, data.ravel(), wt.ravel()), tpl, axes=1)
+        ps = fit_point_sources(np.where(np.isfinite(image), image - smooth, np.nan), psf,
+                               n_sources, weights=w, **options)
+        total += ps.n_iter
+        ps = PointSources(ps.x, ps.y, ps.flux, ps.chi2, ps.model + smooth, total, ps.converged)
+    return ps
 
 
 def _closest_pair(x, y, dmin):
@@ -268,25 +328,27 @@ def _residual_peak(residual, w, psf, xs, ys, dmin):
     return float(ix), float(iy)
 
 
-def _fit(data, w, psf, x, y, max_iter, ftol):
-    """Levenberg-Marquardt on the positions, fluxes re-solved linearly at every step."""
+def _fit(data, w, psf, x, y, max_iter, ftol, templates=None):
+    """Levenberg-Marquardt on the positions, amplitudes re-solved linearly at every step."""
     ny, nx = data.shape
     wf, df = w.ravel(), data.ravel()
     n_good = max(int(np.count_nonzero(wf)), 1)
+    n = x.size
 
     def evaluate(x, y, derivatives):
         parts = _basis(psf, x, y, data.shape, derivatives)
         basis = parts[0] if derivatives else parts
-        flux = _fluxes(basis, df, wf)
-        model = np.tensordot(flux, basis, axes=1)
+        if templates is not None and templates.size:
+            basis = np.concatenate([basis, templates])
+        amp = _fluxes(basis, df, wf)
+        model = np.tensordot(amp, basis, axes=1)
         r = (data - model).ravel()
-        return flux, model, r, float(np.sum(wf * r * r)), parts
+        return amp[:n], model, r, float(np.sum(wf * r * r)), parts
 
     flux, model, r, chi2, parts = evaluate(x, y, True)
     lam, converged, it = 1e-3, False, 0
     for it in range(1, max_iter + 1):  # noqa: B007 - reported
         _, dvx, dvy = parts
-        n = x.size
         jac = np.concatenate([flux[:, None, None] * dvx, flux[:, None, None] * dvy]).reshape(
             2 * n, -1)
         jw = jac * wf
@@ -315,3 +377,22 @@ def _fit(data, w, psf, x, y, max_iter, ftol):
             converged = True
             break
     return PointSources(x, y, flux, chi2, model, it, converged)
+
+
+def lens_templates(lens, x0, y0, psf):
+    """Shapes of the lens light that a colour separation leaves in the quasar image.
+
+    With a lens whose g and z profiles differ slightly (a colour gradient, an imperfect
+    PSF match, a centring offset), ``D1 = g - alpha z`` keeps, to first order, the lens
+    profile ``L``, its radial derivative ``r dL/dr`` (a scale change), its gradient (a
+    shift) and its Laplacian (a width change).  These five images of the PSF-smoothed
+    ``lens`` around ``(x0, y0)``, each scaled to unit peak, are returned as (5, ny, nx).
+    """
+    ls = fftconvolve(np.where(np.isfinite(lens), lens, 0.0), psf, mode="same")
+    gy, gx = np.gradient(ls)
+    yy, xx = np.indices(ls.shape, dtype=float)
+    radial = (xx - x0) * gx + (yy - y0) * gy
+    lap = np.gradient(gx, axis=1) + np.gradient(gy, axis=0)
+    out = np.stack([ls, radial, gx, gy, lap])
+    peak = np.abs(out).reshape(5, -1).max(axis=1)
+    return out / np.where(peak > 0, peak, 1.0)[:, None, None]

@@ -25,6 +25,17 @@ class Settings:
         Mass model of potential quads (the paper: SIE).
     q_min : float
         Smallest axis ratio of the SIE.
+    image_plane : bool
+        Refine every fit with chi^2 below ``image_plane_below`` in the image plane
+        (:mod:`chitah.lensmodel.imageplane`): the reported chi^2 is then the image-plane
+        chi^2 (plus Eq. 9), infinite when the model cannot put an image at every observed
+        one.  Beyond the paper; it removes the Einstein-ring degeneracy of Eq. (7).
+    image_plane_below : float
+        Source-plane chi^2 under which the image-plane refinement runs.
+    flux_sigma : float
+        With ``image_plane``: add the chi^2 of the image magnitudes against the model
+        magnifications, with this scatter (mag) for microlensing, dust and time delays;
+        0 leaves fluxes out (the paper).  Beyond the paper (its Section 6 suggests it).
     gamma_max : float
         Largest external shear of ``sie_shear``.
     double_ratio, double_angle : float
@@ -36,6 +47,16 @@ class Settings:
         Two fitted point sources closer than this many PSF FWHM describe one image: they
         are merged and the freed source restarted on the residual (0 disables it; the
         paper does not say what it did).
+    lens_templates : {"off", "best", "always"}
+        Remove the lens-light residual shapes left in the quasar image (the lens image,
+        its radial derivative, gradient and Laplacian: colour gradients, PSF mismatch,
+        centring; :func:`chitah.pointsources.lens_templates`) before fitting the point
+        sources, their amplitudes fitted away from the sources.  "best": only for objects
+        that are not lenses without, keeping the better attempt.  Beyond the paper.
+    min_snr : float
+        Flux signal-to-noise every image that enters the lens model must have (all four
+        of a potential quad, B1 and B2 of a double); 0 (the paper) accepts any.  Objects
+        failing it get ``status = "faint_images"``.  Beyond the paper.
     centroid_radius : float
         Radius of the aperture of the lens-light first moments (arcsec).
     smooth_peaks : bool
@@ -62,11 +83,16 @@ class Settings:
     chi2_kind: str = "paper"
     quad_model: str = "sie"
     q_min: float = 0.2
+    image_plane: bool = False
+    image_plane_below: float = 20.0
+    flux_sigma: float = 0.0
     gamma_max: float = 0.3
     double_ratio: float = 0.2
     double_angle: float = 120.0
     n_sources: int = 4
     merge_fwhm: float = 0.5
+    lens_templates: str = "best"
+    min_snr: float = 0.0
     centroid_radius: float = 1.0
     smooth_peaks: bool = False
     use_variance: bool = True
@@ -85,6 +111,8 @@ class Settings:
             (0 < self.q_min < 1, "q_min must be in (0, 1)"),
             (self.n_sources >= 2, "n_sources must be at least 2"),
             (self.merge_fwhm >= 0, "merge_fwhm must be >= 0"),
+            (self.lens_templates in ("off", "best", "always"),
+             "lens_templates must be 'off', 'best' or 'always'"),
             (self.centroid_radius > 0, "centroid_radius must be positive"),
             (0 <= self.max_bad_fraction < 1, "max_bad_fraction must be in [0, 1)"),
             (0 < self.kernel_gauss_level < self.kernel_ratio_level < 1,
@@ -101,7 +129,8 @@ class Settings:
         Uniform pixel weights in the point-source fit, raw-pixel scale factors, no merging
         of point sources that fall on one image; chi^2 of Eqs. (7)-(10) with an SIE.
         """
-        return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, **changes)
+        return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
+                   lens_templates="off", min_snr=0.0, **changes)
 
     def to_dict(self):
         return asdict(self)

@@ -15,7 +15,8 @@ available, so this module makes both from a documented recipe (all numbers in
   mass to ~15 deg, sometimes a neighbour galaxy.
 * Mass: SIE (theta_e 0.3"-2.5", q_mass 0.4-1) plus external shear (sigma 0.04 per
   component) with a small mass-light offset; quasar images from solving the lens
-  equation; image fluxes = source flux x |magnification|; systems whose brightest image
+  equation; image fluxes = source flux x |magnification| x a flux anomaly (0.2 mag
+  sigma per image: microlensing, dust, time delays); systems whose brightest image
   outshines the faintest more than 20 times (the faint one lost in the lens) are redrawn.
 * Quasars: blue (g - z ~ N(0.3, 0.25)); a fraction (10%) red (g - z 2.5-3.5), which
   makes Cases 3/4.  The faintest image's z magnitude is drawn uniformly within one of
@@ -117,6 +118,7 @@ class PopulationConfig:
     red_fraction: float = 0.1
     red_qso_gz: tuple = (2.5, 3.5)
     max_flux_ratio: float = 20.0       # brightest / faintest image; beyond, redrawn
+    flux_anomaly: float = 0.2          # mag, sigma per image: microlensing, dust, delays
     group_weights: dict = field(default_factory=lambda: {g: 1.0 for g in BRIGHTNESS_GROUPS})
     dud_kinds: tuple = DUD_KINDS
 
@@ -184,7 +186,10 @@ def _render_lens(rng, kind, survey, pop, psfs):
     mu = np.abs(im.magnification)
     red = rng.random() < pop.red_fraction
     gz = rng.uniform(*pop.red_qso_gz) if red else rng.normal(pop.qso_gz_mean, pop.qso_gz_sigma)
-    fz = mag_to_flux(faint, survey.zeropoint) * mu / mu.min()
+    anomaly = 10 ** (-0.4 * rng.normal(0.0, pop.flux_anomaly, mu.size)) \
+        if pop.flux_anomaly > 0 else np.ones(mu.size)
+    fz = mu * anomaly
+    fz = mag_to_flux(faint, survey.zeropoint) * fz / fz.min()
     fg = fz * 10 ** (-0.4 * gz)
     x, y = lx + im.x / s, ly + im.y / s
     shape = (n, n)
@@ -219,7 +224,7 @@ def _render_lens(rng, kind, survey, pop, psfs):
     })
     for col, vals in (("img_x", (x[order] - c) * s), ("img_y", (y[order] - c) * s),
                       ("img_mu", im.magnification[order]),
-                      ("img_zmag", faint - 2.5 * np.log10(mu[order] / mu.min()))):
+                      ("img_zmag", faint - 2.5 * np.log10(fz[order] / fz.min()))):
         truth[col][:k] = vals
     return images, truth
 

@@ -33,14 +33,23 @@ def test_images_solve_the_lens_equation(sim):
         assert n == (4 if row["type"] == "quad" else 2)
 
 
-def test_fluxes_scale_with_magnification(sim):
-    t = truth_table(sim["truth"])
-    for row in t[t["type"] != "dud"]:
+def test_fluxes_scale_with_magnification():
+    from chitah.simulate import PopulationConfig
+
+    exact = simulate(20, 20, 0, seed=7, population=PopulationConfig(flux_anomaly=0.0))
+    for row in truth_table(exact["truth"]):
         n = row["n_images"]
         mu = np.abs(np.asarray(row["img_mu"])[:n])
         mag = np.asarray(row["img_zmag"])[:n]
         assert_allclose(mag - mag.max(), -2.5 * np.log10(mu / mu.min()), atol=1e-9)
         assert_allclose(mag.max(), row["faintest_zmag"], atol=1e-9)
+    # with the default 0.2 mag anomalies: the same up to that scatter
+    d = []
+    for row in truth_table(simulate(60, 60, 0, seed=7)["truth"]):
+        n = row["n_images"]
+        m = np.asarray(row["img_zmag"])[:n] + 2.5 * np.log10(np.abs(row["img_mu"][:n]))
+        d.extend(m - m.mean())
+    assert 0.1 < np.std(d) < 0.25
 
 
 def test_groups_classes_and_duds_are_populated():
