@@ -286,7 +286,7 @@ def _psf_of(psf, i):
 
 
 def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, ids=None,
-                   settings=None, matcher=None):
+                   settings=None, matcher=None, stage="both", previous=None):
     """Classify a batch of objects.
 
     Parameters
@@ -306,6 +306,12 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         Defaults to the paper's (``Settings()``).
     matcher : optional
         A kernel cache shared between batches (internal).
+    stage : {"both", "first", "retry"}
+        "first": Cases 1/2 only (no retry); "retry": the Case 3/4 attempt for the rows of
+        ``previous`` (the output of a "first" stage for the same objects) that are not
+        lenses, re-deciding each object; "both": the two in one go.
+    previous : ndarray, optional
+        Rows of the "first" stage, for ``stage="retry"``.
 
     Returns
     -------
@@ -354,10 +360,14 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         prepared[i] = (mg, mz, mvg, mvz, bad, shifted, fwhm)
         t0[i] += time.perf_counter() - start
     todo = [i for i in range(n) if prepared[i] is not None]
+    if stage not in ("both", "first", "retry"):
+        raise ValueError(f"stage must be 'both', 'first' or 'retry', got {stage!r}")
+    if stage == "retry":
+        return _retry_rows(prepared, previous, rows, pixel_scale, settings, t0)
     for i, a in zip(todo, _hypothesis(prepared, todo, "bluer", pixel_scale, settings, t0),
                     strict=True):
         first[i] = a
-    if settings.retry:
+    if settings.retry and stage == "both":
         todo = [i for i in todo if settings.retry_all or not first[i].is_lens(settings)]
         for i, a in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
                         strict=True):
@@ -367,6 +377,37 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
             _fill_row(rows[i], first[i], second[i], settings)
     rows["time_ms"] = t0 * 1e3
     return rows
+
+
+def _retry_rows(prepared, previous, rows, pixel_scale, settings, t0):
+    """Second stage: the Case 3/4 attempt for the non-lenses of ``previous``."""
+    if previous is None or len(previous) != len(rows):
+        raise ValueError("stage='retry' needs the first stage's rows of the same objects")
+    out = previous.copy()
+    todo = [i for i in range(len(rows)) if prepared[i] is not None
+            and (settings.retry_all or not bool(previous["is_lens"][i]))
+            and str(previous["status"][i]) not in ("nan_pixels", "blank", "bad_psf")]
+    for i, b in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
+                    strict=True):
+        first = Attempt("bluer", status=str(previous["status_1"][i]),
+                        kind=str(previous["kind_1"][i]), chi2=float(previous["chi2_1"][i]),
+                        case=int(previous["case_1"][i]))
+        row = out[i]
+        row["chi2_2"], row["kind_2"], row["case_2"], row["status_2"] = b.chi2, b.kind, b.case, \
+            b.status
+        if decide(first, b, settings) == 1:
+            flags = row["flags"] & (FLAGS["masked"] | FLAGS["edge"])
+            keep = {k: row[k] for k in ("chi2_1", "kind_1", "case_1", "status_1", "fwhm_blue",
+                                        "fwhm_red", "n_masked")}
+            fresh = empty_rows(1)[0]
+            for k in fresh.dtype.names:
+                row[k] = fresh[k] if k not in ("id",) else row[k]
+            _fill_row(row, first, b, settings)
+            for k, v in keep.items():
+                row[k] = v
+            row["flags"] |= flags
+        row["time_ms"] = previous["time_ms"][i] + t0[i] * 1e3
+    return out
 
 
 def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):

@@ -12,7 +12,7 @@ from astropy.table import Table
 
 from ..catalog import DESCRIPTIONS, to_storage
 
-__all__ = ["CatalogWriter", "read_catalog"]
+__all__ = ["CatalogWriter", "read_catalog", "read_rows"]
 
 
 class CatalogWriter:
@@ -95,3 +95,19 @@ def read_catalog(path):
                     pass
             table.meta[k] = v.item() if isinstance(v, np.generic) else v
     return table
+
+
+def read_rows(path, start=0, stop=None):
+    """Rows ``start:stop`` of ``/candidates`` as a structured array with ``str`` fields
+    (the in-memory form of :mod:`chitah.catalog`)."""
+    with h5py.File(path, "r") as f:
+        data = f["candidates"][start:stop]
+    descr = []
+    for name in data.dtype.names:
+        t = data.dtype[name]
+        descr.append((name, f"U{t.itemsize}") if t.kind == "S" else
+                     ((name, t.base, t.shape) if t.shape else (name, t)))
+    out = np.zeros(data.shape, dtype=descr)
+    for name in data.dtype.names:
+        out[name] = np.char.decode(data[name]) if data.dtype[name].kind == "S" else data[name]
+    return out

@@ -1,0 +1,28 @@
+# chitah: a survey pipeline for strongly lensed quasars (Chan et al. 2015).
+# Stages: tiles -> detect/preselect -> PSF -> cutouts -> match -> classify -> retry
+#         -> per-release catalogue -> summary, comparison of releases, report.
+
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: "config.yaml"
+
+
+validate(config, "workflow/schemas/config.schema.yaml")
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/demo.smk"
+include: "workflow/rules/preselect.smk"
+include: "workflow/rules/psf.smk"
+include: "workflow/rules/cutouts.smk"
+include: "workflow/rules/classify.smk"
+include: "workflow/rules/aggregate.smk"
+
+
+rule all:
+    input:
+        get_final_outputs(),
+    default_target: True

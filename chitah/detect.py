@@ -1,0 +1,166 @@
+"""Source detection and measurement on a tile, block by block (photutils segmentation).
+
+Memory does not grow with the tile: the tile is read in overlapping blocks, each
+detected on its own, and a source is kept by the block whose core holds its centroid.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from astropy.convolution import Gaussian2DKernel
+from astropy.stats import sigma_clipped_stats
+from astropy.table import Table, vstack
+from astropy.utils.exceptions import AstropyUserWarning
+from photutils.aperture import CircularAperture, aperture_photometry
+from photutils.segmentation import SourceCatalog, detect_sources
+from scipy.signal import fftconvolve
+
+__all__ = ["detect_tile"]
+
+
+def _blocks(n, size, margin):
+    starts = list(range(0, n, size))
+    return [(s, min(s + size, n), max(s - margin, 0), min(s + size + margin, n)) for s in starts]
+
+
+def _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background):
+    good = ~bad
+    if good.sum() < 100:
+        return None
+    if background:
+        _, med, _ = sigma_clipped_stats(img[good], sigma=3.0, maxiters=5)
+        img = img - med
+    if var is not None:
+        noise = np.sqrt(np.where(good, var, np.nan))
+    else:
+        _, _, std = sigma_clipped_stats(img[good], sigma=3.0, maxiters=5)
+        noise = np.full(img.shape, std)
+    kernel = Gaussian2DKernel(smooth_fwhm / 2.3548).array
+    work = np.where(good, img, 0.0)
+    conv = fftconvolve(work, kernel, mode="same")
+    # noise of the convolved image: sqrt(sum k^2) of the per-pixel noise
+    nconv = np.sqrt(fftconvolve(np.where(good, noise**2, 0.0), kernel**2, mode="same"))
+    thresh = nsigma * np.where(np.isfinite(nconv), nconv, np.inf)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", AstropyUserWarning)
+        seg = detect_sources(conv, thresh, n_pixels=npixels, mask=bad)
+    if seg is None:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cat = SourceCatalog(work, seg, convolved_data=conv, error=np.where(good, noise, 0.0),
+                            mask=bad)
+        cols = {"x": cat.centroid[:, 0], "y": cat.centroid[:, 1],
+                "flux": np.asarray(cat.segment_flux), "flux_err":
+                    np.asarray(cat.segment_flux_err),
+                "fwhm": np.asarray(cat.fwhm.value if hasattr(cat.fwhm, "value") else cat.fwhm),
+                "ellipticity": np.asarray(cat.ellipticity.value if hasattr(cat.ellipticity, "value")
+                                          else cat.ellipticity),
+                "peak": np.asarray(cat.max_value), "area": np.asarray(
+                    cat.area.value if hasattr(cat.area, "value") else cat.area)}
+    return Table(cols), (img if background else None)
+
+
+def detect_tile(tile, *, nsigma=3.0, npixels=8, smooth_fwhm=2.0, background=False,
+                block=1024, margin=64, forced=None, aperture_radius=1.0, zeropoint=30.0,
+                progress=None):
+    """Detect and measure sources on a :class:`chitah.io.tiles.Tile`.
+
+    Parameters
+    ----------
+    tile : chitah.io.tiles.Tile
+        The detection band.
+    nsigma, npixels : float, int
+        Detection threshold (sigma per smoothed pixel) and minimum area (pixels).
+    smooth_fwhm : float
+        FWHM (pixels) of the Gaussian smoothing before detection.
+    background : bool
+        Subtract a sigma-clipped median per block (tiles are expected sky-subtracted).
+    block, margin : int
+        Block side and overlap (pixels).
+    forced : dict of str -> Tile, optional
+        Other bands for forced aperture photometry at the detected positions (their
+        ``x, y`` from the WCS).
+    aperture_radius : float
+        Radius (arcsec) of the forced and own aperture photometry.
+    zeropoint : float or dict
+        AB zero point (per band name when a dict).
+    progress : callable, optional
+        Called with the number of blocks done.
+
+    Returns
+    -------
+    astropy.table.Table
+        ``x, y`` (detection-band pixels), ``ra, dec`` (deg), ``flux, flux_err, mag``,
+        ``fwhm`` (pixels), ``ellipticity``, ``peak``, ``area``, ``edge_dist`` (pixels to the
+        tile edge), and ``apflux_<band>``, ``apmag_<band>`` for the detection band and
+        every forced band.
+    """
+    ny, nx = tile.shape
+    zp = zeropoint if isinstance(zeropoint, dict) else {}
+    tables = []
+    for y_core0, y_core1, y0, y1 in _blocks(ny, block, margin):
+        for x_core0, x_core1, x0, x1 in _blocks(nx, block, margin):
+            img, var, bad = tile.read(y0, y1, x0, x1)
+            out = _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background)
+            if progress is not None:
+                progress(1)
+            if out is None:
+                continue
+            t, _ = out
+            t["x"] += x0
+            t["y"] += y0
+            keep = ((t["x"] >= x_core0 - 0.5) & (t["x"] < x_core1 - 0.5)
+                    & (t["y"] >= y_core0 - 0.5) & (t["y"] < y_core1 - 0.5))
+            tables.append(t[keep])
+    if not tables:
+        return _empty_table(tile.band, forced)
+    t = vstack(tables)
+    ra, dec = tile.wcs.wcs_pix2world(t["x"], t["y"], 0)
+    t["ra"], t["dec"] = ra, dec
+    t["mag"] = _mag(t["flux"], zp.get(tile.band, zeropoint if np.isscalar(zeropoint) else 30.0))
+    t["edge_dist"] = np.minimum.reduce([t["x"], t["y"], nx - 1 - t["x"], ny - 1 - t["y"]])
+    for band, other in {tile.band: tile, **(forced or {})}.items():
+        flux = _aperture_fluxes(other, ra, dec, aperture_radius)
+        t[f"apflux_{band}"] = flux
+        t[f"apmag_{band}"] = _mag(flux, zp.get(band, zeropoint if np.isscalar(zeropoint)
+                                               else 30.0))
+    return t
+
+
+def _mag(flux, zp):
+    flux = np.asarray(flux, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(flux > 0, zp - 2.5 * np.log10(np.where(flux > 0, flux, 1.0)), np.nan)
+
+
+def _aperture_fluxes(tile, ra, dec, radius):
+    """Aperture fluxes at sky positions, reading a small section around each."""
+    x, y = tile.wcs.wcs_world2pix(ra, dec, 0)
+    r = radius / tile.pixel_scale
+    h = int(np.ceil(r)) + 2
+    out = np.full(len(x), np.nan)
+    for i, (xi, yi) in enumerate(zip(x, y, strict=True)):
+        if not (np.isfinite(xi) and np.isfinite(yi)):
+            continue
+        ix, iy = int(round(xi)), int(round(yi))
+        img, _, bad = tile.read(iy - h, iy + h + 1, ix - h, ix + h + 1)
+        if img.size == 0 or bad.all():
+            continue
+        y0, x0 = max(iy - h, 0), max(ix - h, 0)
+        ap = CircularAperture((xi - x0, yi - y0), r)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = aperture_photometry(np.where(bad, 0.0, img), ap, mask=bad)
+        out[i] = float(res["aperture_sum"][0])
+    return out
+
+
+def _empty_table(band, forced):
+    names = ["x", "y", "flux", "flux_err", "fwhm", "ellipticity", "peak", "area", "ra", "dec",
+             "mag", "edge_dist"]
+    for b in [band, *(forced or {})]:
+        names += [f"apflux_{b}", f"apmag_{b}"]
+    return Table({n: np.zeros(0) for n in names})

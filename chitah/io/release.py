@@ -1,0 +1,179 @@
+"""Release-level products: the candidate catalogue, its summary, release comparisons."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+from astropy.coordinates import SkyCoord
+from astropy.table import Table
+
+from .. import __version__
+from ..catalog import to_storage
+from .catalog import read_catalog, read_rows
+from .stack import CutoutStack
+from .stages import sha256, write_json, write_table
+
+__all__ = ["aggregate_release", "compare_releases", "summarize_release"]
+
+
+def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
+    """One HDF5 catalogue for a release: every tile's rows, the candidates' cutouts.
+
+    ``/candidates`` holds all rows (Contract 2 plus ``tile``, ``ra``, ``dec``);
+    ``/cutouts/<band>`` the cutouts of the lens candidates (``is_lens``) in the order of
+    ``/cutouts/ids``; root attributes the chitah version, the resolved config (JSON) and
+    the SHA-256 of every input file.
+    """
+    rows = [read_rows(c) for c in catalogues]
+    rows = [r for r in rows if r.size]
+    out = Path(out)
+    tmp = out.with_name(out.name + ".tmp")
+    with h5py.File(tmp, "w") as f:
+        f.attrs["chitah_format"] = "candidates"
+        f.attrs["format_version"] = 1
+        f.attrs["release"] = release
+        f.attrs["chitah_version"] = __version__
+        f.attrs["config"] = json.dumps(config, default=str)
+        f.attrs["inputs"] = json.dumps({os.path.basename(p): sha256(p) for p in inputs})
+        if rows:
+            all_rows = np.concatenate([_common(rows[0].dtype, r) for r in rows])
+        else:
+            all_rows = read_rows(catalogues[0]) if catalogues else np.zeros(0)
+        f.create_dataset("candidates", data=to_storage(all_rows) if all_rows.size else all_rows)
+        if catalogues:
+            with h5py.File(catalogues[0]) as c0:
+                for k in ("chi2_quad", "chi2_double", "settings", "settings_hash"):
+                    if k in c0.attrs:
+                        f.attrs[k] = c0.attrs[k]
+        cands = [] if not all_rows.size else list(all_rows["id"][all_rows["is_lens"]])
+        _write_cutouts(f, stacks, set(cands))
+        f.attrs["n_objects"] = int(all_rows.size)
+        f.attrs["n_candidates"] = len(cands)
+    os.replace(tmp, out)
+    return len(cands)
+
+
+def _common(dtype, rows):
+    if rows.dtype == dtype:
+        return rows
+    out = np.zeros(rows.shape, dtype=dtype)
+    for n in dtype.names:
+        if n in rows.dtype.names:
+            out[n] = rows[n]
+    return out
+
+
+def _write_cutouts(f, stacks, wanted):
+    ids, images = [], {}
+    for path in stacks:
+        with CutoutStack(path) as s:
+            idx = [i for i, v in enumerate(s.ids) if v in wanted]
+            for i in idx:
+                c = s.chunk(i, i + 1)
+                ids.append(str(c["ids"][0]))
+                for key, band in (("g", s.blue), ("z", s.red)):
+                    images.setdefault(band, []).append(c[key][0].astype(np.float32))
+            f.attrs["pixel_scale"] = s.pixel_scale
+            f.attrs["blue_band"], f.attrs["red_band"] = s.blue, s.red
+    f.create_dataset("cutouts/ids", data=np.array(ids, dtype="S48"))
+    for band, arrs in images.items():
+        f.create_dataset(f"cutouts/{band}", data=np.array(arrs))
+
+
+def summarize_release(catalogue, out_json, out_table, *, truth=None, match=2.0):
+    """Counts of the release; with a truth table, injected lenses recovered and false ones.
+
+    Returns the summary dict (also written as JSON); ``out_table`` gets the candidates
+    (ECSV).
+    """
+    cat = read_catalog(catalogue)
+    names, counts = np.unique(np.asarray(cat["status"]), return_counts=True)
+    s = {"n_objects": len(cat),
+         "status": {str(k): int(v) for k, v in zip(names, counts, strict=True)},
+         "quad_candidates": int(np.sum(cat["is_lens"] & (cat["kind"] == "quad"))),
+         "double_candidates": int(np.sum(cat["is_lens"] & (cat["kind"] == "double")))}
+    cands = cat[cat["is_lens"]]
+    cols = [c for c in ("id", "tile", "ra", "dec", "kind", "case", "chi2", "theta_e", "q", "pa",
+                        "attempt", "status") if c in cands.colnames]
+    table = cands[cols]
+    if truth is not None and os.path.exists(truth) and len(cat):
+        t = Table.read(truth)
+        lenses = t[t["type"] != "dud"]
+        sc_cat = SkyCoord(cat["ra"], cat["dec"], unit="deg")
+        found, matched_kind = [], []
+        for row in lenses:
+            d = SkyCoord(row["ra"], row["dec"], unit="deg").separation(sc_cat).arcsec
+            j = int(np.argmin(d))
+            ok = d[j] < match
+            found.append(bool(ok and cat["is_lens"][j]))
+            matched_kind.append(str(cat["kind"][j]) if ok else "not preselected")
+        truth_pos = SkyCoord(lenses["ra"], lenses["dec"], unit="deg")
+        false = 0
+        if len(cands):
+            sc_c = SkyCoord(cands["ra"], cands["dec"], unit="deg")
+            if len(lenses):
+                dmin = sc_c.match_to_catalog_sky(truth_pos)[1].arcsec
+                false = int(np.sum(dmin > match))
+            else:
+                false = len(cands)
+        s["injected_lenses"] = len(lenses)
+        s["recovered"] = int(np.sum(found))
+        s["recovered_quads"] = int(np.sum(np.array(found) & (lenses["type"] == "quad")))
+        s["recovered_doubles"] = int(np.sum(np.array(found) & (lenses["type"] == "double")))
+        s["false_candidates"] = false
+        table["injected"] = [bool(x) for x in _is_injected(table, lenses, match)]
+    write_json(s, out_json)
+    write_table(table, out_table)
+    return s
+
+
+def _is_injected(cands, lenses, match):
+    if not len(cands) or not len(lenses):
+        return [False] * len(cands)
+    d = SkyCoord(cands["ra"], cands["dec"], unit="deg").match_to_catalog_sky(
+        SkyCoord(lenses["ra"], lenses["dec"], unit="deg"))[1].arcsec
+    return d < match
+
+
+def compare_releases(old, new, out, *, match=1.0):
+    """Candidates new in ``new``, lost from ``old``, and changed (kind, case or chi2 class)."""
+    a, b = read_catalog(old), read_catalog(new)
+    ca, cb = a[a["is_lens"]], b[b["is_lens"]]
+    rows = []
+
+    def pos(t):
+        return SkyCoord(t["ra"], t["dec"], unit="deg")
+
+    if len(cb):
+        if len(a):
+            idx, d, _ = pos(cb).match_to_catalog_sky(pos(a))
+        for i, r in enumerate(cb):
+            j = int(idx[i]) if len(a) else -1
+            if j < 0 or d[i].arcsec > match or not a["is_lens"][j]:
+                rows.append(("new", r["id"], "", r["ra"], r["dec"], r["kind"], "", r["chi2"],
+                             np.nan))
+            elif a["kind"][j] != r["kind"] or a["case"][j] != r["case"]:
+                rows.append(("changed", r["id"], a["id"][j], r["ra"], r["dec"], r["kind"],
+                             a["kind"][j], r["chi2"], a["chi2"][j]))
+    if len(ca):
+        if len(b):
+            idx, d, _ = pos(ca).match_to_catalog_sky(pos(b))
+        for i, r in enumerate(ca):
+            j = int(idx[i]) if len(b) else -1
+            if j < 0 or d[i].arcsec > match or not b["is_lens"][j]:
+                rows.append(("lost", "", r["id"], r["ra"], r["dec"], "", r["kind"], np.nan,
+                             r["chi2"]))
+    t = Table(rows=rows or None, names=("change", "id_new", "id_old", "ra", "dec", "kind_new",
+                                         "kind_old", "chi2_new", "chi2_old"),
+              dtype=("U8", "U48", "U48", "f8", "f8", "U6", "U6", "f8", "f8"))
+    t.meta.update({"old": os.path.basename(old), "new": os.path.basename(new),
+                   "n_new": int(np.sum(t["change"] == "new")),
+                   "n_lost": int(np.sum(t["change"] == "lost")),
+                   "n_changed": int(np.sum(t["change"] == "changed"))})
+    write_table(t, out)
+    return t.meta
+

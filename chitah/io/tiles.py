@@ -1,0 +1,243 @@
+"""Survey tiles: one FITS image per tile and band, with a celestial WCS.
+
+A tile of band ``b`` is ``{release}/{tile}_{b}.fits``.  The image is the primary HDU or
+the first image extension named ``IMAGE``/``SCI``/``SCIENCE`` (or the first image HDU with
+data).  Its noise may come as an extension ``VARIANCE``/``VAR`` (variance),
+``WEIGHT``/``WHT``/``IVAR``/``INVVAR`` (inverse variance), or as a sibling file
+``{tile}_{b}_var.fits`` / ``_variance`` / ``_invvar`` / ``_ivar`` / ``_weight``; a mask
+(non-zero = bad) as an extension ``MASK``/``DQ``/``FLAGS`` or sibling ``_mask`` / ``_dq``
+/ ``_flags``.  Compressed image HDUs are read section by section; plain ones are
+memory-mapped, so reading a cutout never loads the whole tile.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from astropy.io import fits
+from astropy.wcs import WCS, FITSFixedWarning
+
+__all__ = ["Tile", "TileError", "find_tiles", "open_tile"]
+
+_IMAGE_NAMES = ("IMAGE", "SCI", "SCIENCE")
+_VAR_NAMES = ("VARIANCE", "VAR")
+_IVAR_NAMES = ("WEIGHT", "WHT", "IVAR", "INVVAR")
+_MASK_NAMES = ("MASK", "DQ", "FLAGS", "BPM")
+_VAR_SUFFIX = ("_var", "_variance")
+_IVAR_SUFFIX = ("_invvar", "_ivar", "_weight", "_wht")
+_MASK_SUFFIX = ("_mask", "_dq", "_flags")
+
+
+class TileError(ValueError):
+    """A tile that cannot be used (the message names the file)."""
+
+
+class _File:
+    """An open FITS file and the file object under it (both closed together)."""
+
+    def __init__(self, path):
+        self.fobj = open(path, "rb")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", fits.verify.VerifyWarning)
+                warnings.filterwarnings("error", message=".*truncated.*")
+                self.hdul = fits.open(self.fobj, memmap=True)
+                self.hdul.verify("silentfix")
+                for h in self.hdul:  # touch every header and size: truncation shows here
+                    _ = h.header, h.size
+        except (OSError, ValueError, TypeError, KeyError, UserWarning) as exc:
+            self.fobj.close()
+            raise TileError(f"{path}: cannot read as FITS ({exc}); is the file truncated?") \
+                from exc
+
+    def close(self):
+        self.hdul.close()
+        self.fobj.close()
+
+
+def _open(path):
+    return _File(path)
+
+
+def _image_hdu(hdul, names, path, what):
+    for h in hdul:
+        if h.name.upper() in names and h.is_image and h.header.get("NAXIS", 0) >= 2:
+            return h
+    return None
+
+
+def _first_image(hdul, path):
+    h = _image_hdu(hdul, _IMAGE_NAMES, path, "image")
+    if h is not None:
+        return h
+    for h in hdul:
+        if h.is_image and h.header.get("NAXIS", 0) == 2:
+            return h
+    raise TileError(f"{path}: no 2-D image HDU")
+
+
+def _sibling(path, suffixes):
+    stem = path.name[: -len(".fits")] if path.name.endswith(".fits") else path.stem
+    for s in suffixes:
+        for ext in (".fits", ".fits.fz", ".fits.gz"):
+            p = path.with_name(stem + s + ext)
+            if p.exists():
+                return p
+    return None
+
+
+@dataclass
+class _Plane:
+    hdu: object
+    path: Path
+
+    def read(self, y0, y1, x0, x1):
+        try:
+            if isinstance(self.hdu, fits.CompImageHDU):
+                data = self.hdu.section[y0:y1, x0:x1]
+            else:
+                data = self.hdu.data[y0:y1, x0:x1]
+        except (OSError, ValueError, TypeError, IndexError) as exc:
+            raise TileError(f"{self.path}: cannot read pixels [{y0}:{y1}, {x0}:{x1}] "
+                            f"({exc}); is the file truncated?") from exc
+        return np.asarray(data, dtype=np.float64)
+
+
+class Tile:
+    """One band of one tile: pixels read by section, WCS, noise and mask planes.
+
+    Attributes
+    ----------
+    path : Path
+    band : str
+    shape : (int, int)
+    wcs : astropy.wcs.WCS
+        The celestial WCS of the image.
+    pixel_scale : float
+        Mean pixel side (arcsec), from the WCS.
+    noise : {"variance", "invvar", None}
+    """
+
+    def __init__(self, path, band):
+        self.path, self.band = Path(path), band
+        if not self.path.exists():
+            raise TileError(f"{self.path}: no such tile file (band {band!r})")
+        self._files = [_open(self.path)]
+        try:
+            self._setup(self._files[0].hdul)
+        except Exception:
+            self.close()
+            raise
+
+    def _setup(self, hdul):
+        img = _first_image(hdul, self.path)
+        self.shape = tuple(img.shape)
+        if len(self.shape) != 2:
+            raise TileError(f"{self.path}: the image must be 2-D, got {self.shape}")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FITSFixedWarning)
+            try:
+                wcs = WCS(img.header)
+            except Exception as exc:  # astropy raises many kinds for broken WCS
+                raise TileError(f"{self.path}: unusable WCS ({exc})") from exc
+        if not wcs.has_celestial or wcs.celestial.naxis != 2:
+            raise TileError(f"{self.path}: no celestial WCS (CTYPE = "
+                            f"{img.header.get('CTYPE1')!r}, {img.header.get('CTYPE2')!r})")
+        self.wcs = wcs.celestial
+        scales = np.abs(np.linalg.det(self.wcs.pixel_scale_matrix)) ** 0.5 * 3600.0
+        self.pixel_scale = float(scales)
+        if not (np.isfinite(self.pixel_scale) and self.pixel_scale > 0):
+            raise TileError(f"{self.path}: the WCS has no pixel scale")
+        self.header = img.header
+        self._image = _Plane(img, self.path)
+        self._noise, self.noise = self._find_noise(hdul)
+        self._mask = self._find_mask(hdul)
+
+    def _plane_from(self, hdu, path, what):
+        if tuple(hdu.shape) != self.shape:
+            raise TileError(f"{path}: {what} has shape {tuple(hdu.shape)}, "
+                            f"the image {self.shape}")
+        return _Plane(hdu, path)
+
+    def _find_noise(self, hdul):
+        for names, kind in ((_VAR_NAMES, "variance"), (_IVAR_NAMES, "invvar")):
+            h = _image_hdu(hdul, names, self.path, kind)
+            if h is not None:
+                return self._plane_from(h, self.path, kind), kind
+        for suffixes, kind in ((_VAR_SUFFIX, "variance"), (_IVAR_SUFFIX, "invvar")):
+            p = _sibling(self.path, suffixes)
+            if p is not None:
+                f = _open(p)
+                self._files.append(f)
+                return self._plane_from(_first_image(f.hdul, p), p, kind), kind
+        return None, None
+
+    def _find_mask(self, hdul):
+        h = _image_hdu(hdul, _MASK_NAMES, self.path, "mask")
+        if h is not None:
+            return self._plane_from(h, self.path, "mask")
+        p = _sibling(self.path, _MASK_SUFFIX)
+        if p is not None:
+            f = _open(p)
+            self._files.append(f)
+            return self._plane_from(_first_image(f.hdul, p), p, "mask")
+        return None
+
+    def read(self, y0, y1, x0, x1):
+        """Image, variance (or None) and bad-pixel mask of a section (clipped to the tile).
+
+        Pixels are bad where the mask is non-zero, the image or noise non-finite, or the
+        inverse variance zero.
+        """
+        ny, nx = self.shape
+        y0, y1, x0, x1 = max(y0, 0), min(y1, ny), max(x0, 0), min(x1, nx)
+        img = self._image.read(y0, y1, x0, x1)
+        bad = ~np.isfinite(img)
+        var = None
+        if self._noise is not None:
+            n = self._noise.read(y0, y1, x0, x1)
+            if self.noise == "invvar":
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    var = np.where(n > 0, 1.0 / n, np.inf)
+            else:
+                var = np.where(n > 0, n, np.inf)
+            bad |= ~np.isfinite(var)
+        if self._mask is not None:
+            bad |= self._mask.read(y0, y1, x0, x1) != 0
+        return img, var, bad
+
+    def close(self):
+        for f in self._files:
+            f.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def open_tile(release_dir, tile, band):
+    """The :class:`Tile` ``{release_dir}/{tile}_{band}.fits``."""
+    return Tile(Path(release_dir) / f"{tile}_{band}.fits", band)
+
+
+def find_tiles(release_dir, bands):
+    """Tile names with an image in every band, sorted; a missing band raises TileError."""
+    release_dir = Path(release_dir)
+    found = {}
+    skip = _VAR_SUFFIX + _IVAR_SUFFIX + _MASK_SUFFIX
+    for band in bands:
+        for p in release_dir.glob(f"*_{band}.fits"):
+            tile = p.name[: -len(f"_{band}.fits")]
+            if not tile.endswith(skip):
+                found.setdefault(tile, set()).add(band)
+    missing = {t: sorted(set(bands) - b) for t, b in found.items() if set(b) != set(bands)}
+    if missing:
+        t, b = next(iter(sorted(missing.items())))
+        raise TileError(f"{release_dir}: tile {t!r} has no image in band(s) {b} "
+                        f"(expected {release_dir / f'{t}_{b[0]}.fits'})")
+    return sorted(found)

@@ -1,0 +1,42 @@
+# chitah survey workflow: the default run (the embedded demo release).
+# Every key is described, defaulted and bounded in workflow/schemas/config.schema.yaml.
+
+releases:
+  demo:
+    path: resources/demo          # a folder of {tile}_{band}.fits; simulated when absent
+    simulate: true                # make the demo release here when the folder is absent
+    bands: {blue: g, red: z}
+    zeropoint: {g: 30.0, z: 30.0}
+
+demo:                              # the simulated release (chitah.demo.DemoConfig)
+  n_tiles: 4
+  size: 1500
+  n_quads: 6
+  n_doubles: 6
+  n_duds: 8
+  seed: 1
+
+detect:
+  nsigma: 3.0
+  npixels: 8
+
+preselect:                         # potential lens galaxies (chitah.preselect)
+  mag_min: 16.0
+  mag_max: 22.5
+  colour_min: 0.8
+  colour_max: 3.5
+  size_min: 1.15
+
+psf:
+  size: 31
+  min_stars: 5
+  fallback_fwhm: null              # arcsec: a Gaussian PSF when a tile has too few stars
+
+cutouts:
+  size: 43                         # pixels (8" at 0.186"/pixel)
+
+classify:                          # chitah.settings.Settings fields
+  chi2_quad: 4.0
+  chi2_double: 1.0
+
+compare: []                        # pairs of release names, e.g. [[dr1, dr2]]

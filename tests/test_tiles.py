@@ -1,0 +1,158 @@
+"""Tiles, detection, star PSFs and cutouts (synthetic tiles and the real BASS/MzLS field)."""
+
+import os
+
+import numpy as np
+import pytest
+from astropy.io import fits
+from astropy.wcs import WCS
+
+from chitah.cutouts import make_cutouts, resample_psf
+from chitah.detect import detect_tile
+from chitah.io.tiles import Tile, TileError, find_tiles, open_tile
+from chitah.psf import gaussian_psf, psf_fwhm
+from chitah.render import point_sources
+from chitah.starpsf import PSFError, build_psf, psfex_stamp
+
+
+def _wcs(n, scale=0.2):
+    w = WCS(naxis=2)
+    w.wcs.ctype = ["RA---TAN", "DEC--TAN"]
+    w.wcs.crval = [150.0, 2.0]
+    w.wcs.crpix = [n / 2, n / 2]
+    w.wcs.cd = [[-scale / 3600, 0], [0, scale / 3600]]
+    return w
+
+
+def _star_field(n=400, n_stars=40, fwhm=4.0, seed=0):
+    """Stars on a jittered grid (no blends), Gaussian PSF, white noise of sigma 5."""
+    rng = np.random.default_rng(seed)
+    k = int(np.ceil(np.sqrt(n_stars)))
+    g = np.linspace(30, n - 30, k)
+    gx, gy = np.meshgrid(g, g)
+    x = gx.ravel()[:n_stars] + rng.uniform(-3, 3, n_stars)
+    y = gy.ravel()[:n_stars] + rng.uniform(-3, 3, n_stars)
+    img = point_sources((n, n), x, y, rng.uniform(2e4, 8e4, n_stars), gaussian_psf(31, fwhm))
+    return img + rng.normal(0, 5.0, img.shape), x, y
+
+
+def _write(path, img, header, **ext):
+    hdus = [fits.PrimaryHDU(img.astype(np.float32), header=header)]
+    for name, arr in ext.items():
+        hdus.append(fits.ImageHDU(arr.astype(np.float32), header=header, name=name))
+    fits.HDUList(hdus).writeto(path)
+
+
+def test_formats_noise_and_masks(tmp_path):
+    img, _, _ = _star_field()
+    h = _wcs(400).to_header()
+    _write(tmp_path / "a_z.fits", img, h, WEIGHT=np.full(img.shape, 1 / 25.0),
+           MASK=(np.arange(img.size).reshape(img.shape) % 97 == 0).astype(float))
+    # image in an IMAGE extension, compressed, variance in a sibling file
+    fits.HDUList([fits.PrimaryHDU(), fits.CompImageHDU(img.astype(np.float32), header=h,
+                                                       name="IMAGE")]).writeto(tmp_path / "a_g.fits")
+    fits.PrimaryHDU(np.full(img.shape, 25.0, np.float32), header=h).writeto(tmp_path / "a_g_var.fits")
+    assert find_tiles(tmp_path, ["g", "z"]) == ["a"]
+    with open_tile(tmp_path, "a", "z") as tz, open_tile(tmp_path, "a", "g") as tg:
+        assert tz.noise == "invvar" and tg.noise == "variance"
+        assert abs(tz.pixel_scale - 0.2) < 1e-9
+        im, var, bad = tz.read(-5, 10, 0, 20)  # clipped at the edge
+        assert im.shape == (10, 20) and np.allclose(var[~bad], 25.0)
+        assert bad.sum() > 0
+        gi, gv, _ = tg.read(100, 120, 100, 120)
+        assert np.allclose(gi, img[100:120, 100:120], atol=0.5)  # lossy compression
+        assert np.allclose(gv, 25.0)
+
+
+def test_bad_tiles(tmp_path):
+    img, _, _ = _star_field(n=100, n_stars=3)
+    fits.PrimaryHDU(img).writeto(tmp_path / "nowcs_z.fits")
+    with pytest.raises(TileError, match="nowcs_z.fits: no celestial WCS"):
+        Tile(tmp_path / "nowcs_z.fits", "z")
+    data = (tmp_path / "nowcs_z.fits").read_bytes()
+    _write(tmp_path / "cut_z.fits", img, _wcs(100).to_header())
+    full = (tmp_path / "cut_z.fits").read_bytes()
+    (tmp_path / "cut_z.fits").write_bytes(full[: len(full) // 2])
+    with pytest.raises(TileError, match="cut_z.fits"):
+        t = Tile(tmp_path / "cut_z.fits", "z")
+        t.read(0, 100, 0, 100)
+    with pytest.raises(TileError, match="no such tile"):
+        Tile(tmp_path / "none_z.fits", "z")
+    assert data  # the WCS-less file was written
+
+
+def test_detection_and_star_psf(tmp_path):
+    img, x, y = _star_field(n=600, n_stars=60, fwhm=4.0, seed=2)
+    _write(tmp_path / "s_z.fits", img, _wcs(600).to_header())
+    with open_tile(tmp_path, "s", "z") as t:
+        det = detect_tile(t, block=256, margin=40)  # blocks: memory independent of tile size
+        assert len(det) == 60
+        d = np.hypot(det["x"][:, None] - x[None], det["y"][:, None] - y[None]).min(axis=1)
+        assert np.median(d) < 0.1
+        psf, info = build_psf(t, det, size=31)
+        assert info["method"] == "epsf" and info["n_stars"] >= 20
+        assert abs(psf_fwhm(psf) - psf_fwhm(gaussian_psf(31, 4.0))) < 0.2
+        assert abs(psf.sum() - 1) < 1e-9
+        with pytest.raises(PSFError, match="usable PSF stars"):
+            build_psf(t, det[:3], min_stars=5)
+        _, fb = build_psf(t, det[:3], min_stars=5, fallback=0.8)
+        assert fb["method"] == "fallback"
+
+
+def test_edge_objects_are_padded_and_flagged(tmp_path):
+    img, _, _ = _star_field(n=200, n_stars=5)
+    h = _wcs(200).to_header()
+    for b in "gz":
+        _write(tmp_path / f"e_{b}.fits", img, h)
+    with open_tile(tmp_path, "e", "g") as tg, open_tile(tmp_path, "e", "z") as tz:
+        ra, dec = tz.wcs.wcs_pix2world([5.0, 100.0], [100.0, 100.0], 0)
+        c = make_cutouts(tg, tz, ra, dec, 31)
+    assert c["edge"].tolist() == [True, False] and c["same_grid"]
+    assert np.isnan(c["red"][0][:, :10]).all() and np.isfinite(c["red"][1]).all()
+
+
+def test_resample_psf_keeps_the_width_in_arcsec():
+    psf = gaussian_psf(31, 4.0)  # 4 px at 0.45" = 1.8"
+    out = resample_psf(psf, 0.45, 0.26)
+    assert abs(psf_fwhm(out) * 0.26 - psf_fwhm(psf) * 0.45) < 0.06
+
+
+@pytest.fixture
+def bass_mzls(shared_data, tmp_path):
+    src = shared_data / "real_imaging"
+    for band, name in (("g", "bass_g_ccd4"), ("z", "mzls_z_ccd3")):
+        for suffix, new in (("_image", ""), ("_invvar", "_invvar"), ("_dq", "_dq")):
+            os.symlink(src / f"{name}{suffix}.fits", tmp_path / f"field_{band}{new}.fits")
+    return tmp_path
+
+
+def test_real_bass_and_mzls_cutouts_on_one_grid(bass_mzls):
+    """BASS g (0.454"/px) resampled onto the MzLS z grid (0.26"/px): stars coincide."""
+    with open_tile(bass_mzls, "field", "g") as tg, open_tile(bass_mzls, "field", "z") as tz:
+        assert tg.noise == tz.noise == "invvar"
+        assert abs(tg.pixel_scale - 0.454) < 0.005 and abs(tz.pixel_scale - 0.26) < 0.005
+        det = detect_tile(tz, forced={"g": tg}, background=True)
+        c = make_cutouts(tg, tz, det["ra"], det["dec"], 31)
+    assert not c["same_grid"]
+    snr = np.asarray(det["flux"] / det["flux_err"])
+    stars = (snr > 40) & (np.asarray(det["ellipticity"]) < 0.2) & ~c["edge"]
+    assert stars.sum() >= 2
+
+    def centroid(img):
+        img = img - np.nanmedian(img)
+        yy, xx = np.indices(img.shape)
+        w = np.where(np.isfinite(img), np.clip(img, 0, None), 0) * ((xx - 15)**2
+                                                                   + (yy - 15)**2 < 9)
+        return np.array([np.sum(w * xx), np.sum(w * yy)]) / w.sum()
+
+    for i in np.flatnonzero(stars):
+        d = centroid(c["red"][i]) - centroid(c["blue"][i])
+        assert np.hypot(*d) < 0.5, (i, d)  # < 0.13": the two surveys' stars on one pixel
+
+
+def test_real_psfex_models(shared_data):
+    for name, scale in (("bass_g_psfex.fits", 0.454), ("mzls_z_psfex.fits", 0.26)):
+        psf = psfex_stamp(shared_data / "real_imaging" / name, 100.0, 100.0)
+        assert psf.shape[0] % 2 == 1 and abs(psf.sum() - 1) < 1e-9
+        fwhm = psf_fwhm(psf) * scale
+        assert 0.7 < fwhm < 2.5, fwhm  # arcsec: ground-based seeing

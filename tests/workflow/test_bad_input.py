@@ -1,0 +1,56 @@
+"""The workflow on bad input: clear messages, the other tiles finish (slow)."""
+
+import shutil
+
+import numpy as np
+import pytest
+from astropy.io import fits
+from conftest import copy_tiles, run_snakemake
+
+from chitah.io.catalog import read_catalog
+
+pytestmark = pytest.mark.slow
+
+
+def test_bad_tiles_fail_alone_and_say_why(demo_tiles, tmp_path):
+    rel = copy_tiles(demo_tiles, tmp_path / "bad", ["demo00"])
+    for b in "gz":
+        # no WCS
+        with fits.open(demo_tiles / f"demo01_{b}.fits") as h:
+            for k in ("CTYPE1", "CTYPE2", "CRVAL1", "CRVAL2", "CD1_1", "CD2_2", "CD1_2",
+                      "CD2_1", "CRPIX1", "CRPIX2"):
+                h[0].header.remove(k, ignore_missing=True)
+                h[1].header.remove(k, ignore_missing=True)
+            h.writeto(rel / f"nowcs_{b}.fits")
+        # truncated file
+        data = (demo_tiles / f"demo02_{b}.fits").read_bytes()
+        (rel / f"trunc_{b}.fits").write_bytes(data[: len(data) // 3])
+        # a NaN-filled region
+        with fits.open(demo_tiles / f"demo01_{b}.fits") as h:
+            h[0].data[100:400, 100:400] = np.nan
+            h.writeto(rel / f"nanreg_{b}.fits")
+    config = {"releases": {"bad": {"path": "bad"}}}
+    res = run_snakemake(tmp_path, config, "--cores", "2", "--keep-going", check=False)
+    assert res.returncode != 0
+    logs = {p.name: p.read_text() for p in (tmp_path / "logs/bad/detect").glob("*.log")}
+    assert "nowcs_z.fits: no celestial WCS" in logs["nowcs.log"]
+    assert "trunc_z.fits" in logs["trunc.log"] and "trunc" in logs["trunc.log"]
+    for tile in ("demo00", "nanreg"):  # the others finished
+        cat = read_catalog(tmp_path / f"results/bad/classify/{tile}.h5")
+        assert len(cat) > 0
+    assert not (tmp_path / "results/bad/detect/nowcs.ecsv").exists()
+    assert not (tmp_path / "results/bad/candidates.h5").exists()
+    assert not list((tmp_path / "results").rglob("*.tmp"))
+
+
+def test_missing_band_and_config_typos(demo_tiles, tmp_path):
+    rel = copy_tiles(demo_tiles, tmp_path / "one", ["demo00"])
+    shutil.copy(demo_tiles / "demo01_g.fits", rel / "demo01_g.fits")  # no z image
+    res = run_snakemake(tmp_path, {"releases": {"one": {"path": "one"}}}, "-n", check=False)
+    assert res.returncode != 0
+    assert "tile 'demo01' has no image in band(s) ['z']" in res.stdout + res.stderr
+    res = run_snakemake(tmp_path, {"releases": {"one": {"path": "one"}},
+                                   "preselect": {"mag_maxx": 22}}, "-n", check=False)
+    assert res.returncode != 0 and "mag_maxx" in res.stdout + res.stderr
+    res = run_snakemake(tmp_path, {"releases": {"one": {"path": "nowhere"}}}, "-n", check=False)
+    assert res.returncode != 0 and "'nowhere' does not exist" in res.stdout + res.stderr

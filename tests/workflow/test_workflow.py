@@ -1,0 +1,109 @@
+"""The Snakemake workflow, end to end, in a temporary folder (slow: ~3 minutes)."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+from astropy.table import Table
+from conftest import TINY_DEMO, copy_tiles, jobs_of, run_snakemake
+
+from chitah.io.catalog import read_catalog
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    wd = tmp_path_factory.mktemp("demo")
+    config = {"releases": {"demo": {"path": "resources/demo", "simulate": True}},
+              "demo": TINY_DEMO}
+    res = run_snakemake(wd, config, "--cores", "2")
+    return wd, config, res
+
+
+def test_demo_run_finds_the_injected_lenses(demo_run):
+    wd, _, _ = demo_run
+    cat = read_catalog(wd / "results/demo/candidates.h5")
+    n_pre = sum(len(Table.read(p)) for p in (wd / "results/demo/preselect").glob("*.ecsv"))
+    assert len(cat) == n_pre > 0  # a row for every preselected object
+    for col in ("id", "kind", "case", "chi2", "is_lens", "theta_e", "status", "tile", "ra",
+                "dec"):
+        assert col in cat.colnames
+    assert set(cat["kind"]) <= {"quad", "double", "none"}
+    assert set(cat["tile"]) == {"demo00", "demo01"}
+    s = json.loads((wd / "results/demo/summary.json").read_text())
+    assert s["injected_lenses"] == 2 * (TINY_DEMO["n_quads"] + TINY_DEMO["n_doubles"])
+    assert s["recovered"] >= 0.5 * s["injected_lenses"]
+    assert s["quad_candidates"] + s["double_candidates"] == int(np.sum(cat["is_lens"]))
+
+
+def test_catalogue_provenance_and_cutouts(demo_run):
+    wd, config, _ = demo_run
+    with h5py.File(wd / "results/demo/candidates.h5") as f:
+        assert f.attrs["chitah_version"]
+        assert json.loads(f.attrs["config"])["demo"]["size"] == TINY_DEMO["size"]
+        inputs = json.loads(f.attrs["inputs"])
+        assert set(inputs) == {f"demo0{i}_{b}.fits" for i in (0, 1) for b in "gz"}
+        assert all(len(v) == 64 for v in inputs.values())
+        ids = [v.decode() for v in f["cutouts/ids"][()]]
+        assert f["cutouts/z"].shape == (len(ids), 43, 43)
+        assert int(f.attrs["n_candidates"]) == len(ids)
+    psf = json.loads((wd / "results/demo/psf/demo00_z.json").read_text())
+    assert psf["method"] == "epsf" and psf["n_stars"] >= 5
+    assert 0.55 < psf["fwhm_arcsec"] < 0.95
+    match = json.loads((wd / "results/demo/match/demo00.json").read_text())
+    assert match["convolved"] == "red"  # g is the wider band in the demo
+
+
+def test_nothing_to_do_after_a_run(demo_run):
+    wd, config, _ = demo_run
+    res = run_snakemake(wd, config, "-n", "--cores", "2")
+    assert jobs_of(res.stdout) == []
+
+
+def test_report(demo_run):
+    wd, config, _ = demo_run
+    run_snakemake(wd, config, "--report", "report.html")
+    html = (wd / "report.html").read_text(errors="replace")
+    assert "candidates" in html and len(html) > 10000
+
+
+def test_new_tiles_and_releases_rerun_only_what_is_new(demo_tiles, tmp_path):
+    wd = tmp_path
+    copy_tiles(demo_tiles, wd / "dr1", ["demo00", "demo01"])
+    config = {"releases": {"dr1": {"path": "dr1"}}}
+    run_snakemake(wd, config, "--cores", "2")
+    # a new tile in the release: only its per-tile jobs and the release products run
+    copy_tiles(demo_tiles, wd / "dr1", ["demo02"])
+    jobs = jobs_of(run_snakemake(wd, config, "-n", "--cores", "2").stdout)
+    per_tile = {"detect", "preselect", "psf", "match", "cutouts", "classify", "retry"}
+    assert sorted(j for j in jobs if j in per_tile) == sorted(
+        ["detect", "preselect", "psf", "psf", "match", "cutouts", "classify", "retry"])
+    assert {"aggregate", "summary"} <= set(jobs)
+    for b in "gz":  # (not run: dr1 stays at two tiles)
+        (wd / "dr1" / f"demo02_{b}.fits").unlink()
+    assert jobs_of(run_snakemake(wd, config, "-n", "--cores", "2").stdout) == []
+    # a second release: its jobs only; and the comparison of the two
+    copy_tiles(demo_tiles, wd / "dr2", ["demo00", "demo01", "demo02"])
+    config2 = {"releases": {"dr1": {"path": "dr1"}, "dr2": {"path": "dr2"}},
+               "compare": [["dr1", "dr2"]]}
+    jobs = jobs_of(run_snakemake(wd, config2, "-n", "--cores", "2").stdout)
+    assert jobs.count("detect") == 3 and jobs.count("retry") == 3  # dr2's tiles only
+    run_snakemake(wd, config2, "--cores", "2")
+    comp = Table.read(wd / "results/compare/dr1__dr2.ecsv")
+    new = comp[comp["change"] == "new"]
+    cat2 = read_catalog(wd / "results/dr2/candidates.h5")
+    n_new_tile = int(np.sum(cat2["is_lens"] & (cat2["tile"] == "demo02")))
+    assert len(new) == n_new_tile and np.all(comp["change"] != "lost")
+
+
+def test_lint():
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    res = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"),
+                          "--lint", "-d", str(ROOT)], capture_output=True, text=True)
+    assert "Congratulations" in res.stdout + res.stderr, res.stdout + res.stderr

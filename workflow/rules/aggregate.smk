@@ -1,0 +1,79 @@
+# Per-release candidate catalogue, its summary, comparisons of releases, the report.
+
+
+rule aggregate:
+    input:
+        catalogues=get_release_catalogues,
+        stacks=get_release_stacks,
+        qa=get_release_qa,
+        tiles=get_release_inputs,
+    output:
+        report(
+            "results/{release}/candidates.h5",
+            caption="../report/candidates.rst",
+            category="Catalogue",
+        ),
+    params:
+        config=config,
+    log:
+        "logs/{release}/aggregate.log",
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=20,
+    conda:
+        "../../envs/chitah.yaml"
+    script:
+        "../scripts/aggregate.py"
+
+
+rule summary:
+    input:
+        catalogue="results/{release}/candidates.h5",
+        truth=get_truth,
+    output:
+        summary=report(
+            "results/{release}/summary.json",
+            caption="../report/summary.rst",
+            category="Summary",
+        ),
+        table=report(
+            "results/{release}/candidates.ecsv",
+            caption="../report/table.rst",
+            category="Catalogue",
+        ),
+    log:
+        "logs/{release}/summary.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    conda:
+        "../../envs/chitah.yaml"
+    script:
+        "../scripts/summary.py"
+
+
+rule compare:
+    input:
+        old="results/{old}/candidates.h5",
+        new="results/{new}/candidates.h5",
+    output:
+        report(
+            "results/compare/{old}__{new}.ecsv",
+            caption="../report/compare.rst",
+            category="Releases",
+        ),
+    wildcard_constraints:
+        old=r"[A-Za-z0-9_-]+",
+        new=r"[A-Za-z0-9_-]+",
+    log:
+        "logs/compare/{old}__{new}.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    conda:
+        "../../envs/chitah.yaml"
+    script:
+        "../scripts/compare.py"

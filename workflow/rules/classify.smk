@@ -1,0 +1,49 @@
+# Classification: Cases 1/2 (quasar bluer), then the Case 3/4 retry of the non-lenses.
+
+
+rule classify:
+    input:
+        stack="results/{release}/cutouts/{tile}.h5",
+        kernel="results/{release}/match/{tile}.json",
+    output:
+        "results/{release}/classify/{tile}.first.h5",
+    params:
+        settings=get_classify_settings(),
+    log:
+        "logs/{release}/classify/{tile}.log",
+    benchmark:
+        "benchmarks/{release}/classify/{tile}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=60,
+    group:
+        "tile"
+    conda:
+        "../../envs/chitah.yaml"
+    script:
+        "../scripts/classify.py"
+
+
+rule retry:
+    input:
+        stack="results/{release}/cutouts/{tile}.h5",
+        first="results/{release}/classify/{tile}.first.h5",
+    output:
+        "results/{release}/classify/{tile}.h5",
+    params:
+        settings=get_classify_settings(),
+    log:
+        "logs/{release}/retry/{tile}.log",
+    benchmark:
+        "benchmarks/{release}/retry/{tile}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=60,
+    group:
+        "tile"
+    conda:
+        "../../envs/chitah.yaml"
+    script:
+        "../scripts/retry.py"

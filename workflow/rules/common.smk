@@ -1,0 +1,175 @@
+# Configuration look-ups and input functions of the chitah workflow.
+
+import os
+import sys
+
+from chitah.io.tiles import TileError, find_tiles
+
+wildcard_constraints:
+    release=r"[A-Za-z0-9_-]+",
+    tile=r"[A-Za-z0-9_.+-]+",
+    band=r"[A-Za-z0-9]+",
+
+
+def get_release(release):
+    return config["releases"][release]
+
+
+def get_bands(release):
+    b = get_release(release).get("bands", {"blue": "g", "red": "z"})
+    return b.get("blue", "g"), b.get("red", "z")
+
+
+def get_release_dir(release):
+    return get_release(release)["path"]
+
+
+def is_simulated(release):
+    return bool(get_release(release).get("simulate", False))
+
+
+def get_demo_options():
+    return dict(config.get("demo", {}))
+
+
+def get_tiles(release):
+    """Tiles of a release: the config's list, the demo's names, or the folder's files."""
+    rel = get_release(release)
+    if rel.get("tiles"):
+        return list(rel["tiles"])
+    if is_simulated(release):
+        from chitah.demo import DemoConfig, tile_names
+
+        return tile_names(DemoConfig(**get_demo_options()))
+    path = get_release_dir(release)
+    if not os.path.isdir(path):
+        sys.exit(f"chitah workflow: release {release!r}: folder {path!r} does not exist "
+                 f"(set 'simulate: true' for a demo release)")
+    try:
+        tiles = find_tiles(path, get_bands(release))
+    except TileError as exc:
+        sys.exit(f"chitah workflow: release {release!r}: {exc}")
+    if not tiles:
+        sys.exit(f"chitah workflow: release {release!r}: no tiles *_{get_bands(release)[1]}.fits "
+                 f"in {path!r}")
+    return tiles
+
+
+def get_tile_files(release, tile, band):
+    """The image of a tile and band and its sibling noise / mask files."""
+    folder = get_release_dir(release)
+    files = [os.path.join(folder, f"{tile}_{band}.fits")]
+    for s in ("_var", "_variance", "_invvar", "_ivar", "_weight", "_wht", "_mask", "_dq",
+              "_flags"):
+        sibling = os.path.join(folder, f"{tile}_{band}{s}.fits")
+        if os.path.exists(sibling):
+            files.append(sibling)
+    return files
+
+
+def get_band_files(wildcards):
+    blue, red = get_bands(wildcards.release)
+    return {"blue": get_tile_files(wildcards.release, wildcards.tile, blue),
+            "red": get_tile_files(wildcards.release, wildcards.tile, red)}
+
+
+def get_psf_tile_files(wildcards):
+    return get_tile_files(wildcards.release, wildcards.tile, wildcards.band)
+
+
+def get_user_psf(wildcards):
+    files = get_release(wildcards.release).get("psf_files") or {}
+    pattern = files.get(wildcards.band)
+    return pattern.format(tile=wildcards.tile) if pattern else None
+
+
+def get_psf_inputs(wildcards):
+    user = get_user_psf(wildcards)
+    out = {"tile": get_psf_tile_files(wildcards),
+           "detections": f"results/{wildcards.release}/detect/{wildcards.tile}.ecsv"}
+    if user:
+        out["user"] = user
+    return out
+
+
+def get_catalogue(wildcards):
+    pattern = get_release(wildcards.release).get("catalogue")
+    return [pattern.format(tile=wildcards.tile)] if pattern else []
+
+
+def get_tile_psfs(wildcards):
+    blue, red = get_bands(wildcards.release)
+    return {"blue": f"results/{wildcards.release}/psf/{wildcards.tile}_{blue}.fits",
+            "red": f"results/{wildcards.release}/psf/{wildcards.tile}_{red}.fits"}
+
+
+def get_release_catalogues(wildcards):
+    return [f"results/{wildcards.release}/classify/{t}.h5" for t in get_tiles(wildcards.release)]
+
+
+def get_release_stacks(wildcards):
+    return [f"results/{wildcards.release}/cutouts/{t}.h5" for t in get_tiles(wildcards.release)]
+
+
+def get_release_qa(wildcards):
+    r = wildcards.release
+    blue, red = get_bands(r)
+    out = []
+    for t in get_tiles(r):
+        out += [f"results/{r}/match/{t}.json", f"results/{r}/psf/{t}_{blue}.json",
+                f"results/{r}/psf/{t}_{red}.json"]
+    return out
+
+
+def get_release_inputs(wildcards):
+    r = wildcards.release
+    blue, red = get_bands(r)
+    files = []
+    for t in get_tiles(r):
+        files += get_tile_files(r, t, blue) + get_tile_files(r, t, red)
+    return files
+
+
+def get_truth(wildcards):
+    path = os.path.join(get_release_dir(wildcards.release), "truth.ecsv")
+    return [path] if is_simulated(wildcards.release) else []
+
+
+def get_final_outputs():
+    out = []
+    for r in config["releases"]:
+        out += [f"results/{r}/candidates.h5", f"results/{r}/summary.json"]
+    for a, b in config.get("compare", []):
+        for name in (a, b):
+            if name not in config["releases"]:
+                sys.exit(f"chitah workflow: compare: unknown release {name!r}")
+        out.append(f"results/compare/{a}__{b}.ecsv")
+    return out
+
+
+def get_classify_settings():
+    return dict(config.get("classify", {}))
+
+
+def get_release_dir_param(wildcards):
+    return get_release_dir(wildcards.release)
+
+
+def get_bands_param(wildcards):
+    return get_bands(wildcards.release)
+
+
+def get_zeropoint_param(wildcards):
+    return get_release(wildcards.release).get("zeropoint", {})
+
+
+def get_psf_blue(wildcards):
+    return get_tile_psfs(wildcards)["blue"]
+
+
+def get_psf_red(wildcards):
+    return get_tile_psfs(wildcards)["red"]
+
+
+def get_output_dir(wildcards, output):
+    return os.path.dirname(output[-1])

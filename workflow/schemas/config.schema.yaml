@@ -1,0 +1,119 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: Configuration of the chitah survey workflow.
+type: object
+additionalProperties: false
+properties:
+  releases:
+    description: Data releases to process, by name (letters, digits, underscore, dash).
+    type: object
+    minProperties: 1
+    additionalProperties: false
+    patternProperties:
+      "^[A-Za-z0-9_-]+$":
+        type: object
+        description: One data release.
+        additionalProperties: false
+        required: [path]
+        properties:
+          path:
+            description: Folder of tiles {tile}_{band}.fits (optional noise and mask extensions or sibling files).
+            type: string
+          simulate:
+            description: Simulate the demo release into path when the folder does not exist.
+            type: boolean
+            default: false
+          bands:
+            description: Names of the blue and red bands (file suffixes).
+            type: object
+            additionalProperties: false
+            properties:
+              blue: {type: string, default: g, description: Blue band (quasar-light side).}
+              red: {type: string, default: z, description: Red band (lens-light side; detection band).}
+            default: {blue: g, red: z}
+          zeropoint:
+            description: AB zero point per band (used for preselection magnitudes).
+            type: object
+            additionalProperties: {type: number, minimum: 0, maximum: 40}
+            default: {}
+          tiles:
+            description: Tiles to process; default every tile with all bands in path.
+            type: array
+            items: {type: string}
+          catalogue:
+            description: Optional survey catalogue per tile, a pattern with {tile} (FITS/ECSV with ra, dec, mag, colour, fwhm); default detection.
+            type: [string, "null"]
+            default: null
+          psf_files:
+            description: User PSFs per band instead of field stars, patterns with {tile} (FITS stamp or PSFEx model).
+            type: [object, "null"]
+            additionalProperties: {type: string}
+            default: null
+  demo:
+    description: The simulated demo release (chitah.demo.DemoConfig).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      n_tiles: {type: integer, minimum: 1, maximum: 64, default: 4, description: Number of tiles.}
+      size: {type: integer, minimum: 200, maximum: 10000, default: 1500, description: Tile side (pixels).}
+      n_quads: {type: integer, minimum: 0, maximum: 200, default: 6, description: Injected quads per tile.}
+      n_doubles: {type: integer, minimum: 0, maximum: 200, default: 6, description: Injected doubles per tile.}
+      n_duds: {type: integer, minimum: 0, maximum: 200, default: 8, description: Injected duds per tile.}
+      n_stars: {type: integer, minimum: 0, maximum: 2000, default: 100, description: Stars per tile.}
+      n_galaxies: {type: integer, minimum: 0, maximum: 5000, default: 150, description: Field galaxies per tile.}
+      seed: {type: integer, minimum: 0, default: 1, description: Seed of every random draw of the demo.}
+  detect:
+    description: Source detection on the red band (chitah.detect.detect_tile).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      nsigma: {type: number, minimum: 1, maximum: 100, default: 3.0, description: Threshold per smoothed pixel (sigma).}
+      npixels: {type: integer, minimum: 1, maximum: 1000, default: 8, description: Minimum source area (pixels).}
+      background: {type: boolean, default: false, description: Subtract a median sky per block (tiles not sky-subtracted).}
+      block: {type: integer, minimum: 128, maximum: 8192, default: 1024, description: Block side for detection (pixels); memory scales with it, not with the tile.}
+  preselect:
+    description: Cuts for potential lens galaxies (chitah.preselect.DEFAULT_CUTS).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      mag_min: {type: number, minimum: 0, maximum: 40, default: 16.0, description: Brightest red-band magnitude.}
+      mag_max: {type: number, minimum: 0, maximum: 40, default: 22.5, description: Faintest red-band magnitude.}
+      colour_min: {type: number, minimum: -5, maximum: 10, default: 0.8, description: Bluest blue-red colour (aperture magnitudes).}
+      colour_max: {type: number, minimum: -5, maximum: 10, default: 3.5, description: Reddest colour.}
+      size_min: {type: number, minimum: 0, maximum: 10, default: 1.15, description: FWHM over the stellar locus (extended sources).}
+      edge_min: {type: number, minimum: 0, maximum: 1000, default: 0.0, description: Minimum distance to the tile edge (pixels); edge objects are otherwise kept, padded and flagged.}
+  psf:
+    description: PSF from field stars (chitah.starpsf.build_psf).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      size: {type: integer, minimum: 11, maximum: 101, default: 31, description: PSF stamp side (odd, pixels).}
+      min_stars: {type: integer, minimum: 1, maximum: 1000, default: 5, description: Fewer usable stars fails the tile (or uses the fallback).}
+      fallback_fwhm: {type: [number, "null"], minimum: 0.1, maximum: 10, default: null, description: FWHM (arcsec) of a Gaussian PSF used when a tile has too few stars; null fails instead.}
+  cutouts:
+    description: Cutouts of the preselected objects.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      size: {type: integer, minimum: 11, maximum: 201, default: 43, description: Cutout side (odd, red-band pixels).}
+  classify:
+    description: Settings of the classification (fields of chitah.settings.Settings; unknown ones are rejected when the rule runs).
+    type: object
+    default: {}
+    properties:
+      chi2_quad: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 4.0, description: chi^2 threshold of potential quads.}
+      chi2_double: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 1.0, description: chi^2 threshold of potential doubles.}
+  compare:
+    description: Pairs of release names whose catalogues are compared (new, lost, changed candidates).
+    type: array
+    default: []
+    items:
+      type: array
+      minItems: 2
+      maxItems: 2
+      items: {type: string}
+required: [releases]

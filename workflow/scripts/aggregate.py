@@ -1,0 +1,13 @@
+"""The release's candidate catalogue, with provenance."""
+
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
+
+from chitah.io.release import aggregate_release  # noqa: E402
+
+sm = snakemake  # noqa: F821
+n = aggregate_release(list(sm.input.catalogues), list(sm.input.stacks), sm.output[0],
+                      release=sm.wildcards.release, config=dict(sm.params.config),
+                      inputs=list(sm.input.tiles))
+print(f"{n} candidates", file=sys.stderr)

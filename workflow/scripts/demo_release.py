@@ -1,0 +1,9 @@
+"""Simulate the demo release (chitah.demo) into its folder."""
+
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
+
+from chitah.io.stages import make_demo_release  # noqa: E402
+
+make_demo_release(snakemake.params.out_dir, snakemake.params.options)  # noqa: F821

@@ -1,0 +1,13 @@
+"""Detect sources on a tile's red band and measure both bands."""
+
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
+
+from chitah.io.stages import detect_step  # noqa: E402
+
+sm = snakemake  # noqa: F821
+blue, red = sm.params.bands
+n = detect_step(sm.params.release_dir, sm.wildcards.tile, blue, red, sm.output[0],
+                zeropoint=sm.params.zeropoint, **sm.params.options)
+print(f"{sm.wildcards.tile}: {n} sources", file=sys.stderr)

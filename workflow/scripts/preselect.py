@@ -1,0 +1,14 @@
+"""Preselect potential lens galaxies of a tile."""
+
+import json
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
+
+from chitah.io.stages import preselect_step  # noqa: E402
+
+sm = snakemake  # noqa: F821
+blue, red = sm.params.bands
+record = preselect_step(sm.input.detections, blue, red, dict(sm.params.cuts), sm.output[0],
+                        catalogue=sm.input.catalogue[0] if sm.input.catalogue else None)
+print(json.dumps(record, default=float), file=sys.stderr)
