@@ -49,9 +49,10 @@ def test_formats_noise_and_masks(tmp_path):
     _write(tmp_path / "a_z.fits", img, h, WEIGHT=np.full(img.shape, 1 / 25.0),
            MASK=(np.arange(img.size).reshape(img.shape) % 97 == 0).astype(float))
     # image in an IMAGE extension, compressed, variance in a sibling file
-    fits.HDUList([fits.PrimaryHDU(), fits.CompImageHDU(img.astype(np.float32), header=h,
-                                                       name="IMAGE")]).writeto(tmp_path / "a_g.fits")
-    fits.PrimaryHDU(np.full(img.shape, 25.0, np.float32), header=h).writeto(tmp_path / "a_g_var.fits")
+    comp = fits.CompImageHDU(img.astype(np.float32), header=h, name="IMAGE")
+    fits.HDUList([fits.PrimaryHDU(), comp]).writeto(tmp_path / "a_g.fits")
+    var = fits.PrimaryHDU(np.full(img.shape, 25.0, np.float32), header=h)
+    var.writeto(tmp_path / "a_g_var.fits")
     assert find_tiles(tmp_path, ["g", "z"]) == ["a"]
     with open_tile(tmp_path, "a", "z") as tz, open_tile(tmp_path, "a", "g") as tg:
         assert tz.noise == "invvar" and tg.noise == "variance"
@@ -67,13 +68,13 @@ def test_formats_noise_and_masks(tmp_path):
 def test_bad_tiles(tmp_path):
     img, _, _ = _star_field(n=100, n_stars=3)
     fits.PrimaryHDU(img).writeto(tmp_path / "nowcs_z.fits")
-    with pytest.raises(TileError, match="nowcs_z.fits: no celestial WCS"):
+    with pytest.raises(TileError, match=r"nowcs_z\.fits: no celestial WCS"):
         Tile(tmp_path / "nowcs_z.fits", "z")
     data = (tmp_path / "nowcs_z.fits").read_bytes()
     _write(tmp_path / "cut_z.fits", img, _wcs(100).to_header())
     full = (tmp_path / "cut_z.fits").read_bytes()
     (tmp_path / "cut_z.fits").write_bytes(full[: len(full) // 2])
-    with pytest.raises(TileError, match="cut_z.fits"):
+    with pytest.raises(TileError, match=r"cut_z\.fits"):
         t = Tile(tmp_path / "cut_z.fits", "z")
         t.read(0, 100, 0, 100)
     with pytest.raises(TileError, match="no such tile"):

@@ -300,6 +300,7 @@ class _Problem:
         for i, j, m in self.pairs:
             rho = np.hypot(u[:, i], u[:, j])
             small = rho < 1e-4
+            rho = np.minimum(rho, 1e6)  # tanh is 1 there; keeps rho^2 finite
             rs = np.where(small, 1.0, rho) if small.any() else rho
             th = np.tanh(rs)
             f = th / rs

@@ -39,7 +39,7 @@ def test_demo_run_finds_the_injected_lenses(demo_run):
 
 
 def test_catalogue_provenance_and_cutouts(demo_run):
-    wd, config, _ = demo_run
+    wd, _, _ = demo_run
     with h5py.File(wd / "results/demo/candidates.h5") as f:
         assert f.attrs["chitah_version"]
         assert json.loads(f.attrs["config"])["demo"]["size"] == TINY_DEMO["size"]
