@@ -242,7 +242,8 @@ def _refine(todo, fits, x, y, c, settings):
         a = todo[i]
         a.chi2 = a.chi2_image = float(ip.chi2[j])
         a.n_model_images = int(ip.n_images[j])
-        if settings.flux_sigma > 0 and np.isfinite(a.chi2):
+        if settings.flux_sigma > 0 and np.isfinite(a.chi2) and (
+                settings.flux_kinds == "both" or a.kind == "quad"):
             a.chi2_flux = _flux_chi2(a.flux[: x.shape[1]], ip.magnification[j],
                                      settings.flux_sigma)
             a.chi2 = a.chi2 + a.chi2_flux

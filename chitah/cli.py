@@ -112,6 +112,19 @@ def _cmd_study(args):
     return 0
 
 
+def _cmd_show(args):
+    from .figures import candidate_figure
+    from .io.release import load_candidate
+
+    c = load_candidate(args.catalogue, args.id, stack=args.stack)
+    out = args.output or f"{args.id}.png"
+    candidate_figure(out, c["g"], c["z"], c["row"], pixel_scale=c["pixel_scale"],
+                     psf_g=c["psf_g"], psf_z=c["psf_z"], var_g=c["var_g"], var_z=c["var_z"],
+                     wcs=c["wcs"], title=str(args.id), settings=_settings_from(args))
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
 def _add_mock_options(p):
     p.add_argument("--n-quads", type=int, default=2000, help="mock quads (default 2000)")
     p.add_argument("--n-doubles", type=int, default=3000, help="mock doubles (default 3000)")
@@ -159,6 +172,18 @@ def build_parser():
                    help="objects per work unit (default 64)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_classify)
+
+    p = sub.add_parser("show", help="draw the diagnostic figure of one object",
+                       description="Draw one object: cutouts, lens light with its centroid, "
+                                   "quasar images with the fitted positions, critical curve, "
+                                   "caustics and mapped sources, and the numbers.")
+    p.add_argument("catalogue", help="a release catalogue (with cutouts) or a classify "
+                                     "catalogue (then give --stack)")
+    p.add_argument("id", help="object id")
+    p.add_argument("-o", "--output", help="PNG to write (default ID.png)")
+    p.add_argument("--stack", help="the cutout stack of a classify catalogue")
+    _add_settings_options(p)
+    p.set_defaults(func=_cmd_show)
 
     p = sub.add_parser("simulate", help="make CFHTLS-like mock lenses and duds",
                        description="Simulate mock quads, doubles and duds (paper Section 3) "

@@ -36,6 +36,9 @@ class Settings:
         With ``image_plane``: add the chi^2 of the image magnitudes against the model
         magnifications, with this scatter (mag) for microlensing, dust and time delays;
         0 leaves fluxes out (the paper).  Beyond the paper (its Section 6 suggests it).
+    flux_kinds : {"both", "quad"}
+        Which potential lenses get the flux term: the SIS flux ratio of a double is a
+        poor prediction for a real (elliptical, sheared) lens, so "quad" is advisable.
     gamma_max : float
         Largest external shear of ``sie_shear``.
     double_ratio, double_angle : float
@@ -86,6 +89,7 @@ class Settings:
     image_plane: bool = False
     image_plane_below: float = 20.0
     flux_sigma: float = 0.0
+    flux_kinds: str = "both"
     gamma_max: float = 0.3
     double_ratio: float = 0.2
     double_angle: float = 120.0
@@ -111,6 +115,7 @@ class Settings:
             (0 < self.q_min < 1, "q_min must be in (0, 1)"),
             (self.n_sources >= 2, "n_sources must be at least 2"),
             (self.merge_fwhm >= 0, "merge_fwhm must be >= 0"),
+            (self.flux_kinds in ("both", "quad"), "flux_kinds must be 'both' or 'quad'"),
             (self.lens_templates in ("off", "best", "always"),
              "lens_templates must be 'off', 'best' or 'always'"),
             (self.centroid_radius > 0, "centroid_radius must be positive"),

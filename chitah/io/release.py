@@ -17,7 +17,8 @@ from .catalog import read_catalog, read_rows
 from .stack import CutoutStack
 from .stages import sha256, write_json, write_table
 
-__all__ = ["aggregate_release", "compare_releases", "summarize_release"]
+__all__ = ["aggregate_release", "compare_releases", "export_candidates", "gallery",
+           "load_candidate", "summarize_release"]
 
 
 def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
@@ -68,20 +69,36 @@ def _common(dtype, rows):
 
 
 def _write_cutouts(f, stacks, wanted):
-    ids, images = [], {}
+    """``/cutouts``: ids, images, variances and PSFs of the wanted objects, and the WCS
+    columns (``cd*``) of their tiles."""
+    ids, data = [], {}
     for path in stacks:
         with CutoutStack(path) as s:
             idx = [i for i, v in enumerate(s.ids) if v in wanted]
             for i in idx:
                 c = s.chunk(i, i + 1)
                 ids.append(str(c["ids"][0]))
-                for key, band in (("g", s.blue), ("z", s.red)):
-                    images.setdefault(band, []).append(c[key][0].astype(np.float32))
+                for key, name in (("g", "blue"), ("z", "red"), ("var_g", "var_blue"),
+                                  ("var_z", "var_red")):
+                    if c[key] is not None:
+                        data.setdefault(name, []).append(c[key][0].astype(np.float32))
+                for key, name in (("psf_g", "psf_blue"), ("psf_z", "psf_red")):
+                    p = c[key] if c[key].ndim == 2 else c[key][0]
+                    data.setdefault(name, []).append(p.astype(np.float32))
             f.attrs["pixel_scale"] = s.pixel_scale
             f.attrs["blue_band"], f.attrs["red_band"] = s.blue, s.red
     f.create_dataset("cutouts/ids", data=np.array(ids, dtype="S48"))
-    for band, arrs in images.items():
-        f.create_dataset(f"cutouts/{band}", data=np.array(arrs))
+    for name, arrs in data.items():
+        shapes = {a.shape for a in arrs}
+        if len(shapes) == 1:
+            f.create_dataset(f"cutouts/{name}", data=np.array(arrs))
+        else:  # PSF stamps of different sizes across tiles: pad to the largest
+            n = max(max(sh) for sh in shapes)
+            out = np.zeros((len(arrs), n, n), np.float32)
+            for k, a in enumerate(arrs):
+                o = (n - a.shape[0]) // 2
+                out[k, o:o + a.shape[0], o:o + a.shape[1]] = a
+            f.create_dataset(f"cutouts/{name}", data=out)
 
 
 def summarize_release(catalogue, out_json, out_table, *, truth=None, match=2.0):
@@ -177,3 +194,127 @@ def compare_releases(old, new, out, *, match=1.0):
     write_table(t, out)
     return t.meta
 
+
+
+def load_candidate(catalogue, object_id, stack=None):
+    """Everything needed to draw one object: its row, cutouts, PSFs, WCS.
+
+    ``catalogue`` is a release catalogue (with ``/cutouts``) or a classify catalogue with
+    its cutout ``stack``.
+
+    Returns
+    -------
+    dict
+        ``row`` (astropy Row), ``g``, ``z``, ``psf_g``, ``psf_z``, ``var_g``, ``var_z``,
+        ``pixel_scale``, ``wcs`` (or None).
+    """
+    cat = read_catalog(catalogue)
+    hit = np.flatnonzero(np.asarray(cat["id"]) == str(object_id))
+    if not hit.size:
+        raise ValueError(f"{catalogue}: no object with id {object_id!r}")
+    row = cat[int(hit[0])]
+    out = {"row": row, "var_g": None, "var_z": None}
+    if stack is not None:
+        with CutoutStack(stack) as s:
+            k = int(np.flatnonzero(s.ids == str(object_id))[0]) if np.any(
+                s.ids == str(object_id)) else None
+            if k is None:
+                raise ValueError(f"{stack}: no object with id {object_id!r}")
+            c = s.chunk(k, k + 1)
+            out.update({"g": c["g"][0], "z": c["z"][0], "pixel_scale": s.pixel_scale,
+                        "psf_g": c["psf_g"] if c["psf_g"].ndim == 2 else c["psf_g"][0],
+                        "psf_z": c["psf_z"] if c["psf_z"].ndim == 2 else c["psf_z"][0],
+                        "var_g": None if c["var_g"] is None else c["var_g"][0],
+                        "var_z": None if c["var_z"] is None else c["var_z"][0]})
+            obj = s.objects[k]
+    else:
+        with h5py.File(catalogue) as f:
+            if "cutouts/ids" not in f:
+                raise ValueError(f"{catalogue} holds no cutouts: give the cutout stack")
+            ids = [v.decode() for v in f["cutouts/ids"][()]]
+            if str(object_id) not in ids:
+                raise ValueError(f"{catalogue}: object {object_id!r} is not a candidate with "
+                                 f"stored cutouts; give its cutout stack")
+            k = ids.index(str(object_id))
+
+            def get(name, k=k, f=f):
+                return f[f"cutouts/{name}"][k].astype(float) if f"cutouts/{name}" in f else None
+
+            out.update({"g": get("blue"), "z": get("red"), "psf_g": get("psf_blue"),
+                        "psf_z": get("psf_red"), "var_g": get("var_blue"),
+                        "var_z": get("var_red"), "pixel_scale": float(f.attrs["pixel_scale"])})
+        obj = row
+    out["wcs"] = _cutout_wcs(obj, out["z"].shape)
+    return out
+
+
+def _cutout_wcs(obj, shape):
+    """A TAN WCS of a cutout from its object's ra, dec and tile CD matrix (or None)."""
+    from astropy.wcs import WCS
+
+    names = obj.dtype.names if hasattr(obj, "dtype") else obj.colnames
+    if not {"ra", "dec", "cd1_1", "cd1_2", "cd2_1", "cd2_2"} <= set(names):
+        return None
+    w = WCS(naxis=2)
+    w.wcs.ctype = ["RA---TAN", "DEC--TAN"]
+    w.wcs.crval = [float(obj["ra"]), float(obj["dec"])]
+    w.wcs.crpix = [(shape[1] + 1) / 2, (shape[0] + 1) / 2]
+    w.wcs.cd = [[float(obj["cd1_1"]), float(obj["cd1_2"])],
+                [float(obj["cd2_1"]), float(obj["cd2_2"])]]
+    return w
+
+
+def export_candidates(catalogue, out_csv, out_reg, *, radius=2.0):
+    """The lens candidates as CSV (key columns) and as a DS9 region file (fk5 circles)."""
+    cat = read_catalog(catalogue)
+    c = cat[cat["is_lens"]]
+    cols = [k for k in ("id", "tile", "ra", "dec", "kind", "case", "chi2", "theta_e", "q",
+                        "pa", "b4_b1", "theta12", "attempt") if k in c.colnames]
+    t = c[cols]
+    tmp = Path(str(out_csv) + ".tmp")
+    t.write(tmp, format="ascii.csv", overwrite=True)
+    os.replace(tmp, out_csv)
+    lines = ["# Region file format: DS9 version 4.1", "global color=green width=2", "fk5"]
+    for r in t:
+        colour = "red" if r["kind"] == "quad" else "cyan"
+        lines.append(f'circle({r["ra"]:.7f},{r["dec"]:+.7f},{radius}") # color={colour} '
+                     f'text={{{r["id"]} {r["kind"]} chi2={r["chi2"]:.2f}}}')
+    tmp = Path(str(out_reg) + ".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, out_reg)
+    return len(t)
+
+
+def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None):
+    """Figures of every candidate in ``out_dir``, contact sheets of the best ``top`` per
+    kind (``sheets``: {"quad": path, "double": path}) and the chi^2 histograms."""
+    from ..figures import candidate_figure, chi2_figure, contact_sheet
+
+    cat = read_catalog(catalogue)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with h5py.File(catalogue) as f:
+        ids = [v.decode() for v in f["cutouts/ids"][()]] if "cutouts/ids" in f else []
+    drawn = 0
+    for oid in ids:
+        c = load_candidate(catalogue, oid)
+        candidate_figure(out / f"{oid}.png", c["g"], c["z"], c["row"],
+                         pixel_scale=c["pixel_scale"], psf_g=c["psf_g"], psf_z=c["psf_z"],
+                         var_g=c["var_g"], var_z=c["var_z"], wcs=c["wcs"], title=oid,
+                         settings=settings)
+        drawn += 1
+    for kind, path in sheets.items():
+        sel = cat[cat["is_lens"] & (cat["kind"] == kind)]
+        sel = sel[np.argsort(np.asarray(sel["chi2"]))][:top]
+        thumbs, labels = [], []
+        for r in sel:
+            if str(r["id"]) in ids:
+                c = load_candidate(catalogue, str(r["id"]))
+                thumbs.append((c["g"], c["z"]))
+                labels.append(f"{r['id']}\nchi2={r['chi2']:.2f}")
+        contact_sheet(path, thumbs, labels, title=f"{kind} candidates, best {len(thumbs)} by "
+                      f"chi^2")
+    meta = cat.meta
+    chi2_figure(chi2_png, cat["chi2"], cat["kind"], float(meta.get("chi2_quad", 4.0)),
+                float(meta.get("chi2_double", 1.0)), title=os.path.basename(str(catalogue)))
+    return drawn

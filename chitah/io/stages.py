@@ -197,13 +197,18 @@ def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, si
             pb = resample_psf(pb / pb.sum(), tb.pixel_scale, tr.pixel_scale)
         n = len(sel)
         objects = np.zeros(n, dtype=[("id", "U48"), ("tile", "U32"), ("ra", "f8"), ("dec", "f8"),
-                                     ("x", "f8"), ("y", "f8"), ("mag", "f8"), ("edge", "?")])
+                                     ("x", "f8"), ("y", "f8"), ("mag", "f8"), ("edge", "?"),
+                                     ("cd1_1", "f8"), ("cd1_2", "f8"), ("cd2_1", "f8"),
+                                     ("cd2_2", "f8")])
         objects["id"] = [f"{tile}-{i:05d}" for i in range(n)]
         objects["tile"] = tile
         objects["ra"], objects["dec"] = sel["ra"], sel["dec"]
         objects["x"], objects["y"] = c["x"], c["y"]
         objects["mag"] = sel["mag"]
         objects["edge"] = c["edge"]
+        cd = tr.wcs.pixel_scale_matrix
+        objects["cd1_1"], objects["cd1_2"] = cd[0, 0], cd[0, 1]
+        objects["cd2_1"], objects["cd2_2"] = cd[1, 0], cd[1, 1]
         variances = None if c["var_blue"] is None else {blue: c["var_blue"], red: c["var_red"]}
         write_stack(out, objects, {blue: c["blue"], red: c["red"]},
                     {blue: pb / pb.sum(), red: pr / pr.sum()}, c["pixel_scale"], blue, red,

@@ -77,3 +77,61 @@ rule compare:
         "../../envs/chitah.yaml"
     script:
         "../scripts/compare.py"
+
+
+rule gallery:
+    input:
+        "results/{release}/candidates.h5",
+    output:
+        figures=report(
+            directory("results/{release}/figures"),
+            patterns=["{id}.png"],
+            caption="../report/figure.rst",
+            category="Candidates",
+            subcategory="{release}",
+        ),
+        quads=report(
+            "results/{release}/gallery_quads.png",
+            caption="../report/gallery.rst",
+            category="Candidates",
+        ),
+        doubles=report(
+            "results/{release}/gallery_doubles.png",
+            caption="../report/gallery.rst",
+            category="Candidates",
+        ),
+        chi2=report(
+            "results/{release}/chi2.png",
+            caption="../report/chi2.rst",
+            category="Summary",
+        ),
+    params:
+        settings=get_classify_settings(),
+    log:
+        "logs/{release}/gallery.log",
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=30,
+    conda:
+        "../../envs/chitah.yaml"
+    script:
+        "../scripts/gallery.py"
+
+
+rule export:
+    input:
+        "results/{release}/candidates.h5",
+    output:
+        csv="results/{release}/candidates.csv",
+        regions="results/{release}/candidates.reg",
+    log:
+        "logs/{release}/export.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    conda:
+        "../../envs/chitah.yaml"
+    script:
+        "../scripts/export.py"

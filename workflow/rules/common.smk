@@ -138,7 +138,8 @@ def get_truth(wildcards):
 def get_final_outputs():
     out = []
     for r in config["releases"]:
-        out += [f"results/{r}/candidates.h5", f"results/{r}/summary.json"]
+        out += [f"results/{r}/candidates.h5", f"results/{r}/summary.json",
+                f"results/{r}/gallery_quads.png", f"results/{r}/candidates.reg"]
     for a, b in config.get("compare", []):
         for name in (a, b):
             if name not in config["releases"]:

@@ -1,0 +1,41 @@
+"""Diagnostic figures, contact sheets, exports (rendered headless with Agg)."""
+
+import numpy as np
+from matplotlib.path import Path as MPath
+from PIL import Image
+from synth import make_system
+
+from chitah.classify import classify_object
+from chitah.figures import candidate_figure, chi2_figure, contact_sheet
+
+
+def test_candidate_figure_draws_the_catalogue_numbers(tmp_path):
+    s = make_system("quad", theta_e=1.3, seed=4)
+    row = classify_object(s.g, s.z, s.psf_g, s.psf_z, 0.186)
+    out = tmp_path / "c.png"
+    drawn = candidate_figure(out, s.g, s.z, row, pixel_scale=0.186, psf_g=s.psf_g,
+                             psf_z=s.psf_z, dpi=100)
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size == (1700, 380)  # 17 x 3.8 inches at 100 dpi
+    assert np.array_equal(drawn["images"][0], row["img_x"])
+    assert np.array_equal(drawn["images"][1], row["img_y"])
+    assert drawn["center"] == (row["light_x"], row["light_y"])
+    cx, cy = drawn["critical"]
+    assert cx[0] == cx[-1] and cy[0] == cy[-1]
+    assert MPath(np.column_stack([cx, cy])).contains_point((row["mass_x"], row["mass_y"]))
+    # the four mapped sources coincide for a lens (chi2 ~ 0)
+    bx, by = drawn["sources"]
+    assert np.hypot(bx - bx.mean(), by - by.mean()).max() < 0.1
+
+
+def test_figure_of_a_failed_object_and_sheets(tmp_path):
+    s = make_system("quad", seed=1)
+    row = {"id": "x", "kind": "none", "case": 0, "status": "no_peak"}
+    d = candidate_figure(tmp_path / "f.png", s.g, s.z, row, pixel_scale=0.186, psf_g=s.psf_g,
+                         psf_z=s.psf_z)
+    assert d["images"] is None and d["critical"] is None
+    contact_sheet(tmp_path / "sheet.png", [(s.g, s.z)] * 3, ["a", "b", "c"], ncol=3)
+    chi2_figure(tmp_path / "chi2.png", [0.5, 2.0, 9.0, 0.2], ["quad", "quad", "double", "double"])
+    for name in ("sheet.png", "chi2.png"):
+        with Image.open(tmp_path / name) as im:
+            assert im.format == "PNG" and im.size[0] > 200

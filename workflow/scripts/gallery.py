@@ -1,0 +1,14 @@
+"""Figures of every candidate, contact sheets and chi^2 histograms of a release."""
+
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
+
+from chitah.io.release import gallery  # noqa: E402
+from chitah.settings import Settings  # noqa: E402
+
+sm = snakemake  # noqa: F821
+n = gallery(sm.input[0], sm.output.figures, {"quad": sm.output.quads,
+                                              "double": sm.output.doubles}, sm.output.chi2,
+            settings=Settings.from_dict(sm.params.settings))
+print(f"{n} candidate figures", file=sys.stderr)
