@@ -20,6 +20,7 @@ include: "workflow/rules/psf.smk"
 include: "workflow/rules/cutouts.smk"
 include: "workflow/rules/classify.smk"
 include: "workflow/rules/aggregate.smk"
+include: "workflow/rules/validate.smk"
 
 
 rule all:

@@ -125,6 +125,34 @@ def _cmd_show(args):
     return 0
 
 
+def _cmd_validate(args):
+    from .io.validation import run_validation
+
+    cut = None
+    if args.cosmos_blue or args.cosmos_red:
+        if not (args.cosmos_blue and args.cosmos_red and args.cosmos_psf_blue
+                and args.cosmos_psf_red and args.cosmos_pixel_scale):
+            raise ValueError("real COSMOS 5921+0638 cutouts need --cosmos-blue, --cosmos-red, "
+                             "--cosmos-psf-blue, --cosmos-psf-red and --cosmos-pixel-scale")
+        cut = {"blue": args.cosmos_blue, "red": args.cosmos_red,
+               "psf_blue": args.cosmos_psf_blue, "psf_red": args.cosmos_psf_red,
+               "pixel_scale": args.cosmos_pixel_scale}
+    r = run_validation(args.data, args.output, settings=_settings_from(args), cosmos_cutouts=cut)
+    c = r["cosmos5921"]
+    print(f"COSMOS 5921+0638 ({c['input']}): {c['kind']}, case {c['case']}, chi2 {c['chi2']:.3f},"
+          f" theta_e {c['theta_e']:.3f}\" (published 0.70-0.71\", CHITAH 0.74\"); lens: "
+          f"{c['is_lens']}", file=sys.stderr)
+    for k, v in r["known_lenses"].items():
+        print(f"CASTLES {k}s: {v['lens_model_pass']}/{v['n']} fit a single "
+              f"{'SIE' if k == 'quad' else 'SIS'}; rendered CFHTLS-like: "
+              f"{v['rendered_recovered']}/{v['n']} recovered", file=sys.stderr)
+    if "h1413" in r:
+        print(f"H1413+117 (PS1 z): image positions vs CASTLES rms {r['h1413']['rms']:.3f}\" "
+              f"(flipped parity: {r['h1413']['rms_flipped']:.3f}\")", file=sys.stderr)
+    print(f"-> {args.output}", file=sys.stderr)
+    return 0
+
+
 def _add_mock_options(p):
     p.add_argument("--n-quads", type=int, default=2000, help="mock quads (default 2000)")
     p.add_argument("--n-doubles", type=int, default=3000, help="mock doubles (default 3000)")
@@ -184,6 +212,22 @@ def build_parser():
     p.add_argument("--stack", help="the cutout stack of a classify catalogue")
     _add_settings_options(p)
     p.set_defaults(func=_cmd_show)
+
+    p = sub.add_parser("validate", help="validation on real lenses and real skies",
+                       description="COSMOS 5921+0638 (rendered from HST astrometry, or real "
+                                   "B/z' cutouts), the CASTLES lenses, H1413+117 on Pan-STARRS "
+                                   "pixels and the HSC/BASS/MzLS non-lens fields.")
+    p.add_argument("--data", default="../shared/data", help="the real-data folder "
+                                                           "(default ../shared/data)")
+    p.add_argument("-o", "--output", default="results/validation",
+                   help="folder (default results/validation)")
+    p.add_argument("--cosmos-blue", help="real B (or g) cutout of COSMOS 5921+0638 (FITS)")
+    p.add_argument("--cosmos-red", help="real z' cutout (FITS, same grid)")
+    p.add_argument("--cosmos-psf-blue", help="PSF stamp of the blue cutout (FITS)")
+    p.add_argument("--cosmos-psf-red", help="PSF stamp of the red cutout (FITS)")
+    p.add_argument("--cosmos-pixel-scale", type=float, help="arcsec per pixel of the cutouts")
+    _add_settings_options(p)
+    p.set_defaults(func=_cmd_validate)
 
     p = sub.add_parser("simulate", help="make CFHTLS-like mock lenses and duds",
                        description="Simulate mock quads, doubles and duds (paper Section 3) "

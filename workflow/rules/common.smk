@@ -174,3 +174,13 @@ def get_psf_red(wildcards):
 
 def get_output_dir(wildcards, output):
     return os.path.dirname(output[-1])
+
+
+def get_validation_dir(wildcards):
+    return config.get("validation", {}).get("data", "../shared/data")
+
+
+def get_validation_data(wildcards):
+    d = get_validation_dir(wildcards)
+    return [os.path.join(d, "lensed_quasars", "castles.csv"),
+            os.path.join(d, "lensed_quasars", "anguita2009_cosmos5921_0638.csv")]

@@ -107,6 +107,13 @@ properties:
     properties:
       chi2_quad: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 4.0, description: chi^2 threshold of potential quads.}
       chi2_double: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 1.0, description: chi^2 threshold of potential doubles.}
+  validation:
+    description: The validation target (snakemake validate).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      data: {type: string, default: ../shared/data, description: Folder of the real validation data (lensed_quasars/, real_imaging/).}
   compare:
     description: Pairs of release names whose catalogues are compared (new, lost, changed candidates).
     type: array

@@ -1,0 +1,15 @@
+"""Validation on real lenses and skies (chitah validate)."""
+
+import json
+import os
+import sys
+
+sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
+
+from chitah.io.validation import run_validation  # noqa: E402
+from chitah.settings import Settings  # noqa: E402
+
+sm = snakemake  # noqa: F821
+r = run_validation(sm.params.data, os.path.dirname(sm.output.record),
+                   settings=Settings.from_dict(sm.params.settings))
+print(json.dumps(r["cosmos5921"], default=float), file=sys.stderr)
