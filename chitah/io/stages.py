@@ -27,7 +27,7 @@ from ..psf import check_psf, normalize_psf
 from ..simulate import truth_table
 from ..starpsf import build_psf, psfex_stamp
 from .stack import write_stack
-from .tiles import open_tile
+from .tiles import open_tile, read_image
 
 __all__ = [
     "cutout_step",
@@ -144,7 +144,7 @@ def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31
                 psf = psfex_stamp(user_psf, nx / 2, ny / 2)
                 info = {"method": "psfex", "file": os.path.basename(user_psf)}
             else:
-                psf = normalize_psf(fits.getdata(user_psf).astype(float))
+                psf = normalize_psf(read_image(user_psf)[0])
                 info = {"method": "file", "file": os.path.basename(user_psf)}
             check_psf(psf, f"{user_psf}")
             from ..psf import psf_fwhm
@@ -172,8 +172,8 @@ def _is_psfex(path):
 
 def match_step(psf_blue, psf_red, out_fits, out_json):
     """The PSF-matching kernel of a tile (Section 2.1 a) and which band it widens."""
-    pb = fits.getdata(psf_blue).astype(float)
-    pr = fits.getdata(psf_red).astype(float)
+    pb = read_image(psf_blue)[0]
+    pr = read_image(psf_red)[0]
     m = match_psfs(pb / pb.sum(), pr / pr.sum())
     kernel = m.kernel if m.kernel is not None else np.pad([[1.0]], pb.shape[0] // 2)
     write_image(out_fits, kernel)
@@ -191,8 +191,8 @@ def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, si
         tr = st.enter_context(open_tile(release_dir, tile, red))
         c = make_cutouts(tb, tr, np.asarray(sel["ra"], float), np.asarray(sel["dec"], float),
                          size)
-        pb = fits.getdata(psf_blue).astype(float)
-        pr = fits.getdata(psf_red).astype(float)
+        pb = read_image(psf_blue)[0]
+        pr = read_image(psf_red)[0]
         if not c["same_grid"]:
             pb = resample_psf(pb / pb.sum(), tb.pixel_scale, tr.pixel_scale)
         n = len(sel)

@@ -20,7 +20,7 @@ import numpy as np
 from astropy.io import fits
 from astropy.wcs import WCS, FITSFixedWarning
 
-__all__ = ["Tile", "TileError", "find_tiles", "open_tile"]
+__all__ = ["Tile", "TileError", "find_tiles", "open_tile", "read_image", "read_wcs"]
 
 _IMAGE_NAMES = ("IMAGE", "SCI", "SCIENCE")
 _VAR_NAMES = ("VARIANCE", "VAR")
@@ -241,3 +241,19 @@ def find_tiles(release_dir, bands):
         raise TileError(f"{release_dir}: tile {t!r} has no image in band(s) {b} "
                         f"(expected {release_dir / f'{t}_{b[0]}.fits'})")
     return sorted(found)
+
+
+def read_image(path, hdu=0):
+    """``(data, header)`` of one FITS HDU, read fully, with astropy's header-fix warnings
+    (invalid ``BLANK`` and the like) silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fits.verify.VerifyWarning)
+        with fits.open(path, memmap=False) as h:
+            return np.asarray(h[hdu].data, dtype=float), h[hdu].header.copy()
+
+
+def read_wcs(header):
+    """The celestial WCS of a header, with astropy's FITSFixedWarning silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FITSFixedWarning)
+        return WCS(header).celestial

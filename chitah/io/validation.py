@@ -17,9 +17,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from astropy.io import fits
 from astropy.table import Table
-from astropy.wcs import WCS
 
 from ..classify import classify_batch, classify_object
 from ..figures import candidate_figure
@@ -27,6 +25,7 @@ from ..settings import Settings
 from ..validate import fit_real_quad, known_lens_table, render_cosmos5921, render_known_lens
 from .lenses import read_known_lenses
 from .stages import write_json, write_table
+from .tiles import read_image, read_wcs
 
 __all__ = ["run_validation"]
 
@@ -39,12 +38,11 @@ def _cosmos(data, out, settings, cutouts=None):
     system = read_known_lenses(data / "lensed_quasars" /
                                "anguita2009_cosmos5921_0638.csv")["COSMOS5921+0638"]
     if cutouts:
-        with fits.open(cutouts["blue"]) as hb, fits.open(cutouts["red"]) as hz:
-            view = {"g": hb[0].data.astype(float), "z": hz[0].data.astype(float),
-                    "pixel_scale": float(cutouts["pixel_scale"]),
-                    "psf_g": fits.getdata(cutouts["psf_blue"]).astype(float),
-                    "psf_z": fits.getdata(cutouts["psf_red"]).astype(float),
-                    "var_g": None, "var_z": None, "label": "real cutouts"}
+        view = {"g": read_image(cutouts["blue"])[0], "z": read_image(cutouts["red"])[0],
+                "pixel_scale": float(cutouts["pixel_scale"]),
+                "psf_g": read_image(cutouts["psf_blue"])[0],
+                "psf_z": read_image(cutouts["psf_red"])[0],
+                "var_g": None, "var_z": None, "label": "real cutouts"}
         lens = system.main_lens()
         view["x"], view["y"] = system.x - lens[0], system.y - lens[1]
     else:
@@ -110,10 +108,9 @@ def _known(data, out, settings):
 
 def _h1413(data, out):
     d = data / "real_imaging"
-    with fits.open(d / "ps1_H1413+117_z_sci.fits") as h, \
-            fits.open(d / "ps1_H1413+117_z_var.fits") as v:
-        img, var = h[0].data.astype(float), v[0].data.astype(float)
-        wcs = WCS(h[0].header)
+    img, hdr = read_image(d / "ps1_H1413+117_z_sci.fits")
+    var, _ = read_image(d / "ps1_H1413+117_z_var.fits")
+    wcs = read_wcs(hdr)
     system = read_known_lenses(data / "lensed_quasars" / "castles.csv")["H1413+117"]
     # the published offsets (x = -dRA, y = dDec) about the CASTLES centre of the images
     ra0, dec0 = 213.94270, 11.49539  # H1413+117, J2000
@@ -137,10 +134,8 @@ def _real_skies(data, out, settings):
 
     report = {}
     # HSC: a grizy cube with its PSFs; g and z (indices 0 and 3)
-    with fits.open(data / "real_imaging" / "hsc_cosmos_grizy_cut.fits") as h:
-        cube = h[0].data.astype(float)
-    with fits.open(data / "real_imaging" / "hsc_cosmos_grizy_psf.fits") as h:
-        psfs = h[0].data.astype(float)
+    cube, _ = read_image(data / "real_imaging" / "hsc_cosmos_grizy_cut.fits")
+    psfs, _ = read_image(data / "real_imaging" / "hsc_cosmos_grizy_psf.fits")
     g, z = cube[0], cube[3]
     n = min(g.shape) - (1 - min(g.shape) % 2)
     cut = (slice(0, n), slice(0, n))
