@@ -59,3 +59,13 @@ def copy_tiles(src, dst, names):
         for b in ("g", "z"):
             shutil.copy(Path(src) / f"{n}_{b}.fits", dst / f"{n}_{b}.fits")
     return dst
+
+
+@pytest.fixture(scope="session")
+def demo_run(tmp_path_factory):
+    """The tiny demo release run once locally: (folder, config, result)."""
+    wd = tmp_path_factory.mktemp("demo")
+    config = {"releases": {"demo": {"path": "resources/demo", "simulate": True}},
+              "demo": TINY_DEMO}
+    res = run_snakemake(wd, config, "--cores", "2")
+    return wd, config, res

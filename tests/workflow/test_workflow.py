@@ -13,15 +13,6 @@ from chitah.io.catalog import read_catalog
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def demo_run(tmp_path_factory):
-    wd = tmp_path_factory.mktemp("demo")
-    config = {"releases": {"demo": {"path": "resources/demo", "simulate": True}},
-              "demo": TINY_DEMO}
-    res = run_snakemake(wd, config, "--cores", "2")
-    return wd, config, res
-
-
 def test_demo_run_finds_the_injected_lenses(demo_run):
     wd, _, _ = demo_run
     cat = read_catalog(wd / "results/demo/candidates.h5")

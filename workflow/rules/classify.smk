@@ -6,7 +6,7 @@ rule classify:
         stack="results/{release}/cutouts/{tile}.h5",
         kernel="results/{release}/match/{tile}.json",
     output:
-        "results/{release}/classify/{tile}.first.h5",
+        "results/{release}/first/{tile}.h5",
     params:
         settings=get_classify_settings(),
     log:
@@ -28,7 +28,7 @@ rule classify:
 rule retry:
     input:
         stack="results/{release}/cutouts/{tile}.h5",
-        first="results/{release}/classify/{tile}.first.h5",
+        first="results/{release}/first/{tile}.h5",
     output:
         "results/{release}/classify/{tile}.h5",
     params:

@@ -5,9 +5,16 @@ import sys
 
 from chitah.io.tiles import TileError, find_tiles
 
+localrules:
+    all,
+    summary,
+    export,
+    compare,
+
+
 wildcard_constraints:
     release=r"[A-Za-z0-9_-]+",
-    tile=r"[A-Za-z0-9_.+-]+",
+    tile=r"[A-Za-z0-9_+-]+",
     band=r"[A-Za-z0-9]+",
 
 
