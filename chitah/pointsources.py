@@ -207,7 +207,7 @@ def _with_errors(ps, psf, data, w):
 
 def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_iter=15,
                       ftol=1e-5, min_separation=None, max_reseed=2, templates=None,
-                      template_exclusion=None, template_rounds=2):
+                      template_exclusion=None, template_rounds=1):
     """Fit ``n_sources`` PSF-smeared point sources to an image.
 
     Parameters

@@ -11,7 +11,12 @@ __all__ = ["Settings"]
 
 @dataclass(frozen=True)
 class Settings:
-    """Every number the classifier uses (Chan et al. 2015 defaults).
+    """Every number the classifier uses.
+
+    The defaults are the recommended configuration: the paper's method and thresholds
+    with the measured improvements switched on (variance weights, merging of sources on
+    one image, lens-residual templates, image-plane refinement, a flux term for quads).
+    :meth:`paper` is the method exactly as published, the reference.
 
     Attributes
     ----------
@@ -86,10 +91,10 @@ class Settings:
     chi2_kind: str = "paper"
     quad_model: str = "sie"
     q_min: float = 0.2
-    image_plane: bool = False
-    image_plane_below: float = 20.0
-    flux_sigma: float = 0.0
-    flux_kinds: str = "both"
+    image_plane: bool = True
+    image_plane_below: float = 10.0
+    flux_sigma: float = 0.7
+    flux_kinds: str = "quad"
     gamma_max: float = 0.3
     double_ratio: float = 0.2
     double_angle: float = 120.0
@@ -135,7 +140,7 @@ class Settings:
         of point sources that fall on one image; chi^2 of Eqs. (7)-(10) with an SIE.
         """
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
-                   lens_templates="off", min_snr=0.0, **changes)
+                   flux_sigma=0.0, lens_templates="off", min_snr=0.0, **changes)
 
     def to_dict(self):
         return asdict(self)

@@ -51,6 +51,9 @@ class ImagePlaneFit:
 
 
 def _newton(spec, p, src, x, y, n_iter, max_step):
+    """Damped Newton steps towards beta(theta) = src; converged entries are frozen, so
+    every row's result is independent of the rest of the batch."""
+    active = np.ones(x.shape, dtype=bool)
     for _ in range(n_iter):
         ev = spec.evaluate(p, x, y, True)
         fx = ev.beta[..., 0] - src[:, :1]
@@ -62,9 +65,10 @@ def _newton(spec, p, src, x, y, n_iter, max_step):
         dx = -(a22 * fx - a12 * fy) / det
         dy = -(-a12 * fx + a11 * fy) / det
         step = np.hypot(dx, dy)
-        lim = np.minimum(1.0, max_step / np.maximum(step, 1e-300))
+        lim = np.where(active, np.minimum(1.0, max_step / np.maximum(step, 1e-300)), 0.0)
         x, y = x + lim * dx, y + lim * dy
-        if np.all(step < _NEWTON_TOL):
+        active &= step >= _NEWTON_TOL
+        if not active.any():
             break
     return x, y
 
@@ -96,14 +100,16 @@ def _all_images(spec, p, src):
     return im.x, im.y
 
 
-def _images(spec, p, src, x0, y0):
-    """The model images of ``src`` that belong to the observed images.
+def _images(spec, p, src, x0, y0, start=None):
+    """The model images of ``src`` that belong to the observed images ``x0, y0``.
 
-    Newton's method from each observed position finds its model image.  Where two observed
-    images reach the same one (a fold pair near the critical curve), all model images are
-    found by the full solver and assigned to the observed ones by least total distance.
+    Newton's method from ``start`` (the model images of the last evaluation, else the
+    observed positions) finds each one.  Where two observed images reach the same model
+    image (a fold pair near the critical curve), all model images are found by the full
+    solver and assigned to the observed ones by least total distance.
     """
-    x, y = _newton(spec, p, src, x0.copy(), y0.copy(), _NEWTON, 0.2)
+    sx, sy = (x0, y0) if start is None else start
+    x, y = _newton(spec, p, src, sx.copy(), sy.copy(), _NEWTON, 0.2)
     dup = _duplicates(x, y)
     for i in np.flatnonzero(dup.any(axis=1)):
         ax, ay = _all_images(spec, p[i], src[i])
@@ -127,6 +133,8 @@ class _Problem:
         self.n = spec.n_params
         self.mapping = _SourceProblem(spec, x, y, center, sigma, sigma_c, "paper", q_min,
                                       gamma_max)
+        # model images of the last good evaluation of every row: Newton starts there
+        self.track_x, self.track_y = x.copy(), y.copy()
 
     def physical(self, u, rows=slice(None)):
         return self.mapping.to_physical(u[:, : self.n], rows=rows), u[:, self.n:]
@@ -135,7 +143,11 @@ class _Problem:
         p, dp = self.mapping.to_physical(u[:, : self.n], with_jac=True, rows=rows)
         src = u[:, self.n:]
         x0, y0 = self.x[rows], self.y[rows]
-        x, y, ok, ev = _images(self.spec, p, src, x0, y0)
+        x, y, ok, ev = _images(self.spec, p, src, x0, y0,
+                               (self.track_x[rows], self.track_y[rows]))
+        good = ok.all(axis=1)
+        rg = np.asarray(rows)[good]
+        self.track_x[rg], self.track_y[rg] = x[good], y[good]
         sig = self.sigma[rows]
         S, K = x.shape
         rx, ry = (x - x0) / sig, (y - y0) / sig
