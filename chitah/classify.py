@@ -56,6 +56,7 @@ class Attempt:
     fit: object = None
     flags: int = 0
     templates: bool = False
+    fwhm: float = np.nan  # arcsec, of the matched PSF
 
     def is_lens(self, settings):
         if self.status != "ok" or not np.isfinite(self.chi2):
@@ -148,6 +149,7 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
     """Separation, point sources, centroid and the quad/double rule for one object."""
     att = Attempt(hypothesis)
     att.templates = templates
+    att.fwhm = fwhm * pixel_scale
     ny, nx = g.shape
     cy, cx = (ny - 1) / 2.0, (nx - 1) / 2.0
     smooth = shifted.stamp if settings.smooth_peaks else None
@@ -225,13 +227,15 @@ def _lens_stage(attempts, settings):
             a.chi2 = a.chi2_source = a.fit.chi2
             if not a.fit.converged:
                 a.flags |= FLAGS["lens_unconverged"]
+            if a.fit.theta_e < settings.theta_e_min_fwhm * a.fwhm:
+                a.status = "unresolved"
         if settings.image_plane:
             _refine(todo, fits, x, y, c, settings)
 
 
 def _refine(todo, fits, x, y, c, settings):
     """Image-plane refinement of the fits below ``settings.image_plane_below``."""
-    sel = [i for i, a in enumerate(todo) if a.fit is not None
+    sel = [i for i, a in enumerate(todo) if a.fit is not None and a.status == "ok"
            and a.chi2_source < settings.image_plane_below]
     if not sel:
         return

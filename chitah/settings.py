@@ -61,6 +61,9 @@ class Settings:
         centring; :func:`chitah.pointsources.lens_templates`) before fitting the point
         sources, their amplitudes fitted away from the sources.  "best": only for objects
         that are not lenses without, keeping the better attempt.  Beyond the paper.
+    theta_e_min_fwhm : float
+        Einstein radii below this many PSF FWHM are not resolved lenses: such fits get
+        ``status = "unresolved"``; 0 (the paper) accepts any.
     min_snr : float
         Flux signal-to-noise every image that enters the lens model must have (all four
         of a potential quad, B1 and B2 of a double); 0 (the paper) accepts any.  Objects
@@ -102,6 +105,7 @@ class Settings:
     merge_fwhm: float = 0.5
     lens_templates: str = "best"
     min_snr: float = 0.0
+    theta_e_min_fwhm: float = 0.5
     centroid_radius: float = 1.0
     smooth_peaks: bool = False
     use_variance: bool = True
@@ -140,7 +144,8 @@ class Settings:
         of point sources that fall on one image; chi^2 of Eqs. (7)-(10) with an SIE.
         """
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
-                   flux_sigma=0.0, lens_templates="off", min_snr=0.0, **changes)
+                   flux_sigma=0.0, lens_templates="off", min_snr=0.0, theta_e_min_fwhm=0.0,
+                   **changes)
 
     def to_dict(self):
         return asdict(self)
