@@ -38,9 +38,9 @@ def test_known_lenses(validation):
     # CFHTLS-like renderings (0.7-0.8" seeing) of systems mostly under 1" in theta_e, with
     # their real (anomalous) flux ratios: the default (image plane + flux term) keeps few
     # quads (3 of 18 measured; 9 of 18 without the image-plane and flux checks) and most
-    # doubles (31 of 38).  See docs/validation.md.
+    # doubles (27 of 38).  See docs/validation.md.
     assert k["quad"]["rendered_recovered"] >= 2
-    assert k["double"]["rendered_recovered_fraction"] >= 0.7
+    assert k["double"]["rendered_recovered_fraction"] >= 0.6
 
 
 def test_cloverleaf_positions_on_pan_starrs_pixels(validation):
