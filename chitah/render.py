@@ -25,6 +25,23 @@ def sersic_b(n):
     return gammaincinv(2.0 * n, 0.5)
 
 
+def _elliptical_radius(shape, x0, y0, q, pa, oversample):
+    """Elliptical radius (pixels, major axis) on an ``oversample``-times finer grid.
+
+    Returns an array of shape ``(ny * oversample, nx * oversample)`` whose rows and columns
+    are the sub-pixel centres, so that ``.reshape(ny, o, nx, o).mean(axis=(1, 3))`` bins
+    a profile evaluated on it back to pixels.
+    """
+    ny, nx = shape
+    sub = (np.arange(oversample) + 0.5) / oversample - 0.5
+    yy = (np.arange(ny)[:, None] + sub[None, :]).ravel() - y0
+    xx = (np.arange(nx)[:, None] + sub[None, :]).ravel() - x0
+    c, s = np.cos(pa), np.sin(pa)
+    xr = c * xx[None, :] + s * yy[:, None]
+    yr = -s * xx[None, :] + c * yy[:, None]
+    return np.sqrt(xr**2 + (yr / q) ** 2)
+
+
 def sersic(shape, x0, y0, flux, r_eff, n, q=1.0, pa=0.0, *, psf=None, oversample=5):
     """A PSF-convolved elliptical Sersic profile of total flux ``flux``.
 
@@ -55,13 +72,7 @@ def sersic(shape, x0, y0, flux, r_eff, n, q=1.0, pa=0.0, *, psf=None, oversample
     """
     ny, nx = shape
     o = oversample
-    sub = (np.arange(o) + 0.5) / o - 0.5
-    yy = (np.arange(ny)[:, None] + sub[None, :]).ravel() - y0
-    xx = (np.arange(nx)[:, None] + sub[None, :]).ravel() - x0
-    c, s = np.cos(pa), np.sin(pa)
-    xr = c * xx[None, :] + s * yy[:, None]
-    yr = -s * xx[None, :] + c * yy[:, None]
-    r = np.sqrt(xr**2 + (yr / q) ** 2)
+    r = _elliptical_radius(shape, x0, y0, q, pa, o)
     b = sersic_b(n)
     # core: soften the cusp below a hundredth of r_eff (integrates the centre sensibly)
     prof = np.exp(-b * ((np.maximum(r, 0.01 * r_eff) / r_eff) ** (1.0 / n) - 1.0))
@@ -93,13 +104,7 @@ def ring(shape, x0, y0, flux, radius, width, q=1.0, pa=0.0, *, psf=None, oversam
     """
     ny, nx = shape
     o = oversample
-    sub = (np.arange(o) + 0.5) / o - 0.5
-    yy = (np.arange(ny)[:, None] + sub[None, :]).ravel() - y0
-    xx = (np.arange(nx)[:, None] + sub[None, :]).ravel() - x0
-    c, s = np.cos(pa), np.sin(pa)
-    xr = c * xx[None, :] + s * yy[:, None]
-    yr = -s * xx[None, :] + c * yy[:, None]
-    r = np.sqrt(xr**2 + (yr / q) ** 2)
+    r = _elliptical_radius(shape, x0, y0, q, pa, o)
     img = np.exp(-0.5 * ((r - radius) / width) ** 2).reshape(ny, o, nx, o).mean(axis=(1, 3))
     total = img.sum()
     img = img * (flux / total) if total > 0 else img
