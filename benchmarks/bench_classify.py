@@ -6,9 +6,9 @@ Usage::
 
 Builds a stack of ``--n`` mixed synthetic objects (1/4 quads, 1/4 doubles, 1/2 galaxies
 with random point sources, CFHTLS-like: 43x43 px of 0.186", Gaussian PSFs 0.8"/0.7"),
-then prints: ms per object on one core (in this process), peak memory (max RSS of a
-``chitah classify`` subprocess) for ``--n`` and ``--big`` objects, and the wall-time
-speed-up of ``--jobs 2``.
+then prints: ms per object on one core (in this process; the default and the paper
+preset), peak memory (max RSS of a ``chitah classify`` subprocess) for ``--n`` and
+``--big`` objects, and the wall-time speed-up of ``--jobs 2``.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from synth import make_system
 
 from chitah.io.stack import write_stack
 from chitah.pipeline import classify_stack
+from chitah.settings import Settings
 
 
 def build(n, seed):
@@ -91,10 +92,16 @@ def main():
     t0 = time.perf_counter()
     summary = classify_stack(small, tmp / "cat.h5", progress=False)
     t1 = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    paper = classify_stack(small, tmp / "cat_paper.h5", settings=Settings.paper(),
+                           progress=False)
+    tp = time.perf_counter() - t0
     print(f"objects: {args.n} (quads, doubles, galaxies with random point sources)")
-    print(f"one core, in process: {t1 / args.n * 1e3:.1f} ms/object "
-          f"({args.n / t1:.1f} objects/s); lens candidates {summary['quad_lenses']} quad, "
-          f"{summary['double_lenses']} double; status {summary['status']}")
+    for name, t, s in (("default", t1, summary), ("paper preset", tp, paper)):
+        print(f"one core, in process, {name}: {t / args.n * 1e3:.1f} ms/object "
+              f"({args.n / t:.1f} objects/s); lens candidates {s['quad_lenses']} quad, "
+              f"{s['double_lenses']} double; status {s['status']}")
+    print(f"default / paper preset time: {t1 / tp:.2f}x")
     w1, s1, m1 = run_cli(small, tmp / "c1.h5", 1)
     w2, s2, m2 = run_cli(small, tmp / "c2.h5", 2)
     print(f"chitah classify --jobs 1: {s1:.1f} s ({w1:.1f} s wall with start-up); "

@@ -36,8 +36,9 @@ def snakemake(workdir, config, *args):
     cfg.write_text(yaml.safe_dump(config))
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"),
-                    "--configfile", str(cfg), "-d", str(workdir), "--quiet", "all", *args],
-                   check=True, timeout=1800)
+                    "--configfile", str(cfg), "-d", str(workdir), "all", *args],
+                   check=True, timeout=1800, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 

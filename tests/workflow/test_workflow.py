@@ -9,6 +9,7 @@ from astropy.table import Table
 from conftest import TINY_DEMO, copy_tiles, jobs_of, run_snakemake
 
 from chitah.io.catalog import read_catalog
+from chitah.io.stack import CutoutStack
 
 pytestmark = pytest.mark.slow
 
@@ -38,8 +39,22 @@ def test_catalogue_provenance_and_cutouts(demo_run):
         assert set(inputs) == {f"demo0{i}_{b}.fits" for i in (0, 1) for b in "gz"}
         assert all(len(v) == 64 for v in inputs.values())
         ids = [v.decode() for v in f["cutouts/ids"][()]]
-        assert f["cutouts/z"].shape == (len(ids), 43, 43)
-        assert int(f.attrs["n_candidates"]) == len(ids)
+        assert int(f.attrs["n_candidates"]) == len(ids) > 0
+        assert f.attrs["blue_band"] == "g" and f.attrs["red_band"] == "z"
+        red, blue = f["cutouts/red"][()], f["cutouts/blue"][()]
+        assert red.shape == blue.shape == (len(ids), 43, 43)
+        assert f["cutouts/psf_red"].shape[0] == len(ids)
+    # the stored candidate cutouts are the stack's own pixels of that object
+    found = False
+    for path in sorted((wd / "results/demo/cutouts").glob("*.h5")):
+        with CutoutStack(path) as s:
+            if ids[0] in list(s.ids):
+                k = list(s.ids).index(ids[0])
+                c = s.chunk(k, k + 1)
+                np.testing.assert_allclose(c["z"][0], red[0], rtol=1e-6, atol=1e-6)
+                np.testing.assert_allclose(c["g"][0], blue[0], rtol=1e-6, atol=1e-6)
+                found = True
+    assert found, f"candidate {ids[0]} is in no cutout stack"
     psf = json.loads((wd / "results/demo/psf/demo00_z.json").read_text())
     assert psf["method"] == "epsf" and psf["n_stars"] >= 5
     assert 0.55 < psf["fwhm_arcsec"] < 0.95
