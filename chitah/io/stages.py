@@ -18,16 +18,11 @@ from astropy.io import fits
 from astropy.table import Table
 
 from .. import __version__
-from ..cutouts import make_cutouts, resample_psf
-from ..demo import DemoConfig, simulate_tile, tile_names
-from ..detect import detect_tile
-from ..matching import match_psfs
-from ..preselect import preselect
-from ..psf import check_psf, normalize_psf
-from ..simulate import truth_table
-from ..starpsf import build_psf, psfex_stamp
-from .stack import write_stack
 from .tiles import open_tile, read_image
+
+# Each step imports the library modules it needs itself: a workflow job runs one step in
+# a fresh interpreter, and photutils, reproject (dask) and scipy.signal cost ~1.5 s of
+# start-up together, paid by every job of every tile (benchmarks/bench_workflow.py).
 
 __all__ = [
     "cutout_step",
@@ -83,6 +78,9 @@ def sha256(path, chunk=1 << 20):
 def make_demo_release(out_dir, options):
     """Simulate the demo release: tiles ``{tile}_{g,z}.fits`` (VARIANCE extension) and
     ``truth.ecsv`` in ``out_dir``."""
+    from ..demo import DemoConfig, simulate_tile, tile_names
+    from ..simulate import truth_table
+
     cfg = DemoConfig(**options)
     out = Path(out_dir)
     truths = []
@@ -111,6 +109,8 @@ def _zeropoints(tiles, config_zp):
 
 def detect_step(release_dir, tile, blue, red, out, *, zeropoint=None, **options):
     """Detect on the red band, measure both bands; write an ECSV table."""
+    from ..detect import detect_tile
+
     with ExitStack() as st:
         tr = st.enter_context(open_tile(release_dir, tile, red))
         tb = st.enter_context(open_tile(release_dir, tile, blue))
@@ -124,6 +124,8 @@ def detect_step(release_dir, tile, blue, red, out, *, zeropoint=None, **options)
 
 def preselect_step(detections, blue, red, cuts, out, catalogue=None):
     """Preselected potential lens galaxies (ECSV) with the cuts and counts in its meta."""
+    from ..preselect import preselect
+
     table = Table.read(catalogue if catalogue else detections)
     keep, record = preselect(table, blue, red, cuts)
     sel = table[keep]
@@ -137,6 +139,9 @@ def preselect_step(detections, blue, red, cuts, out, catalogue=None):
 def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31, min_stars=5,
              fallback_fwhm=None, user_psf=None):
     """The PSF of one tile and band: field stars, or a user's stamp or PSFEx model."""
+    from ..psf import check_psf, normalize_psf
+    from ..starpsf import build_psf, psfex_stamp
+
     with open_tile(release_dir, tile, band) as t:
         if user_psf:
             if _is_psfex(user_psf):
@@ -172,6 +177,8 @@ def _is_psfex(path):
 
 def match_step(psf_blue, psf_red, out_fits, out_json):
     """The PSF-matching kernel of a tile (Section 2.1 a) and which band it widens."""
+    from ..matching import match_psfs
+
     pb = read_image(psf_blue)[0]
     pr = read_image(psf_red)[0]
     m = match_psfs(pb / pb.sum(), pr / pr.sum())
@@ -185,6 +192,9 @@ def match_step(psf_blue, psf_red, out_fits, out_json):
 
 def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size, out):
     """The cutout stack (Contract 1) of a tile's preselected objects."""
+    from ..cutouts import make_cutouts, resample_psf
+    from .stack import write_stack
+
     sel = Table.read(preselected)
     with ExitStack() as st:
         tb = st.enter_context(open_tile(release_dir, tile, blue))
