@@ -9,12 +9,17 @@ of 1500 x 1500 pixels) in a fresh folder, then prints the wall time, objects per
 the peak memory (max RSS) of every rule from Snakemake's benchmark files, and the time per
 stage.  Then runs the detection and cutout stages on one tile of 1500 and one of 3000
 pixels to show that their memory does not grow with the tile size.
+
+``--scaling 4 12`` instead runs the demo with 4 and with 12 tiles and prints the marginal
+wall time per tile and per object: what each further tile of a release costs on these
+cores once the pipeline is full (start-up and the release-level steps cancel).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import itertools
 import json
 import subprocess
 import sys
@@ -55,8 +60,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cores", type=int, default=2)
     ap.add_argument("--keep", help="run in this folder instead of a temporary one")
+    ap.add_argument("--scaling", type=int, nargs="+", metavar="N_TILES",
+                    help="only time demo releases of these tile counts")
     args = ap.parse_args()
     config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    if args.scaling:
+        return scaling(config, args.scaling, args.cores)
     wd = Path(args.keep or tempfile.mkdtemp(prefix="chitah-wf-"))
     wd.mkdir(parents=True, exist_ok=True)
     wall = run(wd, config, args.cores)
@@ -83,6 +92,21 @@ def main():
         print(f"tile {size} px: max RSS detect {max(r for _, r in bb['detect']):.0f} MB, "
               f"cutouts {max(r for _, r in bb['cutouts']):.0f} MB, psf "
               f"{max(r for _, r in bb['psf']):.0f} MB")
+
+
+def scaling(config, counts, cores):
+    print(f"{'tiles':>6} {'objects':>8} {'wall s':>7}")
+    rows = []
+    for n_tiles in counts:
+        cfg = {**config, "demo": {**config["demo"], "n_tiles": n_tiles}}
+        wd = Path(tempfile.mkdtemp(prefix=f"chitah-wf{n_tiles}-"))
+        wall = run(wd, cfg, cores)
+        n = json.loads((wd / "results/demo/summary.json").read_text())["n_objects"]
+        rows.append((n_tiles, n, wall))
+        print(f"{n_tiles:6d} {n:8d} {wall:7.1f}")
+    for (t0, n0, w0), (t1, n1, w1) in itertools.pairwise(rows):
+        print(f"marginal {t0}->{t1} tiles on {cores} cores: {(w1 - w0) / (t1 - t0):.1f} s wall "
+              f"per tile, {(w1 - w0) / (n1 - n0) * 1e3:.0f} ms wall per object")
 
 
 if __name__ == "__main__":

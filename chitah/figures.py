@@ -146,7 +146,8 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
     _text(axes[4], row)
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
+    # fixed margins: tight_layout costs a third of the drawing time of a figure
+    fig.subplots_adjust(left=0.04, right=0.995, bottom=0.14, top=0.85, wspace=0.22)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return drawn

@@ -112,3 +112,26 @@ def test_unreadable_and_truncated_files(tmp_path, stack):
     cut.write_bytes(stack.read_bytes()[:2000])
     with pytest.raises(StackError, match=str(cut)):
         CutoutStack(cut)
+
+
+def test_release_gallery_draws_every_candidate_once_in_parallel(stack, tmp_path):
+    from PIL import Image
+
+    from chitah.io.release import aggregate_release, gallery
+    from chitah.pipeline import classify_stack
+
+    cat = tmp_path / "t0.h5"
+    classify_stack(stack, cat)
+    release = tmp_path / "candidates.h5"
+    n_cand = aggregate_release([cat], [stack], release, release="r", config={})
+    assert n_cand >= 2  # the bright synthetic lenses
+    drawn = {}
+    for jobs in (1, 2):
+        out = tmp_path / f"fig{jobs}"
+        sheets = {"quad": tmp_path / f"q{jobs}.png", "double": tmp_path / f"d{jobs}.png"}
+        assert gallery(release, out, sheets, tmp_path / f"chi{jobs}.png", jobs=jobs) == n_cand
+        drawn[jobs] = {p.name: np.asarray(Image.open(p)) for p in sorted(out.glob("*.png"))}
+    ids = set(read_catalog(release)[read_catalog(release)["is_lens"]]["id"])
+    assert set(drawn[1]) == {f"{i}.png" for i in ids}
+    for name, img in drawn[1].items():  # the same pixels whichever the number of processes
+        assert np.array_equal(img, drawn[2][name]), name

@@ -285,31 +285,74 @@ def export_candidates(catalogue, out_csv, out_reg, *, radius=2.0):
     return len(t)
 
 
-def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None):
-    """Figures of every candidate in ``out_dir``, contact sheets of the best ``top`` per
-    kind (``sheets``: {"quad": path, "double": path}) and the chi^2 histograms."""
-    from ..figures import candidate_figure, chi2_figure, contact_sheet
-
+def _release_candidates(catalogue):
+    """(rows by id, {id: drawing inputs}) of a release catalogue, each read once."""
     cat = read_catalog(catalogue)
+    rows = {str(r["id"]): r for r in cat}
+    out = {}
+    with h5py.File(catalogue) as f:
+        if "cutouts/ids" not in f:
+            return cat, rows, out
+        ids = [v.decode() for v in f["cutouts/ids"][()]]
+        arrays = {name: f[f"cutouts/{name}"][()] for name in
+                  ("blue", "red", "psf_blue", "psf_red", "var_blue", "var_red")
+                  if f"cutouts/{name}" in f}
+        scale = float(f.attrs["pixel_scale"])
+    for k, oid in enumerate(ids):
+        def get(name, k=k):
+            return arrays[name][k].astype(float) if name in arrays else None
+
+        row = rows[oid]
+        out[oid] = {"g": get("blue"), "z": get("red"), "psf_g": get("psf_blue"),
+                    "psf_z": get("psf_red"), "var_g": get("var_blue"),
+                    "var_z": get("var_red"), "pixel_scale": scale,
+                    "row": {c: row[c] for c in cat.colnames},
+                    "wcs": _cutout_wcs(row, arrays["red"][k].shape)}
+    return cat, rows, out
+
+
+def _draw(task):
+    from ..figures import candidate_figure
+
+    path, c, settings = task
+    candidate_figure(path, c["g"], c["z"], c["row"], pixel_scale=c["pixel_scale"],
+                     psf_g=c["psf_g"], psf_z=c["psf_z"], var_g=c["var_g"], var_z=c["var_z"],
+                     wcs=c["wcs"], title=Path(path).stem, settings=settings)
+
+
+def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs=1):
+    """Figures of every candidate in ``out_dir``, contact sheets of the best ``top`` per
+    kind (``sheets``: {"quad": path, "double": path}) and the chi^2 histograms.
+
+    The catalogue and its cutouts are read once; ``jobs`` processes draw the figures
+    (~0.2 s each).  Returns the number of candidate figures drawn.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ..figures import chi2_figure, contact_sheet
+    from ..progress import Progress
+
+    cat, _, cands = _release_candidates(catalogue)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    with h5py.File(catalogue) as f:
-        ids = [v.decode() for v in f["cutouts/ids"][()]] if "cutouts/ids" in f else []
-    drawn = 0
-    for oid in ids:
-        c = load_candidate(catalogue, oid)
-        candidate_figure(out / f"{oid}.png", c["g"], c["z"], c["row"],
-                         pixel_scale=c["pixel_scale"], psf_g=c["psf_g"], psf_z=c["psf_z"],
-                         var_g=c["var_g"], var_z=c["var_z"], wcs=c["wcs"], title=oid,
-                         settings=settings)
-        drawn += 1
+    tasks = [(str(out / f"{oid}.png"), c, settings) for oid, c in cands.items()]
+    progress = Progress(len(tasks), "candidate figures", unit="figures")
+    if jobs > 1 and len(tasks) > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            for _ in ex.map(_draw, tasks, chunksize=max(1, len(tasks) // (8 * jobs))):
+                progress.update()
+    else:
+        for t in tasks:
+            _draw(t)
+            progress.update()
+    progress.close()
     for kind, path in sheets.items():
         sel = cat[cat["is_lens"] & (cat["kind"] == kind)]
         sel = sel[np.argsort(np.asarray(sel["chi2"]))][:top]
         thumbs, labels = [], []
         for r in sel:
-            if str(r["id"]) in ids:
-                c = load_candidate(catalogue, str(r["id"]))
+            if str(r["id"]) in cands:
+                c = cands[str(r["id"])]
                 thumbs.append((c["g"], c["z"]))
                 labels.append(f"{r['id']}\nchi2={r['chi2']:.2f}")
         contact_sheet(path, thumbs, labels, title=f"{kind} candidates, best {len(thumbs)} by "
@@ -317,4 +360,4 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None):
     meta = cat.meta
     chi2_figure(chi2_png, cat["chi2"], cat["kind"], float(meta.get("chi2_quad", 4.0)),
                 float(meta.get("chi2_double", 1.0)), title=os.path.basename(str(catalogue)))
-    return drawn
+    return len(tasks)

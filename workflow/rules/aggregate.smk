@@ -17,6 +17,8 @@ rule aggregate:
         config=config,
     log:
         "logs/{release}/aggregate.log",
+    benchmark:
+        "benchmarks/{release}/aggregate.tsv"
     threads: 1
     resources:
         mem_mb=2000,
@@ -109,7 +111,9 @@ rule gallery:
         settings=get_classify_settings(),
     log:
         "logs/{release}/gallery.log",
-    threads: 1
+    benchmark:
+        "benchmarks/{release}/gallery.tsv"
+    threads: min(4, workflow.cores)
     resources:
         mem_mb=1500,
         runtime=30,

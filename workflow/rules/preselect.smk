@@ -38,6 +38,8 @@ rule preselect:
         cuts=config.get("preselect", {}),
     log:
         "logs/{release}/preselect/{tile}.log",
+    benchmark:
+        "benchmarks/{release}/preselect/{tile}.tsv"
     threads: 1
     resources:
         mem_mb=500,

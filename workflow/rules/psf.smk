@@ -34,6 +34,8 @@ rule match:
         info="results/{release}/match/{tile}.json",
     log:
         "logs/{release}/match/{tile}.log",
+    benchmark:
+        "benchmarks/{release}/match/{tile}.tsv"
     threads: 1
     resources:
         mem_mb=500,

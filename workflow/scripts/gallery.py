@@ -10,5 +10,5 @@ from chitah.settings import Settings  # noqa: E402
 sm = snakemake  # noqa: F821
 n = gallery(sm.input[0], sm.output.figures, {"quad": sm.output.quads,
                                               "double": sm.output.doubles}, sm.output.chi2,
-            settings=Settings.from_dict(sm.params.settings))
+            settings=Settings.from_dict(sm.params.settings), jobs=sm.threads)
 print(f"{n} candidate figures", file=sys.stderr)
