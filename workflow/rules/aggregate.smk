@@ -113,7 +113,7 @@ rule gallery:
         "logs/{release}/gallery.log",
     benchmark:
         "benchmarks/{release}/gallery.tsv"
-    threads: min(4, workflow.cores)
+    threads: 2  # processes drawing the figures; more with --set-threads gallery=N
     resources:
         mem_mb=1500,
         runtime=30,
