@@ -25,6 +25,19 @@ class PSFError(ValueError):
     """No usable PSF (too few stars, a bad model)."""
 
 
+def _nearest_neighbour(x, y):
+    """Distance (pixels) from every point to its nearest other point (inf when alone).
+
+    A k-d tree: memory linear in the number of detections (a real tile has 10^4-10^5).
+    """
+    if len(x) < 2:
+        return np.full(len(x), np.inf)
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(np.column_stack([x, y])).query(np.column_stack([x, y]), k=2)
+    return d[:, 1]
+
+
 def select_stars(table, shape, pixel_scale, *, fwhm_tol=0.15, max_ellipticity=0.2,
                  snr_min=50.0, saturation=np.inf, isolation=3.0, edge=20, max_stars=60):
     """Indices of the detections that are good PSF stars (see the module docstring)."""
@@ -39,9 +52,7 @@ def select_stars(table, shape, pixel_scale, *, fwhm_tol=0.15, max_ellipticity=0.
     ok = (np.abs(f / locus - 1) < fwhm_tol) & (np.asarray(table["ellipticity"]) < max_ellipticity)
     ok &= (snr > snr_min) & (np.asarray(table["peak"]) < saturation)
     ok &= (x > edge) & (y > edge) & (x < nx - 1 - edge) & (y < ny - 1 - edge)
-    d = np.hypot(x[:, None] - x[None], y[:, None] - y[None])
-    d[np.diag_indices(n)] = np.inf
-    ok &= d.min(axis=1) * pixel_scale > isolation
+    ok &= _nearest_neighbour(x, y) * pixel_scale > isolation
     idx = np.flatnonzero(ok)
     return idx[np.argsort(-np.asarray(table["flux"])[idx])][:max_stars]
 

@@ -5,6 +5,7 @@ import os
 import numpy as np
 import pytest
 from astropy.io import fits
+from astropy.table import Table
 from astropy.wcs import WCS
 
 from chitah.cutouts import make_cutouts, resample_psf
@@ -12,7 +13,7 @@ from chitah.detect import detect_tile
 from chitah.io.tiles import Tile, TileError, find_tiles, open_tile
 from chitah.psf import gaussian_psf, psf_fwhm
 from chitah.render import point_sources
-from chitah.starpsf import PSFError, build_psf, psfex_stamp
+from chitah.starpsf import PSFError, _nearest_neighbour, build_psf, psfex_stamp, select_stars
 
 
 def _wcs(n, scale=0.2):
@@ -98,6 +99,20 @@ def test_detection_and_star_psf(tmp_path):
             build_psf(t, det[:3], min_stars=5)
         _, fb = build_psf(t, det[:3], min_stars=5, fallback=0.8)
         assert fb["method"] == "fallback"
+
+
+def test_star_isolation_by_nearest_neighbour():
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(0, 2000, 300), rng.uniform(0, 2000, 300)
+    d = np.hypot(x[:, None] - x[None], y[:, None] - y[None])
+    d[np.diag_indices(300)] = np.inf
+    np.testing.assert_allclose(_nearest_neighbour(x, y), d.min(axis=1), rtol=1e-12)
+    assert np.isinf(_nearest_neighbour(x[:1], y[:1])).all()
+    # two equal stars 10 px apart (1.9" at 0.186"/px) fail the 3" isolation, a lone one passes
+    t = Table({"x": [100.0, 110.0, 400.0], "y": [100.0, 100.0, 400.0], "flux": [1e4] * 3,
+               "flux_err": [10.0] * 3, "fwhm": [3.8] * 3, "ellipticity": [0.05] * 3,
+               "peak": [100.0] * 3})
+    assert list(select_stars(t, (500, 500), 0.186)) == [2]
 
 
 def test_edge_objects_are_padded_and_flagged(tmp_path):

@@ -44,7 +44,7 @@ class _File:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", fits.verify.VerifyWarning)
                 warnings.filterwarnings("error", message=".*truncated.*")
-                self.hdul = fits.open(self.fobj, memmap=True)
+                self.hdul = fits.open(self.fobj, memmap=False)  # pixels by .section only
                 self.hdul.verify("silentfix")
                 for h in self.hdul:  # touch every header and size: truncation shows here
                     _ = h.header, h.size
@@ -96,10 +96,9 @@ class _Plane:
 
     def read(self, y0, y1, x0, x1):
         try:
-            if isinstance(self.hdu, fits.CompImageHDU):
-                data = self.hdu.section[y0:y1, x0:x1]
-            else:
-                data = self.hdu.data[y0:y1, x0:x1]
+            # .section reads just these rows from the file; slicing .data would memory-map
+            # the whole plane and keep every page touched so far resident
+            data = self.hdu.section[y0:y1, x0:x1]
         except (OSError, ValueError, TypeError, IndexError) as exc:
             raise TileError(f"{self.path}: cannot read pixels [{y0}:{y1}, {x0}:{x1}] "
                             f"({exc}); is the file truncated?") from exc
