@@ -75,11 +75,16 @@ class Attempt:
 def decide(first, second, settings):
     """Index (0 or 1) of the accepted attempt of ``(first, second)``.
 
-    The first lens wins; without one, the attempt with the lower ``chi2 / chi2_th``;
+    The first lens wins (with ``settings.quad_over_double``, unless it is a double and
+    the second a quad lens); without one, the attempt with the lower ``chi2 / chi2_th``;
     without any fitted attempt, the first.  ``second`` may be None (no retry).
     """
-    if first.is_lens(settings) or second is None:
+    if second is None:
         return 0
+    if first.is_lens(settings):
+        upgrade = settings.quad_over_double and first.kind == "double" \
+            and second.kind == "quad" and second.is_lens(settings)
+        return 1 if upgrade else 0
     if second.is_lens(settings):
         return 1
     return 1 if second.score(settings) < first.score(settings) else 0
@@ -373,7 +378,8 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
                     strict=True):
         first[i] = a
     if settings.retry and stage == "both":
-        todo = [i for i in todo if settings.retry_all or not first[i].is_lens(settings)]
+        todo = [i for i in todo if settings.retry_all or _needs_retry(
+            first[i].is_lens(settings), first[i].kind, settings)]
         for i, a in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
                         strict=True):
             second[i] = a
@@ -390,7 +396,8 @@ def _retry_rows(prepared, previous, rows, pixel_scale, settings, t0):
         raise ValueError("stage='retry' needs the first stage's rows of the same objects")
     out = previous.copy()
     todo = [i for i in range(len(rows)) if prepared[i] is not None
-            and (settings.retry_all or not bool(previous["is_lens"][i]))
+            and (settings.retry_all or _needs_retry(bool(previous["is_lens"][i]),
+                                                    str(previous["kind"][i]), settings))
             and str(previous["status"][i]) not in ("nan_pixels", "blank", "bad_psf")]
     for i, b in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
                     strict=True):
@@ -413,6 +420,11 @@ def _retry_rows(prepared, previous, rows, pixel_scale, settings, t0):
             row["flags"] |= flags
         row["time_ms"] = previous["time_ms"][i] + t0[i] * 1e3
     return out
+
+
+def _needs_retry(is_lens, kind, settings):
+    """Whether the Case 3/4 attempt can change the decision of a first-stage result."""
+    return not is_lens or (settings.quad_over_double and kind == "double")
 
 
 def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):

@@ -16,11 +16,15 @@ decides: sweeping the quad threshold keeps the double one at its default and vic
 
 from __future__ import annotations
 
+import ast
+import json
+
 import numpy as np
 
 from .simulate import BRIGHTNESS_GROUPS
 
-__all__ = ["DEFAULT_THRESHOLDS", "accepted", "diagnose", "evaluate", "rates"]
+__all__ = ["DEFAULT_THRESHOLDS", "accepted", "diagnose", "evaluate", "quad_over_double_of",
+           "rates"]
 
 DEFAULT_THRESHOLDS = np.unique(np.concatenate([np.geomspace(0.01, 1000.0, 121), [1, 4, 7]]))
 MARKED = (1.0, 4.0, 7.0)
@@ -32,10 +36,26 @@ def _col(cat, name):
     return a.astype(str) if a.dtype.kind in ("S", "O", "U") else a
 
 
-def accepted(cat, chi2_quad=4.0, chi2_double=1.0):
+def quad_over_double_of(cat):
+    """The ``quad_over_double`` rule the catalogue was classified with (False, the
+    paper's rule, when its settings are not recorded)."""
+    d = getattr(cat, "meta", {}).get("settings")
+    if isinstance(d, (str, bytes)):
+        try:
+            d = json.loads(d)
+        except ValueError:
+            try:
+                d = ast.literal_eval(d if isinstance(d, str) else d.decode())
+            except (ValueError, SyntaxError):
+                return False
+    return bool(d.get("quad_over_double", False)) if isinstance(d, dict) else False
+
+
+def accepted(cat, chi2_quad=4.0, chi2_double=1.0, *, quad_over_double=None):
     """Kind and lens decision of every catalogue row at the given thresholds.
 
-    The vectorised form of :func:`chitah.classify.decide`.
+    The vectorised form of :func:`chitah.classify.decide`; ``quad_over_double`` defaults
+    to the rule recorded in the catalogue's settings.
 
     Returns
     -------
@@ -43,6 +63,8 @@ def accepted(cat, chi2_quad=4.0, chi2_double=1.0):
         The accepted attempt's kind (``"none"`` when no attempt was fitted).
     is_lens : ndarray of bool
     """
+    if quad_over_double is None:
+        quad_over_double = quad_over_double_of(cat)
     out = []
     for k in (1, 2):
         kind, chi2, status = _col(cat, f"kind_{k}"), _col(cat, f"chi2_{k}"), \
@@ -54,6 +76,8 @@ def accepted(cat, chi2_quad=4.0, chi2_double=1.0):
         out.append((kind, lens, score, status != ""))
     (k1, l1, s1, _), (k2, l2, s2, ran2) = out
     take2 = ran2 & ~l1 & (l2 | (s2 < s1))
+    if quad_over_double:
+        take2 |= ran2 & l1 & l2 & (k1 == "double") & (k2 == "quad")
     kind = np.where(take2, k2, k1)
     return np.where(kind == "", "none", kind), np.where(take2, l2, l1)
 

@@ -78,6 +78,12 @@ class Settings:
         is the paper's uniform weighting.
     retry : bool
         Classify the objects that fail as Cases 1/2 again as Cases 3/4.
+    quad_over_double : bool
+        When the Case 1/2 attempt is a double lens and the Case 3/4 attempt a quad lens,
+        accept the quad (four images fitted by one SIE are stronger evidence than two by
+        an SIS: a red quasar's quad read under the wrong colour hypothesis often leaves a
+        "double"); the retry then also runs for first-stage doubles.  False is the paper's
+        rule (the first lens wins).  Beyond the paper.
     retry_all : bool
         Run the Case 3/4 attempt for every object (so that the decision can be re-made
         at any threshold afterwards, as ``chitah evaluate`` does).
@@ -110,6 +116,7 @@ class Settings:
     smooth_peaks: bool = False
     use_variance: bool = True
     retry: bool = True
+    quad_over_double: bool = True
     retry_all: bool = False
     max_bad_fraction: float = 0.3
     kernel_ratio_level: float = 0.1
@@ -145,7 +152,7 @@ class Settings:
         """
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, theta_e_min_fwhm=0.0,
-                   **changes)
+                   quad_over_double=False, **changes)
 
     def to_dict(self):
         return asdict(self)

@@ -31,7 +31,9 @@ def test_quads_doubles_and_non_lenses():
     assert (d["kind"] == "double").all() and (d["chi2"] < 1).all() and d["is_lens"].all()
     assert (n["status"] == "ok").all()
     assert n["is_lens"].sum() <= 2  # chance alignments can fit (paper Fig. 6 e, f)
-    assert (n["status_2"] != "").sum() == (~n["is_lens"] | (n["attempt"] == 2)).sum()  # retried
+    first_lens = (n["status_1"] == "ok") & (n["chi2_1"] < np.where(n["kind_1"] == "quad", 4, 1))
+    retried = ~first_lens | (n["kind_1"] == "double")  # quad_over_double retries doubles too
+    assert ((n["status_2"] != "") == retried).all()
 
 
 def test_case_3_lens_is_found_by_the_retry():
@@ -43,6 +45,23 @@ def test_case_3_lens_is_found_by_the_retry():
     no_retry = classify_object(s.g, s.z, s.psf_g, s.psf_z, 0.186,
                                settings=Settings(retry=False))
     assert not no_retry["is_lens"] and np.isnan(no_retry["chi2_2"])
+
+
+def test_a_first_stage_double_is_retried_and_loses_to_a_quad():
+    s = make_system("quad", qso_gz=QSO_RED_GZ, qso_z=21.5, theta_e=1.4)
+    args = (s.g[None], s.z[None], s.psf_g, s.psf_z, 0.186)
+    first = classify_batch(*args, stage="first")
+    fake = first.copy()  # pretend Cases 1/2 had found a double lens
+    fake["kind"] = fake["kind_1"] = "double"
+    fake["chi2"] = fake["chi2_1"] = 0.5
+    fake["status"] = fake["status_1"] = "ok"
+    fake["is_lens"] = True
+    new = classify_batch(*args, stage="retry", previous=fake)[0]
+    assert new["status_2"] == "ok" and new["kind"] == "quad" and new["attempt"] == 2
+    assert new["is_lens"] and new["kind_1"] == "double" and new["chi2_1"] == 0.5
+    paper = classify_batch(*args, stage="retry", previous=fake,
+                           settings=Settings.paper())[0]
+    assert paper["status_2"] == "" and paper["kind"] == "double"  # the first lens wins
 
 
 def test_variance_and_thresholds():

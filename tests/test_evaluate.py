@@ -92,13 +92,33 @@ def test_accepted_is_the_classifier_decision():
         rows.append((pair[0].kind, pair[0].chi2, pair[0].status, pair[1].kind, pair[1].chi2,
                      pair[1].status))
     cat = _cat(rows)
-    for th in ((4.0, 1.0), (2.0, 0.5), (7.0, 3.0)):
-        s = Settings(chi2_quad=th[0], chi2_double=th[1])
-        kind, lens = accepted(cat, *th)
-        for i, (a, b) in enumerate(attempts):
-            pick = (a, b)[decide(a, b, s)]
-            assert kind[i] == pick.kind
-            assert lens[i] == pick.is_lens(s)
+    upgraded = 0
+    for rule in (False, True):
+        for th in ((4.0, 1.0), (2.0, 0.5), (7.0, 3.0)):
+            s = Settings(chi2_quad=th[0], chi2_double=th[1], quad_over_double=rule)
+            kind, lens = accepted(cat, *th, quad_over_double=rule)
+            for i, (a, b) in enumerate(attempts):
+                pick = (a, b)[decide(a, b, s)]
+                assert kind[i] == pick.kind
+                assert lens[i] == pick.is_lens(s)
+                upgraded += rule and a.is_lens(s) and a.kind == "double" and pick is b
+    assert upgraded > 10  # the rule was exercised
+
+
+def test_quad_over_double_follows_the_catalogue_settings():
+    cat = _cat([("double", 0.5, "ok", "quad", 2.0, "ok")])
+    assert accepted(cat)[0].tolist() == ["double"]  # no settings recorded: the paper's rule
+    cat.meta["settings"] = repr(Settings().to_dict())
+    assert accepted(cat)[0].tolist() == ["quad"]
+    cat.meta["settings"] = repr(Settings.paper().to_dict())
+    assert accepted(cat)[0].tolist() == ["double"]
+    cat.meta["settings"] = Settings().to_dict()  # as read back from a catalogue file
+    assert accepted(cat)[0].tolist() == ["quad"]
+    first = Attempt("bluer", kind="double", chi2=0.5)
+    second = Attempt("redder", kind="quad", chi2=2.0)
+    assert decide(first, second, Settings()) == 1
+    assert decide(first, second, Settings.paper()) == 0
+    assert decide(first, Attempt("redder", kind="quad", chi2=5.0), Settings()) == 0
 
 
 def test_evaluate_marks_and_diagnoses():
