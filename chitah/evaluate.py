@@ -16,7 +16,6 @@ decides: sweeping the quad threshold keeps the double one at its default and vic
 
 from __future__ import annotations
 
-import ast
 import json
 
 import numpy as np
@@ -38,16 +37,14 @@ def _col(cat, name):
 
 def quad_over_double_of(cat):
     """The ``quad_over_double`` rule the catalogue was classified with (False, the
-    paper's rule, when its settings are not recorded)."""
+    paper's rule, when its settings are not recorded).  ``read_catalog`` gives the
+    settings attribute as a dict; a JSON string is accepted too."""
     d = getattr(cat, "meta", {}).get("settings")
-    if isinstance(d, (str, bytes)):
+    if isinstance(d, str):
         try:
             d = json.loads(d)
         except ValueError:
-            try:
-                d = ast.literal_eval(d if isinstance(d, str) else d.decode())
-            except (ValueError, SyntaxError):
-                return False
+            return False
     return bool(d.get("quad_over_double", False)) if isinstance(d, dict) else False
 
 

@@ -1,5 +1,7 @@
 """TPR / FPR / ROC and the decision logic on hand-built catalogues."""
 
+import json
+
 import numpy as np
 import pytest
 from astropy.table import Table
@@ -108,9 +110,9 @@ def test_accepted_is_the_classifier_decision():
 def test_quad_over_double_follows_the_catalogue_settings():
     cat = _cat([("double", 0.5, "ok", "quad", 2.0, "ok")])
     assert accepted(cat)[0].tolist() == ["double"]  # no settings recorded: the paper's rule
-    cat.meta["settings"] = repr(Settings().to_dict())
+    cat.meta["settings"] = json.dumps(Settings().to_dict())
     assert accepted(cat)[0].tolist() == ["quad"]
-    cat.meta["settings"] = repr(Settings.paper().to_dict())
+    cat.meta["settings"] = json.dumps(Settings.paper().to_dict())
     assert accepted(cat)[0].tolist() == ["double"]
     cat.meta["settings"] = Settings().to_dict()  # as read back from a catalogue file
     assert accepted(cat)[0].tolist() == ["quad"]

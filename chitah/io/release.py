@@ -68,6 +68,18 @@ def _common(dtype, rows):
     return out
 
 
+#: Stack chunk keys (:meth:`CutoutStack.chunk`) -> dataset names under ``/cutouts``.
+_STORED = {"g": "blue", "z": "red", "var_g": "var_blue", "var_z": "var_red",
+           "psf_g": "psf_blue", "psf_z": "psf_red"}
+
+
+def _stored_cutout(arrays, k):
+    """The drawing inputs (chunk keys, float) of stored candidate ``k``; ``arrays`` maps
+    stored names to datasets or arrays."""
+    return {key: arrays[name][k].astype(float) if name in arrays else None
+            for key, name in _STORED.items()}
+
+
 def _write_cutouts(f, stacks, wanted):
     """``/cutouts``: ids, images, variances and PSFs of the wanted objects, and the WCS
     columns (``cd*``) of their tiles."""
@@ -78,13 +90,11 @@ def _write_cutouts(f, stacks, wanted):
             for i in idx:
                 c = s.chunk(i, i + 1)
                 ids.append(str(c["ids"][0]))
-                for key, name in (("g", "blue"), ("z", "red"), ("var_g", "var_blue"),
-                                  ("var_z", "var_red")):
-                    if c[key] is not None:
-                        data.setdefault(name, []).append(c[key][0].astype(np.float32))
-                for key, name in (("psf_g", "psf_blue"), ("psf_z", "psf_red")):
-                    p = c[key] if c[key].ndim == 2 else c[key][0]
-                    data.setdefault(name, []).append(p.astype(np.float32))
+                for key, name in _STORED.items():
+                    a = c[key]
+                    if a is not None:
+                        a = a if key.startswith("psf") and a.ndim == 2 else a[0]
+                        data.setdefault(name, []).append(a.astype(np.float32))
             f.attrs["pixel_scale"] = s.pixel_scale
             f.attrs["blue_band"], f.attrs["red_band"] = s.blue, s.red
     f.create_dataset("cutouts/ids", data=np.array(ids, dtype="S48"))
@@ -235,14 +245,8 @@ def load_candidate(catalogue, object_id, stack=None):
             if str(object_id) not in ids:
                 raise ValueError(f"{catalogue}: object {object_id!r} is not a candidate with "
                                  f"stored cutouts; give its cutout stack")
-            k = ids.index(str(object_id))
-
-            def get(name, k=k, f=f):
-                return f[f"cutouts/{name}"][k].astype(float) if f"cutouts/{name}" in f else None
-
-            out.update({"g": get("blue"), "z": get("red"), "psf_g": get("psf_blue"),
-                        "psf_z": get("psf_red"), "var_g": get("var_blue"),
-                        "var_z": get("var_red"), "pixel_scale": float(f.attrs["pixel_scale"])})
+            out.update(_stored_cutout(f["cutouts"], ids.index(str(object_id))),
+                       pixel_scale=float(f.attrs["pixel_scale"]))
         obj = row
     out["wcs"] = _cutout_wcs(obj, out["z"].shape)
     return out
@@ -286,37 +290,34 @@ def export_candidates(catalogue, out_csv, out_reg, *, radius=2.0):
 
 
 def _release_candidates(catalogue):
-    """(rows by id, {id: drawing inputs}) of a release catalogue, each read once."""
+    """(catalogue, {id: drawing inputs}) of a release, the cutouts read once (float32;
+    :func:`_draw` converts)."""
     cat = read_catalog(catalogue)
-    rows = {str(r["id"]): r for r in cat}
     out = {}
     with h5py.File(catalogue) as f:
         if "cutouts/ids" not in f:
-            return cat, rows, out
+            return cat, out
         ids = [v.decode() for v in f["cutouts/ids"][()]]
-        arrays = {name: f[f"cutouts/{name}"][()] for name in
-                  ("blue", "red", "psf_blue", "psf_red", "var_blue", "var_red")
+        arrays = {name: f[f"cutouts/{name}"][()] for name in _STORED.values()
                   if f"cutouts/{name}" in f}
         scale = float(f.attrs["pixel_scale"])
+    rows = {str(r["id"]): r for r in cat}
     for k, oid in enumerate(ids):
-        def get(name, k=k):
-            return arrays[name][k].astype(float) if name in arrays else None
-
         row = rows[oid]
-        out[oid] = {"g": get("blue"), "z": get("red"), "psf_g": get("psf_blue"),
-                    "psf_z": get("psf_red"), "var_g": get("var_blue"),
-                    "var_z": get("var_red"), "pixel_scale": scale,
-                    "row": {c: row[c] for c in cat.colnames},
+        out[oid] = {**{key: arrays[name][k] if name in arrays else None
+                       for key, name in _STORED.items()},
+                    "pixel_scale": scale, "row": {c: row[c] for c in cat.colnames},
                     "wcs": _cutout_wcs(row, arrays["red"][k].shape)}
-    return cat, rows, out
+    return cat, out
 
 
 def _draw(task):
     from ..figures import candidate_figure
 
     path, c, settings = task
-    candidate_figure(path, c["g"], c["z"], c["row"], pixel_scale=c["pixel_scale"],
-                     psf_g=c["psf_g"], psf_z=c["psf_z"], var_g=c["var_g"], var_z=c["var_z"],
+    a = {k: None if c[k] is None else np.asarray(c[k], float) for k in _STORED}
+    candidate_figure(path, a["g"], a["z"], c["row"], pixel_scale=c["pixel_scale"],
+                     psf_g=a["psf_g"], psf_z=a["psf_z"], var_g=a["var_g"], var_z=a["var_z"],
                      wcs=c["wcs"], title=Path(path).stem, settings=settings)
 
 
@@ -332,7 +333,7 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
     from ..figures import chi2_figure, contact_sheet
     from ..progress import Progress
 
-    cat, _, cands = _release_candidates(catalogue)
+    cat, cands = _release_candidates(catalogue)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tasks = [(str(out / f"{oid}.png"), c, settings) for oid, c in cands.items()]
@@ -353,7 +354,7 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
         for r in sel:
             if str(r["id"]) in cands:
                 c = cands[str(r["id"])]
-                thumbs.append((c["g"], c["z"]))
+                thumbs.append((np.asarray(c["g"], float), np.asarray(c["z"], float)))
                 labels.append(f"{r['id']}\nchi2={r['chi2']:.2f}")
         contact_sheet(path, thumbs, labels, title=f"{kind} candidates, best {len(thumbs)} by "
                       f"chi^2")
