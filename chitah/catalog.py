@@ -17,6 +17,9 @@ FLAGS = {
     "ps_unconverged": 4,    # the point-source fit hit its iteration limit
     "lens_unconverged": 8,  # the lens fit hit its iteration limit
     "templates": 16,        # the accepted attempt fitted lens-residual templates
+    "off_centre": 32,       # a point source on the lens centre was refitted as lens light
+    "outlier": 64,          # a point source far out of the configuration was refitted
+    "other_case": 128,      # the accepted attempt used the other case of its hypothesis
 }
 
 _F = "f8"

@@ -12,7 +12,7 @@ The result of every object is a row of :data:`chitah.catalog.COLUMNS`.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.ndimage import binary_dilation
@@ -23,7 +23,15 @@ from .configuration import classify_configuration
 from .lensmodel import fit_sie_batch, fit_sis_batch
 from .lensmodel.imageplane import refine_image_plane
 from .matching import PSFMatch, convolve_stack, match_psfs
-from .pointsources import ShiftedPSF, fit_point_sources, lens_templates
+from .pointsources import (
+    ShiftedPSF,
+    fit_point_sources,
+    forced_fluxes,
+    lens_templates,
+    point_model,
+    refit_off_centre,
+    refit_with_nuisance,
+)
 from .psf import check_psf
 from .separation import separate
 from .settings import Settings
@@ -57,6 +65,9 @@ class Attempt:
     flags: int = 0
     templates: bool = False
     fwhm: float = np.nan  # arcsec, of the matched PSF
+    ambiguity: float = 0.0  # of the Table 1 case (chitah.separation.Separation)
+    alts: list = field(default_factory=list)  # alternative Attempts of a potential quad
+    phot: object = None  # (image of the point sources alone, weights, PSF) for photometry
 
     def is_lens(self, settings):
         if self.status != "ok" or not np.isfinite(self.chi2):
@@ -150,7 +161,7 @@ def _matched(g, z, var_g, var_z, match, dilate):
 
 
 def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, settings,
-                 templates=False):
+                 templates=False, case=None):
     """Separation, point sources, centroid and the quad/double rule for one object."""
     att = Attempt(hypothesis)
     att.templates = templates
@@ -159,11 +170,13 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
     cy, cx = (ny - 1) / 2.0, (nx - 1) / 2.0
     smooth = shifted.stamp if settings.smooth_peaks else None
     try:
-        sep = separate(g, z, hypothesis, var_g=vg, var_z=vz, mask=bad, smooth=smooth)
+        sep = separate(g, z, hypothesis, var_g=vg, var_z=vz, mask=bad, smooth=smooth,
+                       case=case)
     except ValueError:
         att.status = "no_peak"
         return att
     att.case, att.alpha, att.beta = sep.case, sep.alpha, sep.beta
+    att.ambiguity = sep.ambiguity
     if settings.use_variance and sep.var_q is not None:
         w = np.where(bad | ~(sep.var_q > 0), 0.0, 1.0 / np.where(sep.var_q > 0, sep.var_q, 1.0))
     else:
@@ -174,28 +187,75 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
                                   else None, mask=bad)
         tpl = lens_templates(np.where(bad, 0.0, sep.l), lx, ly, shifted.stamp) \
             if templates else None
-        ps = fit_point_sources(np.where(bad, np.nan, sep.q), shifted, settings.n_sources,
-                               weights=w, min_separation=settings.merge_fwhm * fwhm,
-                               templates=tpl, template_exclusion=1.2 * fwhm)
+        options = {"weights": w, "min_separation": settings.merge_fwhm * fwhm,
+                   "templates": tpl, "template_exclusion": 1.2 * fwhm}
+        q = np.where(bad, np.nan, sep.q)
+        ps = fit_point_sources(q, shifted, settings.n_sources, **options)
+        refits = []
+        if settings.centre_exclusion > 0:
+            refits.append((refit_off_centre(ps, q, shifted, settings.n_sources, lx, ly,
+                                            settings.centre_exclusion * fwhm, **options),
+                           FLAGS["off_centre"]))
+        if settings.outlier_ratio > 0:
+            far = _outliers(ps, lx, ly, settings.outlier_ratio)
+            if far.any():
+                refits.append((refit_with_nuisance(ps, q, shifted, settings.n_sources, far, lx,
+                                                   ly, 0.0, **options), FLAGS["outlier"]))
     except ValueError:
         att.status = "bad_fit"
         return att
-    if not ps.converged:
-        att.flags |= FLAGS["ps_unconverged"]
-    att.x = (ps.x - cx) * pixel_scale
-    att.y = (ps.y - cy) * pixel_scale
-    att.flux = ps.flux
-    att.snr = ps.flux / np.where(ps.flux_err > 0, ps.flux_err, np.inf)
     att.center = np.array([(lx - cx) * pixel_scale, (ly - cy) * pixel_scale])
     if not np.any(ps.flux > 0):
+        _set_sources(att, ps, cx, cy, pixel_scale)
         att.status = "no_quasar"
         return att
     try:
-        conf = classify_configuration(att.x, att.y, ps.flux, att.center,
-                                      ratio=settings.double_ratio, angle=settings.double_angle)
+        conf = _configuration(ps, att.center, cx, cy, pixel_scale, settings)
+        for alt, flag in refits:
+            # a source is refitted as a nuisance only for a potential quad (the inner image
+            # of a double can lie near the centre), as an alternative kept if it fits better
+            if alt is None or not np.any(alt.flux > 0):
+                continue
+            conf_alt = _configuration(alt, att.center, cx, cy, pixel_scale, settings)
+            if conf_alt.kind[0] == "quad":
+                b = replace(att, flags=att.flags | flag, alts=[])
+                _set_configuration(b, alt, conf_alt, cx, cy, pixel_scale, settings)
+                b.phot = _photometry_data(alt, q, w, shifted, cx, cy, pixel_scale)
+                att.alts.append(b)
     except ValueError:
         att.status = "bad_fit"
         return att
+    _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings)
+    att.phot = _photometry_data(ps, q, w, shifted, cx, cy, pixel_scale)
+    return att
+
+
+def _outliers(ps, x0, y0, ratio):
+    """Sources farther from the lens centre than ``ratio`` times the median distance of
+    the others (no SIE quad has one: at most 2.6 in the study's mocks)."""
+    r = np.hypot(ps.x - x0, ps.y - y0)
+    out = np.zeros(r.size, dtype=bool)
+    k = int(np.argmax(r))
+    rest = np.delete(r, k)
+    out[k] = r[k] > ratio * np.median(rest)
+    return out
+
+
+def _photometry_data(ps, q, w, shifted, cx, cy, pixel_scale):
+    """The quasar image minus everything of the fit but its point sources (templates,
+    a nuisance source), for photometry at other positions; with the pixel frame."""
+    other = ps.model - point_model(shifted, ps.x, ps.y, ps.flux, q.shape)
+    return q - other, w, shifted, cx, cy, pixel_scale
+
+
+def _model_fluxes(phot, mx, my):
+    """Fluxes of point sources at the model image positions ``mx, my`` (arcsec)."""
+    data, w, shifted, cx, cy, scale = phot
+    return forced_fluxes(data, shifted, mx / scale + cx, my / scale + cy, w)
+
+
+def _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings):
+    _set_sources(att, ps, cx, cy, pixel_scale)
     att.kind = str(conf.kind[0])
     att.b4_b1, att.theta12 = float(conf.b4_b1[0]), float(conf.theta12[0])
     order = conf.order[0]
@@ -204,7 +264,21 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
     if settings.min_snr > 0 and np.any(att.snr[: 4 if att.kind == "quad" else 2]
                                        < settings.min_snr):
         att.status = "faint_images"
-    return att
+
+
+def _set_sources(att, ps, cx, cy, pixel_scale):
+    if not ps.converged:
+        att.flags |= FLAGS["ps_unconverged"]
+    att.x = (ps.x - cx) * pixel_scale
+    att.y = (ps.y - cy) * pixel_scale
+    att.flux = ps.flux
+    att.snr = ps.flux / np.where(ps.flux_err > 0, ps.flux_err, np.inf)
+
+
+def _configuration(ps, center, cx, cy, pixel_scale, settings):
+    return classify_configuration((ps.x - cx) * pixel_scale, (ps.y - cy) * pixel_scale,
+                                  ps.flux, center, ratio=settings.double_ratio,
+                                  angle=settings.double_angle)
 
 
 def _lens_stage(attempts, settings):
@@ -247,23 +321,83 @@ def _refine(todo, fits, x, y, c, settings):
     ip = refine_image_plane(fits.model, x[sel], y[sel], c[sel], fits.params[sel],
                             fits.source[sel], settings.sigma_image, settings.sigma_center,
                             q_min=settings.q_min, gamma_max=settings.gamma_max)
+    chi2, n_img, mu = ip.chi2.copy(), ip.n_images.copy(), ip.magnification.copy()
+    mx, my = ip.model_x.copy(), ip.model_y.copy()
+    lost = np.flatnonzero(~np.isfinite(chi2))
+    if settings.tensor_restart and fits.model != "sis" and lost.size:
+        rescue = _tensor_restart(fits.model, x[sel][lost], y[sel][lost], c[sel][lost],
+                                 settings)
+        if rescue is not None:
+            won = rescue[0] < chi2[lost]
+            for out, new in zip((chi2, n_img, mu, mx, my), rescue, strict=True):
+                out[lost[won]] = new[won]
     for j, i in enumerate(sel):
         a = todo[i]
-        a.chi2 = a.chi2_image = float(ip.chi2[j])
-        a.n_model_images = int(ip.n_images[j])
+        a.chi2 = a.chi2_image = float(chi2[j])
+        a.n_model_images = int(n_img[j])
         if settings.flux_sigma > 0 and np.isfinite(a.chi2) and (
                 settings.flux_kinds == "both" or a.kind == "quad"):
-            a.chi2_flux = _flux_chi2(a.flux[: x.shape[1]], ip.magnification[j],
-                                     settings.flux_sigma)
+            k = x.shape[1]
+            flux = _model_fluxes(a.phot, mx[j], my[j]) \
+                if settings.flux_at_model and a.phot is not None else a.flux[:k]
+            a.chi2_flux = _flux_chi2(flux, mu[j], settings.flux_sigma, mx[j], my[j],
+                                     settings.flux_pair_fwhm * a.fwhm)
             a.chi2 = a.chi2 + a.chi2_flux
 
 
-def _flux_chi2(flux, mu, sigma_mag):
-    """chi^2 of the image magnitudes against the model magnifications (source flux free)."""
+def _tensor_restart(model, x, y, c, settings):
+    """Image-plane fits started from the full-magnification-tensor source-plane fit.
+
+    Near a fold the paper's chi^2 (Eq. 7) can be minimised by a model whose images sit
+    in another topology (the fold pair on the wrong side), from which the image-plane
+    refinement cannot reach every observed image; the tensor chi^2 (Oguri 2010) is the
+    image-plane chi^2 to first order and usually starts in the right one.  None when no
+    configuration could be fitted, else ``(chi2, n_images, magnification, model_x,
+    model_y)`` arrays.
+    """
+    fits = fit_sie_batch(x, y, c, settings.sigma_image, settings.sigma_center, chi2="tensor",
+                         shear=model == "sie_shear", q_min=settings.q_min,
+                         gamma_max=settings.gamma_max, errors="mask")
+    ok = np.flatnonzero(fits.error == "")
+    if not ok.size:
+        return None
+    ip = refine_image_plane(fits.model, x[ok], y[ok], c[ok], fits.params[ok], fits.source[ok],
+                            settings.sigma_image, settings.sigma_center, q_min=settings.q_min,
+                            gamma_max=settings.gamma_max)
+    chi2 = np.full(len(x), np.inf)
+    n_img = np.zeros(len(x), dtype=int)
+    mu, mx, my = (np.full(x.shape, np.nan) for _ in range(3))
+    chi2[ok], n_img[ok], mu[ok] = ip.chi2, ip.n_images, ip.magnification
+    mx[ok], my[ok] = ip.model_x, ip.model_y
+    return chi2, n_img, mu, mx, my
+
+
+def _flux_chi2(flux, mu, sigma_mag, x=None, y=None, pair=0.0):
+    """chi^2 of the image magnitudes against the model magnifications (source flux free).
+
+    Images closer than ``pair`` (arcsec; positions ``x, y``) are compared as one: their
+    summed flux against their summed |magnification|.
+    """
+    mu = np.abs(mu)
+    if pair > 0 and x is not None:
+        group = _groups(np.asarray(x), np.asarray(y), pair)
+        flux = np.bincount(group, weights=flux)
+        mu = np.bincount(group, weights=mu)
+        if flux.size < 2:
+            return 0.0
     if np.any(flux <= 0):
         return np.inf
-    d = 2.5 * np.log10(flux / np.abs(mu))
+    d = 2.5 * np.log10(flux / mu)
     return float(np.sum((d - d.mean()) ** 2) / sigma_mag**2)
+
+
+def _groups(x, y, dmax):
+    """Labels 0.. of the groups of points linked by distances below ``dmax``."""
+    label = np.arange(x.size)
+    d = np.hypot(x[:, None] - x[None], y[:, None] - y[None])
+    for i, j in zip(*np.nonzero(np.triu(d < dmax, 1)), strict=True):
+        label[label == label[j]] = label[i]
+    return np.unique(label, return_inverse=True)[1]
 
 
 def _check_inputs(g, z, var_g, var_z):
@@ -432,7 +566,8 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
 
     With ``settings.lens_templates == "best"`` the objects that are not lenses without
     the lens-residual templates are tried again with them, and the attempt with the lower
-    chi^2 / chi2_th is kept.
+    chi^2 / chi2_th is kept; with ``settings.other_case`` those still not lenses are
+    tried with the other case of the hypothesis, likewise.
     """
     attempts = []
     for i in todo:
@@ -441,8 +576,15 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
                                      templates=settings.lens_templates == "always"))
         t0[i] += time.perf_counter() - start
     _timed_lens_stage(attempts, settings, todo, t0)
-    if settings.lens_templates != "best":
-        return attempts
+    if settings.lens_templates == "best":
+        _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
+    if settings.other_case:
+        _try_other_case(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
+    return attempts
+
+
+def _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
+    """Attempts that are not lenses, again with the lens-residual templates."""
     again = [k for k, a in enumerate(attempts) if a.status == "ok" and not a.is_lens(settings)]
     extra = []
     for k in again:
@@ -455,13 +597,40 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
         if b.score(settings) < attempts[k].score(settings):
             b.flags |= FLAGS["templates"]
             attempts[k] = b
-    return attempts
+
+
+def _try_other_case(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
+    """Attempts that are not lenses (or double lenses, with ``quad_over_double``), again
+    with the other case of their hypothesis; the choice is that of :func:`decide`."""
+    swap = {1: 2, 2: 1, 3: 4, 4: 3}
+    again = [k for k, a in enumerate(attempts) if a.case in swap and _needs_retry(
+        a.is_lens(settings), a.kind, settings) and a.ambiguity >= settings.other_case_above]
+    extra = []
+    for k in again:
+        start = time.perf_counter()
+        extra.append(_image_stage(*prepared[todo[k]], pixel_scale, hypothesis, settings,
+                                  templates=attempts[k].templates,
+                                  case=swap[attempts[k].case]))
+        t0[todo[k]] += time.perf_counter() - start
+    _timed_lens_stage(extra, settings, [todo[k] for k in again], t0)
+    for k, b in zip(again, extra, strict=True):
+        if decide(attempts[k], b, settings) == 1:
+            b.flags |= FLAGS["other_case"] | (attempts[k].flags & FLAGS["templates"])
+            attempts[k] = b
 
 
 def _timed_lens_stage(attempts, settings, index, t0):
-    """The lens stage; its time shared among the fitted objects ``index``."""
+    """The lens stage (of the attempts and their off-centre alternatives, keeping the
+    one with the lower chi2 / chi2_th); its time shared among the fitted objects."""
     start = time.perf_counter()
-    _lens_stage(attempts, settings)
+    alts = [(k, b) for k, a in enumerate(attempts) if a is not None for b in a.alts]
+    _lens_stage(attempts + [b for _, b in alts], settings)
+    for k, b in alts:
+        if b.score(settings) < attempts[k].score(settings):
+            attempts[k] = b
+    for a in attempts:
+        if a is not None:
+            a.alts, a.phot = [], None
     ok = [i for i, a in zip(index, attempts, strict=True) if a.status == "ok"]
     if ok:
         t0[ok] += (time.perf_counter() - start) / len(ok)

@@ -19,7 +19,9 @@ import numpy as np
 from scipy import fft as sfft
 from scipy.signal import fftconvolve
 
-__all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "fit_point_sources", "lens_templates"]
+__all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "fit_point_sources",
+           "forced_fluxes", "lens_templates", "point_model", "refit_off_centre",
+           "refit_with_nuisance"]
 
 
 def _odd_fast_size(n):
@@ -260,7 +262,7 @@ def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_i
         -1, *image.shape)
     if tpl is not None and template_exclusion is not None:
         ps = _fit_excluding(image, psf, n_sources, w, data, tpl, template_exclusion,
-                            template_rounds, max_iter=max_iter, ftol=ftol,
+                            template_rounds, init=init, max_iter=max_iter, ftol=ftol,
                             min_separation=min_separation, max_reseed=max_reseed)
         return _with_errors(ps, psf, data, w)
     if init is None:
@@ -291,6 +293,112 @@ def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_i
                                      out.converged), psf, data, w)
 
 
+def forced_fluxes(image, psf, x, y, weights=None):
+    """Weighted least-squares fluxes of point sources at fixed positions.
+
+    Parameters
+    ----------
+    image : ndarray, (ny, nx)
+        Non-finite pixels are masked.
+    psf : ndarray or ShiftedPSF
+    x, y : array_like
+        Positions (pixels: column, row).
+    weights : ndarray, optional
+        Inverse variances (0 = masked); uniform when omitted.
+
+    Returns
+    -------
+    ndarray
+        Fluxes (image units times pixels).
+    """
+    image = np.asarray(image, dtype=float)
+    psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
+    w = np.ones_like(image) if weights is None else np.where(np.isfinite(weights), weights, 0.0)
+    w = np.where(np.isfinite(image), np.clip(w, 0.0, None), 0.0)
+    x, y = np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
+    basis = _basis(psf, x, y, image.shape, False)
+    return _fluxes(basis, np.where(w > 0, image, 0.0).ravel(), w.ravel())
+
+
+def point_model(psf, x, y, flux, shape):
+    """The image of point sources (``flux`` at pixel positions ``x, y``)."""
+    psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
+    basis = _basis(psf, np.asarray(x, dtype=float), np.asarray(y, dtype=float), shape, False)
+    return np.tensordot(np.asarray(flux, dtype=float), basis, axes=1)
+
+
+def refit_off_centre(ps, image, psf, n_sources, x0, y0, radius, **options):
+    """Refit point sources ``ps`` with none allowed to describe the lens centre.
+
+    A quasar image of a quad cannot sit on the lens centre (an SIE has no central image;
+    a real lens's is demagnified beyond detection), but the lens light a colour
+    separation leaves in the quasar image peaks there (most of all in Cases 3/4, where
+    the quasar image is ``D2``).  When a source of ``ps`` (the result of
+    :func:`fit_point_sources` with the same ``options``) lies within ``radius`` (pixels)
+    of ``(x0, y0)``, it is refitted as a nuisance (:func:`refit_with_nuisance`, started
+    on the centre).
+
+    Parameters
+    ----------
+    ps : PointSources
+    image, psf, n_sources, **options
+        As for :func:`fit_point_sources` (``init`` is not accepted).
+    x0, y0 : float
+        The lens-light centroid (pixels).
+    radius : float
+        Exclusion radius (pixels).
+
+    Returns
+    -------
+    PointSources or None
+        None when no source of ``ps`` is central, else the refit.
+    """
+    central = np.hypot(ps.x - x0, ps.y - y0) < radius
+    if not central.any():
+        return None
+    return refit_with_nuisance(ps, image, psf, n_sources, central, x0, y0, radius, **options)
+
+
+def refit_with_nuisance(ps, image, psf, n_sources, bad, x0, y0, radius, **options):
+    """Refit ``ps`` with its sources ``bad`` described by nuisance sources.
+
+    Each bad source is replaced by a nuisance source (started on ``(x0, y0)`` when it
+    lies within ``radius`` pixels of it, else where it was) and by a new source started
+    at the brightest residual peak away from every source; after the fit of
+    ``n_sources`` plus the nuisances, the source nearest each nuisance start is dropped
+    from the result (it stays in ``model``).
+
+    Returns
+    -------
+    PointSources
+        ``n_sources`` sources with ``flux_err`` from the joint fit.
+    """
+    psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
+    image = np.asarray(image, dtype=float)
+    weights = options.get("weights")
+    w = np.ones_like(image) if weights is None else np.where(np.isfinite(weights), weights, 0.0)
+    w = np.where(np.isfinite(image), w, 0.0)
+    near = np.hypot(ps.x - x0, ps.y - y0) < radius
+    nx_ = [x0 if c else x for x, c in zip(ps.x[bad], near[bad], strict=True)]
+    ny_ = [y0 if c else y for y, c in zip(ps.y[bad], near[bad], strict=True)]
+    xs, ys = list(ps.x[~bad]), list(ps.y[~bad])
+    resid = np.where(np.isfinite(image), image - ps.model, 0.0)
+    dmin = max(options.get("min_separation") or 1.0, radius)
+    for _ in range(int(bad.sum())):
+        xr, yr = _residual_peak(resid, w, psf, np.array(xs + nx_), np.array(ys + ny_), dmin)
+        xs.append(xr)
+        ys.append(yr)
+    init = (np.array(xs + nx_), np.array(ys + ny_))
+    fit = fit_point_sources(image, psf, n_sources + len(nx_), init=init, **options)
+    keep = np.ones(fit.x.size, dtype=bool)
+    for x, y in zip(nx_, ny_, strict=True):
+        d = np.where(keep, np.hypot(fit.x - x, fit.y - y), np.inf)
+        keep[int(np.argmin(d))] = False
+    err = None if fit.flux_err is None else fit.flux_err[keep]
+    return PointSources(fit.x[keep], fit.y[keep], fit.flux[keep], fit.chi2, fit.model,
+                        ps.n_iter + fit.n_iter, fit.converged, err)
+
+
 def _fit_excluding(image, psf, n_sources, w, data, tpl, radius, rounds, **options):
     """Alternate template amplitudes (away from the sources) and point-source fits."""
     ps = fit_point_sources(image, psf, n_sources, weights=w, **options)
@@ -303,6 +411,8 @@ def _fit_excluding(image, psf, n_sources, w, data, tpl, radius, rounds, **option
         if not np.any(wt > 0):
             break
         smooth = np.tensordot(_fluxes(tpl, data.ravel(), wt.ravel()), tpl, axes=1)
+        if options.get("init") is not None:
+            options["init"] = (ps.x, ps.y)
         ps = fit_point_sources(np.where(np.isfinite(image), image - smooth, np.nan), psf,
                                n_sources, weights=w, **options)
         total += ps.n_iter

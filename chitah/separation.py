@@ -52,6 +52,9 @@ class Separation:
         The scale factors of Eqs. (3) and (4).
     peak_z, peak_d1 : tuple of int
         ``(row, col)`` of the brightest z pixel and of the extreme |D1| pixel.
+    ambiguity : float
+        The weaker extreme of ``D1`` over the stronger, ``min(max D1, -min D1) /
+        max(...)``: near 0 the sign that picks the case is clear, near 1 a coin toss.
     """
 
     q: np.ndarray
@@ -63,6 +66,7 @@ class Separation:
     beta: float
     peak_z: tuple
     peak_d1: tuple
+    ambiguity: float = 0.0
 
 
 def _argmax(image, mask):
@@ -71,7 +75,8 @@ def _argmax(image, mask):
     return np.unravel_index(int(np.argmax(work)), image.shape)
 
 
-def separate(g, z, hypothesis="bluer", *, var_g=None, var_z=None, mask=None, smooth=None):
+def separate(g, z, hypothesis="bluer", *, var_g=None, var_z=None, mask=None, smooth=None,
+             case=None):
     """Separate lens and quasar light in PSF-matched g and z cutouts.
 
     Parameters
@@ -87,6 +92,9 @@ def separate(g, z, hypothesis="bluer", *, var_g=None, var_z=None, mask=None, smo
     smooth : ndarray, optional
         A kernel (e.g. the matched PSF) to smooth with before locating the brightest
         pixels and reading the scale factors there; ``None`` (the paper) uses raw pixels.
+    case : int, optional
+        Force a case of the hypothesis (1 or 2 for "bluer", 3 or 4 for "redder") instead
+        of the one the sign of ``D1`` at its extreme picks.
 
     Returns
     -------
@@ -117,12 +125,21 @@ def separate(g, z, hypothesis="bluer", *, var_g=None, var_z=None, mask=None, smo
     d1s = d1 if smooth is None else gs - alpha * zs
     i1, j1 = _argmax(np.abs(d1s), mask)
     d1_peak = d1s[i1, j1]
+    work = d1s[~mask] if mask is not None else d1s
+    hi, lo = float(np.max(work)), float(-np.min(work))
+    ambiguity = min(hi, lo) / max(hi, lo) if max(hi, lo) > 0 else 0.0
     if d1_peak == 0:
         msg = "D1 = g - alpha z vanishes everywhere: the bands have the same colour"
         raise ValueError(msg)
     beta = zs[i1, j1] / d1_peak
     d2 = z - beta * d1
     positive = d1_peak > 0
+    if case is not None:
+        allowed = (1, 2) if hypothesis == "bluer" else (3, 4)
+        if case not in allowed:
+            msg = f"case {case!r} does not belong to hypothesis {hypothesis!r} ({allowed})"
+            raise ValueError(msg)
+        positive = case in (1, 4)
     if hypothesis == "bluer":
         case, q, lens = (1, d1, d2) if positive else (2, d2, -d1)
     else:
@@ -133,4 +150,4 @@ def separate(g, z, hypothesis="bluer", *, var_g=None, var_z=None, mask=None, smo
         var_d2 = (1 + alpha * beta) ** 2 * var_z + beta**2 * var_g
         var_q, var_l = (var_d1, var_d2) if case in (1, 3) else (var_d2, var_d1)
     return Separation(q, lens, var_q, var_l, case, float(alpha), float(beta), (int(iz), int(jz)),
-                      (int(i1), int(j1)))
+                      (int(i1), int(j1)), max(ambiguity, 0.0))

@@ -37,10 +37,24 @@ class Settings:
         one.  Beyond the paper; it removes the Einstein-ring degeneracy of Eq. (7).
     image_plane_below : float
         Source-plane chi^2 under which the image-plane refinement runs.
+    tensor_restart : bool
+        With ``image_plane``: where the refinement from the source-plane fit fails (no
+        model image reaches some observed one), start it again from the fit with the
+        full magnification tensor (Oguri 2010), which near a fold usually has the right
+        image topology.  Beyond the paper.
     flux_sigma : float
         With ``image_plane``: add the chi^2 of the image magnitudes against the model
         magnifications, with this scatter (mag) for microlensing, dust and time delays;
         0 leaves fluxes out (the paper).  Beyond the paper (its Section 6 suggests it).
+    flux_at_model : bool
+        For the flux term, measure the image fluxes by point sources at the model's image
+        positions (the rest of the point-source fit subtracted) rather than take the
+        fitted ones: the two images of an unresolved fold or cusp pair share their flux
+        badly when their positions are free.  Beyond the paper.
+    flux_pair_fwhm : float
+        For the flux term, images closer than this many PSF FWHM (model positions) are
+        one measurement: their summed flux is compared with their summed magnification.
+        0 compares every image.  Beyond the paper.
     flux_kinds : {"both", "quad"}
         Which potential lenses get the flux term: the SIS flux ratio of a double is a
         poor prediction for a real (elliptical, sheared) lens, so "quad" is advisable.
@@ -55,6 +69,25 @@ class Settings:
         Two fitted point sources closer than this many PSF FWHM describe one image: they
         are merged and the freed source restarted on the residual (0 disables it; the
         paper does not say what it did).
+    centre_exclusion : float
+        A point source that ends within this many PSF FWHM of the lens-light centroid is
+        lens light, not a quasar image, when the refit with one more source there (a
+        nuisance, left out of the configuration; :func:`chitah.pointsources.
+        refit_off_centre`) makes a potential quad: the inner image of a double can lie
+        near the centre.  0 (the paper) disables it.  Beyond the paper.
+    outlier_ratio : float
+        Likewise a source farther from the lens centroid than this many times the median
+        distance of the other three (a neighbour, an edge artefact: no SIE quad of the
+        study's mocks exceeds 2.6) is refitted as a nuisance, as an alternative for a
+        potential quad.  0 disables it.  Beyond the paper.
+    other_case : bool
+        Objects that are not lenses under the case Table 1's sign rule picks are tried
+        with the other case of the same colour hypothesis (the sign of ``D1`` at its
+        extreme is a coin toss when lens and quasar are about equally bright in z); the
+        better attempt is kept.  Beyond the paper.
+    other_case_above : float
+        With ``other_case``, only objects whose case is ambiguous: the weaker extreme of
+        ``D1`` at least this fraction of the stronger (``Separation.ambiguity``).
     lens_templates : {"off", "best", "always"}
         Remove the lens-light residual shapes left in the quasar image (the lens image,
         its radial derivative, gradient and Laplacian: colour gradients, PSF mismatch,
@@ -102,7 +135,10 @@ class Settings:
     q_min: float = 0.2
     image_plane: bool = True
     image_plane_below: float = 10.0
+    tensor_restart: bool = True
     flux_sigma: float = 0.7
+    flux_at_model: bool = True
+    flux_pair_fwhm: float = 0.5
     flux_kinds: str = "quad"
     gamma_max: float = 0.3
     double_ratio: float = 0.2
@@ -110,6 +146,10 @@ class Settings:
     n_sources: int = 4
     merge_fwhm: float = 0.5
     lens_templates: str = "best"
+    centre_exclusion: float = 0.3
+    outlier_ratio: float = 2.5
+    other_case: bool = False
+    other_case_above: float = 0.2
     min_snr: float = 0.0
     theta_e_min_fwhm: float = 0.5
     centroid_radius: float = 1.0
@@ -151,6 +191,8 @@ class Settings:
         of point sources that fall on one image; chi^2 of Eqs. (7)-(10) with an SIE.
         """
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
+                   tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
+                   other_case=False, flux_at_model=False, flux_pair_fwhm=0.0,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, theta_e_min_fwhm=0.0,
                    quad_over_double=False, **changes)
 

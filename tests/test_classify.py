@@ -117,3 +117,67 @@ def test_bad_batch_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         classify_batch(args.pop("g"), args.pop("z"), args.pop("psf_g"), args.pop("psf_z"),
                        args.pop("pixel_scale"), **args)
+
+
+# Image positions and lens-light centroid (arcsec) that Cases 1/2 fitted to three fold
+# quads of the Gaussian study mocks (objects 1673, 836 and 810, all within 0.15" of the
+# true images).  The SIE minimising the paper's source-plane chi^2 puts their images in
+# another topology, from which the image-plane refinement cannot reach every observed one.
+FOLDS = [
+    ([-1.92, -1.697, 1.115, 0.621], [1.06, 1.435, 1.96, -1.651], [-0.036, 0.034]),
+    ([0.509, 0.845, 0.482, -0.8], [-0.609, -0.32, 0.852, 0.025], [-0.158, 0.038]),
+    ([-1.016, -0.745, -1.248, 0.824], [0.729, -1.171, 0.456, -0.035], [-0.05, -0.104]),
+]
+
+
+@pytest.mark.parametrize("x, y, c", FOLDS)
+def test_tensor_restart_recovers_fold_quads_the_paper_fit_loses(x, y, c):
+    from chitah.classify import _tensor_restart
+    from chitah.lensmodel import fit_sie_batch
+    from chitah.lensmodel.imageplane import refine_image_plane
+
+    x, y, c = np.array([x]), np.array([y]), np.array([c])
+    fit = fit_sie_batch(x, y, c)
+    assert fit.chi2[0] < 4  # the source plane is fooled ...
+    assert np.isinf(refine_image_plane("sie", x, y, c, fit.params, fit.source).chi2[0])
+    chi2, n_img, mu, _, _ = _tensor_restart("sie", x, y, c, Settings())
+    assert chi2[0] < 0.5 and n_img[0] == 4  # ... the tensor start is not
+    assert np.all(np.isfinite(mu)) and np.sum(mu[0] < 0) == 2  # two saddle images
+
+
+def test_a_red_quasar_quad_with_lens_light_on_its_centre():
+    """Study mock quad00688 (Gaussian mocks, seed 1; quasar redder than the lens, Case 4):
+    the Case 3/4 quasar image keeps lens light on the centre, which takes a point source
+    from the faintest image unless the centre is excluded."""
+    from pathlib import Path
+
+    from chitah.catalog import FLAGS
+
+    m = np.load(Path(__file__).parent / "data" / "mock_red_quad_688.npz")
+    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
+    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
+    r = classify_object(*args, 0.186, **var)
+    assert r["is_lens"] and r["kind"] == "quad" and r["case"] == 4 and r["attempt"] == 2
+    assert r["flags"] & FLAGS["off_centre"]
+    d = np.hypot(np.subtract.outer(m["img_x"], r["img_x"]),
+                 np.subtract.outer(m["img_y"], r["img_y"])).min(axis=1)
+    assert np.all(d < 0.1), d
+    # the SIE absorbs the mock's external shear in q: compare circularised radii
+    assert abs(r["theta_e_circ"] - float(m["theta_e"])) < 0.1 * float(m["theta_e"])
+    plain = classify_object(*args, 0.186, **var, settings=Settings(centre_exclusion=0.0))
+    assert not plain["is_lens"]
+
+
+def test_flux_term_compares_an_unresolved_pair_by_its_sum():
+    from chitah.classify import _flux_chi2
+
+    mu = np.array([20.0, -19.0, 4.0, -2.0])
+    x, y = np.array([1.0, 1.1, -1.2, 0.3]), np.array([0.5, 0.35, -0.4, -1.3])
+    good = 3.0 * np.abs(mu)
+    split = good.copy()
+    split[:2] = good[:2].sum() * np.array([6.0, 1.0]) / 7.0  # a fold pair shared 6:1
+    assert _flux_chi2(good, mu, 0.7) < 1e-20
+    assert _flux_chi2(split, mu, 0.7) > 3.9  # image by image: the pair is most of chi2_th
+    assert _flux_chi2(split, mu, 0.7, x, y, 0.4) < 1e-20  # compared as one it fits
+    assert _flux_chi2(good * np.array([1, 1, 3, 1]), mu, 0.7, x, y, 0.4) > 1  # still a test
+    assert _flux_chi2(split, mu, 0.7, x, y, 0.1) == _flux_chi2(split, mu, 0.7)  # too far

@@ -91,3 +91,64 @@ def test_clean_peaks_and_bad_input():
         fit_point_sources(np.full((43, 43), np.nan), pz)
     with pytest.raises(ValueError, match="odd sides"):
         ShiftedPSF(np.ones((4, 4)) / 16)
+
+
+def test_refit_off_centre_gives_the_central_residual_its_own_source():
+    """Lens light left on the centre takes a source from the faintest image; the refit
+    describes it by a nuisance source and puts the four sources on the four images."""
+    from synth import C
+
+    from chitah.pointsources import refit_off_centre
+
+    s = make_system("quad", qso_z=20.5, noise=(0, 0))
+    _, pz = psfs("gaussian")
+    faint = np.min(np.abs([s.qso_z[int(round(y)), int(round(x))] for x, y in zip(s.x, s.y,
+                                                                               strict=True)]))
+    centre = point_sources(s.qso_z.shape, [C + 0.3], [C - 0.2], [1.0], pz)
+    q = s.qso_z + 2.5 * faint * centre / centre.max()
+    q = q + np.random.default_rng(3).normal(0, 1.0, q.shape)
+    options = {"min_separation": 0.5 * 3.8}
+    plain = fit_point_sources(q, pz, 4, **options)
+    radius = 0.3 * 3.8
+    assert np.min(np.hypot(plain.x - C, plain.y - C)) < radius  # the residual took one
+    assert np.max(_match(plain.x, plain.y, s.x, s.y)) * SCALE > 0.2  # and an image is lost
+    fit = refit_off_centre(plain, q, pz, 4, C, C, radius, **options)
+    assert fit.x.size == 4 and fit.flux_err.shape == (4,)
+    assert np.all(_match(fit.x, fit.y, s.x, s.y) * SCALE < 0.05)
+    assert fit.chi2 < plain.chi2  # the nuisance source is part of the model
+    # nothing on the centre: nothing to do
+    assert refit_off_centre(fit, q, pz, 4, C, C, radius, **options) is None
+
+
+def test_forced_fluxes_at_known_positions():
+    from chitah.pointsources import forced_fluxes, point_model
+
+    _, pz = psfs("gaussian")
+    x, y, f = [12.3, 25.8, 26.9], [30.1, 14.4, 15.2], [300.0, 120.0, 80.0]
+    image = point_model(pz, x, y, f, (43, 43))
+    assert_allclose(image, point_sources((43, 43), x, y, f, pz), atol=1e-9)
+    assert_allclose(forced_fluxes(image, pz, x, y), f, rtol=1e-6)  # even the close pair
+    w = np.ones((43, 43))
+    w[:, :20] = 0.0  # the first source masked: the others still exact
+    assert_allclose(forced_fluxes(image, pz, x[1:], y[1:], w), f[1:], rtol=1e-6)
+
+
+def test_a_far_neighbour_is_refitted_as_a_nuisance():
+    """A point source far outside the image configuration (a neighbour) takes one of the
+    four sources; refitted as a nuisance, the four go to the four images."""
+    from synth import C
+
+    from chitah.classify import _outliers
+    from chitah.pointsources import refit_with_nuisance
+
+    s = make_system("quad", qso_z=20.5, noise=(0, 0))
+    _, pz = psfs("gaussian")
+    q = s.qso_z + point_sources(s.qso_z.shape, [3.0], [39.0], [3e4], pz)
+    q = q + np.random.default_rng(4).normal(0, 1.0, q.shape)
+    options = {"min_separation": 0.5 * 3.8}
+    plain = fit_point_sources(q, pz, 4, **options)
+    far = _outliers(plain, C, C, 2.5)
+    assert far.sum() == 1 and np.hypot(plain.x[far] - 3.0, plain.y[far] - 39.0) < 0.5
+    fit = refit_with_nuisance(plain, q, pz, 4, far, C, C, 1.0, **options)
+    assert np.all(_match(fit.x, fit.y, s.x, s.y) * SCALE < 0.05)
+    assert not _outliers(fit, C, C, 2.5).any()

@@ -80,3 +80,17 @@ def test_variances_propagate_and_bad_input():
         separate(g, -np.abs(z), "bluer")
     with pytest.raises(ValueError, match="same colour"):
         separate(2 * z, z, "bluer")
+
+
+def test_a_forced_case_swaps_the_table_1_assignment_and_ambiguity_is_reported():
+    s = make_system("quad", qso_z=21.5, noise=(0, 0))
+    g, z = _matched(s, s.g, s.z)
+    auto = separate(g, z, "bluer")
+    assert auto.case == 1 and 0 <= auto.ambiguity < 0.2  # a clear Case 1
+    forced = separate(g, z, "bluer", case=2)
+    assert forced.case == 2 and forced.alpha == auto.alpha and forced.beta == auto.beta
+    # Case 1: Q = D1, L = D2; Case 2: Q = D2, L = -D1
+    assert np.allclose(forced.q, auto.l) and np.allclose(forced.l, -auto.q)
+    assert np.allclose(separate(g, z, "redder", case=4).q, auto.l)
+    with pytest.raises(ValueError, match="does not belong"):
+        separate(g, z, "bluer", case=3)
