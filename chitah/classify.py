@@ -323,7 +323,8 @@ def _refine(todo, fits, x, y, c, settings):
                             q_min=settings.q_min, gamma_max=settings.gamma_max)
     chi2, n_img, mu = ip.chi2.copy(), ip.n_images.copy(), ip.magnification.copy()
     mx, my = ip.model_x.copy(), ip.model_y.copy()
-    lost = np.flatnonzero(~np.isfinite(chi2))
+    # only where the source plane calls it a lens: the restart is for fold quads
+    lost = np.flatnonzero(~np.isfinite(chi2) & (fits.chi2[sel] < settings.chi2_quad))
     if settings.tensor_restart and fits.model != "sis" and lost.size:
         rescue = _tensor_restart(fits.model, x[sel][lost], y[sel][lost], c[sel][lost],
                                  settings)

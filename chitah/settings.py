@@ -38,10 +38,10 @@ class Settings:
     image_plane_below : float
         Source-plane chi^2 under which the image-plane refinement runs.
     tensor_restart : bool
-        With ``image_plane``: where the refinement from the source-plane fit fails (no
-        model image reaches some observed one), start it again from the fit with the
-        full magnification tensor (Oguri 2010), which near a fold usually has the right
-        image topology.  Beyond the paper.
+        With ``image_plane``: where the refinement of a fit with source-plane chi^2 below
+        ``chi2_quad`` fails (no model image reaches some observed one), start it again
+        from the fit with the full magnification tensor (Oguri 2010), which near a fold
+        usually has the right image topology.  Beyond the paper.
     flux_sigma : float
         With ``image_plane``: add the chi^2 of the image magnitudes against the model
         magnifications, with this scatter (mag) for microlensing, dust and time delays;
