@@ -25,11 +25,26 @@ from .progress import Progress
 from .settings import Settings
 from .simulate import PopulationConfig, SurveyConfig, simulate, truth_table
 
-__all__ = ["run_study", "write_mocks"]
+__all__ = ["code_digest", "run_study", "write_mocks"]
 
 
 def _digest(obj):
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
+def code_digest(package_dir=None):
+    """Short SHA-256 of the classifier's source (every ``.py`` under ``chitah/`` except
+    the study, plotting and command-line modules): a catalogue made by other code is not
+    reused even when the settings are the same."""
+    root = Path(package_dir or Path(__file__).parent)
+    skip = {"study.py", "plots.py", "figures.py", "cli.py", "evaluate.py"}
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        if path.name in skip and path.parent == root:
+            continue
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:8]
 
 
 def write_mocks(stack_path, truth_path, *, n_quads, n_doubles, n_duds, survey=None,
@@ -68,7 +83,8 @@ def run_study(out_dir, *, psf="gaussian", n_quads=2000, n_doubles=3000, n_duds=4
     """Run (or reuse) the whole study; returns the evaluation dict.
 
     Files in ``out_dir``: ``mocks_<h>.h5`` and ``truth_<h>.ecsv`` (per simulation),
-    ``catalogue_<h>_<s>.h5`` (per settings), and ``<label>.json``, ``<label>.ecsv``,
+    ``catalogue_<h>_<s>_<c>.h5`` (per settings and classifier code, :func:`code_digest`),
+    and ``<label>.json``, ``<label>.ecsv``,
     ``<label>_roc.png``, ``<label>_tpr_theta_e.png`` (label default: ``psf``).
     """
     out = Path(out_dir)
@@ -82,7 +98,7 @@ def run_study(out_dir, *, psf="gaussian", n_quads=2000, n_doubles=3000, n_duds=4
         write_mocks(stack, truth_path, n_quads=n_quads, n_doubles=n_doubles, n_duds=n_duds,
                     survey=survey, population=population, seed=seed, progress=progress)
     settings = (settings or Settings()).with_(retry_all=True)
-    cat_path = out / f"catalogue_{sim_key}_{settings.digest()}.h5"
+    cat_path = out / f"catalogue_{sim_key}_{settings.digest()}_{code_digest()}.h5"
     if not cat_path.exists():
         classify_stack(stack, cat_path, settings=settings, jobs=jobs, progress=progress)
     truth = Table.read(truth_path, format="ascii.ecsv")

@@ -132,3 +132,20 @@ def test_evaluate_marks_and_diagnoses():
     assert res["false_positives"]["chance"] == {"n": 4, "as_quad": 1, "as_double": 1}
     stage = diagnose(TRUTH, CAT)
     assert stage.tolist()[:4] == ["found", "found", "model", "kind"]
+
+
+def test_study_catalogues_are_keyed_by_the_classifier_code(tmp_path):
+    from chitah.study import code_digest
+
+    pkg = tmp_path / "chitah"
+    (pkg / "lensmodel").mkdir(parents=True)
+    (pkg / "classify.py").write_text("x = 1\n")
+    (pkg / "lensmodel" / "fit.py").write_text("y = 2\n")
+    (pkg / "plots.py").write_text("z = 3\n")
+    before = code_digest(pkg)
+    assert code_digest(pkg) == before
+    (pkg / "plots.py").write_text("z = 4\n")  # figures do not change a catalogue
+    assert code_digest(pkg) == before
+    (pkg / "lensmodel" / "fit.py").write_text("y = 3\n")
+    assert code_digest(pkg) != before
+    assert len(code_digest()) == 8
