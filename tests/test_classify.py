@@ -132,9 +132,9 @@ FOLDS = [
 
 @pytest.mark.parametrize("x, y, c", FOLDS)
 def test_tensor_restart_recovers_fold_quads_the_paper_fit_loses(x, y, c):
-    from chitah.classify import _tensor_restart
     from chitah.lensmodel import fit_sie_batch
     from chitah.lensmodel.imageplane import refine_image_plane
+    from chitah.lensstage import _tensor_restart
 
     x, y, c = np.array([x]), np.array([y]), np.array([c])
     fit = fit_sie_batch(x, y, c)
@@ -169,7 +169,7 @@ def test_a_red_quasar_quad_with_lens_light_on_its_centre():
 
 
 def test_flux_term_compares_an_unresolved_pair_by_its_sum():
-    from chitah.classify import _flux_chi2
+    from chitah.lensstage import _flux_chi2
 
     mu = np.array([20.0, -19.0, 4.0, -2.0])
     x, y = np.array([1.0, 1.1, -1.2, 0.3]), np.array([0.5, 0.35, -0.4, -1.3])

@@ -1,0 +1,144 @@
+"""The lens stage of the classification (Section 2.4 and beyond the paper).
+
+SIEs for the potential quads and SISs for the potential doubles of a batch, fitted at
+once; the image-plane refinement with its restart from the full-tensor fit; the flux term
+(fluxes measured at the model's image positions, unresolved pairs compared by their sum).
+Works on :class:`chitah.classify.Attempt` objects in place.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .catalog import FLAGS
+from .lensmodel import fit_sie_batch, fit_sis_batch
+from .lensmodel.imageplane import refine_image_plane
+from .pointsources import forced_fluxes
+
+__all__ = ["lens_stage"]
+
+
+def _model_fluxes(phot, mx, my):
+    """Fluxes of point sources at the model image positions ``mx, my`` (arcsec)."""
+    data, w, shifted, cx, cy, scale = phot
+    return forced_fluxes(data, shifted, mx / scale + cx, my / scale + cy, w)
+
+
+def lens_stage(attempts, settings):
+    """Fit SIEs to the potential quads and SISs to the potential doubles, all at once."""
+    for kind in ("quad", "double"):
+        todo = [a for a in attempts if a is not None and a.status == "ok" and a.kind == kind]
+        if not todo:
+            continue
+        k = 4 if kind == "quad" else 2
+        x = np.array([a.x[:k] for a in todo])
+        y = np.array([a.y[:k] for a in todo])
+        c = np.array([a.center for a in todo])
+        common = {"sigma_image": settings.sigma_image, "sigma_center": settings.sigma_center,
+                  "chi2": settings.chi2_kind, "errors": "mask"}
+        if kind == "quad":
+            fits = fit_sie_batch(x, y, c, shear=settings.quad_model == "sie_shear",
+                                 q_min=settings.q_min, gamma_max=settings.gamma_max, **common)
+        else:
+            fits = fit_sis_batch(x, y, c, **common)
+        for i, a in enumerate(todo):
+            if fits.error[i]:
+                a.status = "bad_fit"
+                continue
+            a.fit = fits[i]
+            a.chi2 = a.chi2_source = a.fit.chi2
+            if not a.fit.converged:
+                a.flags |= FLAGS["lens_unconverged"]
+            if a.fit.theta_e < settings.theta_e_min_fwhm * a.fwhm:
+                a.status = "unresolved"
+        if settings.image_plane:
+            _refine(todo, fits, x, y, c, settings)
+
+
+def _refine(todo, fits, x, y, c, settings):
+    """Image-plane refinement of the fits below ``settings.image_plane_below``."""
+    sel = [i for i, a in enumerate(todo) if a.fit is not None and a.status == "ok"
+           and a.chi2_source < settings.image_plane_below]
+    if not sel:
+        return
+    ip = refine_image_plane(fits.model, x[sel], y[sel], c[sel], fits.params[sel],
+                            fits.source[sel], settings.sigma_image, settings.sigma_center,
+                            q_min=settings.q_min, gamma_max=settings.gamma_max)
+    chi2, n_img, mu = ip.chi2.copy(), ip.n_images.copy(), ip.magnification.copy()
+    mx, my = ip.model_x.copy(), ip.model_y.copy()
+    # only where the source plane calls it a lens: the restart is for fold quads
+    lost = np.flatnonzero(~np.isfinite(chi2) & (fits.chi2[sel] < settings.chi2_quad))
+    if settings.tensor_restart and fits.model != "sis" and lost.size:
+        rescue = _tensor_restart(fits.model, x[sel][lost], y[sel][lost], c[sel][lost],
+                                 settings)
+        if rescue is not None:
+            won = rescue[0] < chi2[lost]
+            for out, new in zip((chi2, n_img, mu, mx, my), rescue, strict=True):
+                out[lost[won]] = new[won]
+    for j, i in enumerate(sel):
+        a = todo[i]
+        a.chi2 = a.chi2_image = float(chi2[j])
+        a.n_model_images = int(n_img[j])
+        if settings.flux_sigma > 0 and np.isfinite(a.chi2) and (
+                settings.flux_kinds == "both" or a.kind == "quad"):
+            k = x.shape[1]
+            flux = _model_fluxes(a.phot, mx[j], my[j]) \
+                if settings.flux_at_model and a.phot is not None else a.flux[:k]
+            a.chi2_flux = _flux_chi2(flux, mu[j], settings.flux_sigma, mx[j], my[j],
+                                     settings.flux_pair_fwhm * a.fwhm)
+            a.chi2 = a.chi2 + a.chi2_flux
+
+
+def _tensor_restart(model, x, y, c, settings):
+    """Image-plane fits started from the full-magnification-tensor source-plane fit.
+
+    Near a fold the paper's chi^2 (Eq. 7) can be minimised by a model whose images sit
+    in another topology (the fold pair on the wrong side), from which the image-plane
+    refinement cannot reach every observed image; the tensor chi^2 (Oguri 2010) is the
+    image-plane chi^2 to first order and usually starts in the right one.  None when no
+    configuration could be fitted, else ``(chi2, n_images, magnification, model_x,
+    model_y)`` arrays.
+    """
+    fits = fit_sie_batch(x, y, c, settings.sigma_image, settings.sigma_center, chi2="tensor",
+                         shear=model == "sie_shear", q_min=settings.q_min,
+                         gamma_max=settings.gamma_max, errors="mask")
+    ok = np.flatnonzero(fits.error == "")
+    if not ok.size:
+        return None
+    ip = refine_image_plane(fits.model, x[ok], y[ok], c[ok], fits.params[ok], fits.source[ok],
+                            settings.sigma_image, settings.sigma_center, q_min=settings.q_min,
+                            gamma_max=settings.gamma_max)
+    chi2 = np.full(len(x), np.inf)
+    n_img = np.zeros(len(x), dtype=int)
+    mu, mx, my = (np.full(x.shape, np.nan) for _ in range(3))
+    chi2[ok], n_img[ok], mu[ok] = ip.chi2, ip.n_images, ip.magnification
+    mx[ok], my[ok] = ip.model_x, ip.model_y
+    return chi2, n_img, mu, mx, my
+
+
+def _flux_chi2(flux, mu, sigma_mag, x=None, y=None, pair=0.0):
+    """chi^2 of the image magnitudes against the model magnifications (source flux free).
+
+    Images closer than ``pair`` (arcsec; positions ``x, y``) are compared as one: their
+    summed flux against their summed |magnification|.
+    """
+    mu = np.abs(mu)
+    if pair > 0 and x is not None:
+        group = _groups(np.asarray(x), np.asarray(y), pair)
+        flux = np.bincount(group, weights=flux)
+        mu = np.bincount(group, weights=mu)
+        if flux.size < 2:
+            return 0.0
+    if np.any(flux <= 0):
+        return np.inf
+    d = 2.5 * np.log10(flux / mu)
+    return float(np.sum((d - d.mean()) ** 2) / sigma_mag**2)
+
+
+def _groups(x, y, dmax):
+    """Labels 0.. of the groups of points linked by distances below ``dmax``."""
+    label = np.arange(x.size)
+    d = np.hypot(x[:, None] - x[None], y[:, None] - y[None])
+    for i, j in zip(*np.nonzero(np.triu(d < dmax, 1)), strict=True):
+        label[label == label[j]] = label[i]
+    return np.unique(label, return_inverse=True)[1]
