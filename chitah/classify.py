@@ -26,7 +26,6 @@ from .pointsources import (
     ShiftedPSF,
     fit_point_sources,
     lens_templates,
-    point_model,
     refit_off_centre,
     refit_with_nuisance,
 )
@@ -65,7 +64,7 @@ class Attempt:
     fwhm: float = np.nan  # arcsec, of the matched PSF
     ambiguity: float = 0.0  # of the Table 1 case (chitah.separation.Separation)
     alts: list = field(default_factory=list)  # alternative Attempts of a potential quad
-    phot: object = None  # (image of the point sources alone, weights, PSF) for photometry
+    phot: object = None  # (PointSources, Q, weights, PSF, cx, cy, scale) for photometry
 
     def is_lens(self, settings):
         if self.status != "ok" or not np.isfinite(self.chi2):
@@ -218,13 +217,13 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
             if conf_alt.kind[0] == "quad":
                 b = replace(att, flags=att.flags | flag, alts=[])
                 _set_configuration(b, alt, conf_alt, cx, cy, pixel_scale, settings)
-                b.phot = _photometry_data(alt, q, w, shifted, cx, cy, pixel_scale)
+                b.phot = (alt, q, w, shifted, cx, cy, pixel_scale)
                 att.alts.append(b)
     except ValueError:
         att.status = "bad_fit"
         return att
     _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings)
-    att.phot = _photometry_data(ps, q, w, shifted, cx, cy, pixel_scale)
+    att.phot = (ps, q, w, shifted, cx, cy, pixel_scale)
     return att
 
 
@@ -237,13 +236,6 @@ def _outliers(ps, x0, y0, ratio):
     rest = np.delete(r, k)
     out[k] = r[k] > ratio * np.median(rest)
     return out
-
-
-def _photometry_data(ps, q, w, shifted, cx, cy, pixel_scale):
-    """The quasar image minus everything of the fit but its point sources (templates,
-    a nuisance source), for photometry at other positions; with the pixel frame."""
-    other = ps.model - point_model(shifted, ps.x, ps.y, ps.flux, q.shape)
-    return q - other, w, shifted, cx, cy, pixel_scale
 
 
 def _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings):
@@ -459,17 +451,9 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
 def _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
     """Attempts that are not lenses, again with the lens-residual templates."""
     again = [k for k, a in enumerate(attempts) if a.status == "ok" and not a.is_lens(settings)]
-    extra = []
-    for k in again:
-        start = time.perf_counter()
-        extra.append(_image_stage(*prepared[todo[k]], pixel_scale, hypothesis, settings,
-                                  templates=True))
-        t0[todo[k]] += time.perf_counter() - start
-    _timed_lens_stage(extra, settings, [todo[k] for k in again], t0)
-    for k, b in zip(again, extra, strict=True):
-        if b.score(settings) < attempts[k].score(settings):
-            b.flags |= FLAGS["templates"]
-            attempts[k] = b
+    _try_again(attempts, again, lambda a: {"templates": True},
+               lambda a, b: b.score(settings) < a.score(settings), lambda a: FLAGS["templates"],
+               prepared, todo, pixel_scale, hypothesis, settings, t0)
 
 
 def _try_other_case(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
@@ -478,17 +462,27 @@ def _try_other_case(attempts, prepared, todo, pixel_scale, hypothesis, settings,
     swap = {1: 2, 2: 1, 3: 4, 4: 3}
     again = [k for k, a in enumerate(attempts) if a.case in swap and _needs_retry(
         a.is_lens(settings), a.kind, settings) and a.ambiguity >= settings.other_case_above]
+    _try_again(attempts, again, lambda a: {"templates": a.templates, "case": swap[a.case]},
+               lambda a, b: decide(a, b, settings) == 1,
+               lambda a: FLAGS["other_case"] | (a.flags & FLAGS["templates"]),
+               prepared, todo, pixel_scale, hypothesis, settings, t0)
+
+
+def _try_again(attempts, again, options, better, flags, prepared, todo, pixel_scale,
+               hypothesis, settings, t0):
+    """Run the image and lens stages again for the attempts ``again`` with the
+    ``options(attempt)`` of :func:`_image_stage`; a new attempt ``b`` replaces ``a``
+    (gaining ``flags(a)``) where ``better(a, b)``."""
     extra = []
     for k in again:
         start = time.perf_counter()
         extra.append(_image_stage(*prepared[todo[k]], pixel_scale, hypothesis, settings,
-                                  templates=attempts[k].templates,
-                                  case=swap[attempts[k].case]))
+                                  **options(attempts[k])))
         t0[todo[k]] += time.perf_counter() - start
     _timed_lens_stage(extra, settings, [todo[k] for k in again], t0)
     for k, b in zip(again, extra, strict=True):
-        if decide(attempts[k], b, settings) == 1:
-            b.flags |= FLAGS["other_case"] | (attempts[k].flags & FLAGS["templates"])
+        if better(attempts[k], b):
+            b.flags |= flags(attempts[k])
             attempts[k] = b
 
 

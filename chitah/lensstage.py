@@ -13,14 +13,17 @@ import numpy as np
 from .catalog import FLAGS
 from .lensmodel import fit_sie_batch, fit_sis_batch
 from .lensmodel.imageplane import refine_image_plane
-from .pointsources import forced_fluxes
+from .pointsources import forced_fluxes, point_model
 
 __all__ = ["lens_stage"]
 
 
 def _model_fluxes(phot, mx, my):
-    """Fluxes of point sources at the model image positions ``mx, my`` (arcsec)."""
-    data, w, shifted, cx, cy, scale = phot
+    """Fluxes of point sources at the model image positions ``mx, my`` (arcsec), on the
+    quasar image minus everything of its fit but the point sources (templates, a
+    nuisance source)."""
+    ps, q, w, shifted, cx, cy, scale = phot
+    data = q - (ps.model - point_model(shifted, ps.x, ps.y, ps.flux, q.shape))
     return forced_fluxes(data, shifted, mx / scale + cx, my / scale + cy, w)
 
 

@@ -115,6 +115,13 @@ def _basis(psf, x, y, shape, derivatives):
     return tuple(_place(s, iy, ix, shape, psf.half) for s in (v, dvx, dvy))
 
 
+def _weights(image, weights):
+    """Pixel weights: ``weights`` (uniform when None), 0 where it or the image is not
+    finite, never negative."""
+    w = np.ones_like(image) if weights is None else np.where(np.isfinite(weights), weights, 0.0)
+    return np.where(np.isfinite(image), np.clip(w, 0.0, None), 0.0)
+
+
 def _fluxes(basis, data, w):
     """Weighted linear least-squares fluxes for a (n, ny, nx) basis."""
     b = basis.reshape(basis.shape[0], -1)
@@ -252,8 +259,7 @@ def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_i
     image = np.asarray(image, dtype=float)
     psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
     good = np.isfinite(image)
-    w = np.ones_like(image) if weights is None else np.where(np.isfinite(weights), weights, 0.0)
-    w = np.where(good, np.clip(w, 0.0, None), 0.0)
+    w = _weights(image, weights)
     data = np.where(good, image, 0.0)
     if not np.any(w > 0):
         msg = "fit_point_sources: every pixel is masked"
@@ -313,8 +319,7 @@ def forced_fluxes(image, psf, x, y, weights=None):
     """
     image = np.asarray(image, dtype=float)
     psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
-    w = np.ones_like(image) if weights is None else np.where(np.isfinite(weights), weights, 0.0)
-    w = np.where(np.isfinite(image), np.clip(w, 0.0, None), 0.0)
+    w = _weights(image, weights)
     x, y = np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
     basis = _basis(psf, x, y, image.shape, False)
     return _fluxes(basis, np.where(w > 0, image, 0.0).ravel(), w.ravel())
@@ -375,9 +380,7 @@ def refit_with_nuisance(ps, image, psf, n_sources, bad, x0, y0, radius, **option
     """
     psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
     image = np.asarray(image, dtype=float)
-    weights = options.get("weights")
-    w = np.ones_like(image) if weights is None else np.where(np.isfinite(weights), weights, 0.0)
-    w = np.where(np.isfinite(image), w, 0.0)
+    w = _weights(image, options.get("weights"))
     near = np.hypot(ps.x - x0, ps.y - y0) < radius
     nx_ = [x0 if c else x for x, c in zip(ps.x[bad], near[bad], strict=True)]
     ny_ = [y0 if c else y for y, c in zip(ps.y[bad], near[bad], strict=True)]
