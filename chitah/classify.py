@@ -245,8 +245,10 @@ def _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings):
     order = conf.order[0]
     att.x, att.y, att.flux, att.snr = att.x[order], att.y[order], att.flux[order], \
         att.snr[order]
-    if settings.min_snr > 0 and np.any(att.snr[: 4 if att.kind == "quad" else 2]
-                                       < settings.min_snr):
+    k = 4 if att.kind == "quad" else 2
+    least = settings.min_snr if att.kind == "quad" else max(settings.min_snr,
+                                                            settings.double_min_snr)
+    if least > 0 and np.any(att.snr[:k] < least):
         att.status = "faint_images"
 
 
@@ -449,10 +451,12 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
 
 
 def _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
-    """Attempts that are not lenses, again with the lens-residual templates."""
-    again = [k for k, a in enumerate(attempts) if a.status == "ok" and not a.is_lens(settings)]
+    """Attempts that are not lenses (or double lenses, with ``quad_over_double``), again
+    with the lens-residual templates; the choice is that of :func:`decide`."""
+    again = [k for k, a in enumerate(attempts) if a.status == "ok"
+             and _needs_retry(a.is_lens(settings), a.kind, settings)]
     _try_again(attempts, again, lambda a: {"templates": True},
-               lambda a, b: b.score(settings) < a.score(settings), lambda a: FLAGS["templates"],
+               lambda a, b: decide(a, b, settings) == 1, lambda a: FLAGS["templates"],
                prepared, todo, pixel_scale, hypothesis, settings, t0)
 
 

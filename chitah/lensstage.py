@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .catalog import FLAGS
-from .lensmodel import fit_sie_batch, fit_sis_batch
+from .lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
 from .lensmodel.imageplane import refine_image_plane
 from .pointsources import forced_fluxes, point_model
 
@@ -42,6 +42,9 @@ def lens_stage(attempts, settings):
         if kind == "quad":
             fits = fit_sie_batch(x, y, c, shear=settings.quad_model == "sie_shear",
                                  q_min=settings.q_min, gamma_max=settings.gamma_max, **common)
+        elif settings.double_model == "sie":
+            fits = fit_sie_double_batch(x, y, c, sigma_e=settings.double_e_sigma,
+                                        q_min=settings.q_min, **common)
         else:
             fits = fit_sis_batch(x, y, c, **common)
         for i, a in enumerate(todo):
@@ -64,14 +67,17 @@ def _refine(todo, fits, x, y, c, settings):
            and a.chi2_source < settings.image_plane_below]
     if not sel:
         return
+    double_sie = x.shape[1] == 2 and fits.model == "sie"
     ip = refine_image_plane(fits.model, x[sel], y[sel], c[sel], fits.params[sel],
                             fits.source[sel], settings.sigma_image, settings.sigma_center,
-                            q_min=settings.q_min, gamma_max=settings.gamma_max)
+                            q_min=settings.q_min, gamma_max=settings.gamma_max,
+                            sigma_e=settings.double_e_sigma if double_sie else None,
+                            max_images=2 if double_sie else None)
     chi2, n_img, mu = ip.chi2.copy(), ip.n_images.copy(), ip.magnification.copy()
     mx, my = ip.model_x.copy(), ip.model_y.copy()
     # only where the source plane calls it a lens: the restart is for fold quads
     lost = np.flatnonzero(~np.isfinite(chi2) & (fits.chi2[sel] < settings.chi2_quad))
-    if settings.tensor_restart and fits.model != "sis" and lost.size:
+    if settings.tensor_restart and x.shape[1] == 4 and lost.size:
         rescue = _tensor_restart(fits.model, x[sel][lost], y[sel][lost], c[sel][lost],
                                  settings)
         if rescue is not None:

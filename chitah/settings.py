@@ -28,6 +28,13 @@ class Settings:
         Source-plane chi^2 of Eqs. (7)-(8), or with the full magnification tensor.
     quad_model : {"sie", "sie_shear"}
         Mass model of potential quads (the paper: SIE).
+    double_model : {"sis", "sie"}
+        Mass model of potential doubles: the paper's SIS, or an SIE whose ellipticity has
+        a Gaussian prior of width ``double_e_sigma`` per component
+        (:func:`chitah.lensmodel.fit.fit_sie_double_batch`; with ``image_plane`` a model
+        with more than two images fails).  Beyond the paper.
+    double_e_sigma : float
+        Width of that prior (dimensionless ellipticity ``(1 - q) / (1 + q)``).
     q_min : float
         Smallest axis ratio of the SIE.
     image_plane : bool
@@ -101,6 +108,10 @@ class Settings:
         Flux signal-to-noise every image that enters the lens model must have (all four
         of a potential quad, B1 and B2 of a double); 0 (the paper) accepts any.  Objects
         failing it get ``status = "faint_images"``.  Beyond the paper.
+    double_min_snr : float
+        The same for the two images of a potential double only (a 5 sigma detection is
+        the usual limit; a star beside a galaxy often leaves a "second image" of 2-4
+        sigma in the quasar image).  0 (the paper) accepts any.  Beyond the paper.
     centroid_radius : float
         Radius of the aperture of the lens-light first moments (arcsec).
     smooth_peaks : bool
@@ -132,6 +143,8 @@ class Settings:
     sigma_center: float = 0.2
     chi2_kind: str = "paper"
     quad_model: str = "sie"
+    double_model: str = "sie"
+    double_e_sigma: float = 0.3
     q_min: float = 0.2
     image_plane: bool = True
     image_plane_below: float = 10.0
@@ -151,6 +164,7 @@ class Settings:
     other_case: bool = False
     other_case_above: float = 0.2
     min_snr: float = 0.0
+    double_min_snr: float = 5.0
     theta_e_min_fwhm: float = 0.5
     centroid_radius: float = 1.0
     smooth_peaks: bool = False
@@ -168,6 +182,9 @@ class Settings:
             (self.sigma_image > 0 and self.sigma_center > 0, "sigmas must be positive"),
             (self.chi2_kind in ("paper", "tensor"), "chi2_kind must be 'paper' or 'tensor'"),
             (self.quad_model in ("sie", "sie_shear"), "quad_model must be 'sie' or 'sie_shear'"),
+            (self.double_model in ("sis", "sie"), "double_model must be 'sis' or 'sie'"),
+            (self.double_e_sigma > 0, "double_e_sigma must be positive"),
+            (self.min_snr >= 0 and self.double_min_snr >= 0, "SNR limits must be >= 0"),
             (0 < self.q_min < 1, "q_min must be in (0, 1)"),
             (self.n_sources >= 2, "n_sources must be at least 2"),
             (self.merge_fwhm >= 0, "merge_fwhm must be >= 0"),
@@ -193,8 +210,9 @@ class Settings:
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
                    tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
                    other_case=False, flux_at_model=False, flux_pair_fwhm=0.0,
-                   flux_sigma=0.0, lens_templates="off", min_snr=0.0, theta_e_min_fwhm=0.0,
-                   quad_over_double=False, **changes)
+                   flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,
+                   theta_e_min_fwhm=0.0,
+                   quad_over_double=False, double_model="sis", **changes)
 
     def to_dict(self):
         return asdict(self)

@@ -5,7 +5,15 @@
 :mod:`chitah.lensmodel.profiles`.
 """
 
-from .fit import LensFit, LensFitBatch, fit_sie, fit_sie_batch, fit_sis, fit_sis_batch
+from .fit import (
+    LensFit,
+    LensFitBatch,
+    fit_sie,
+    fit_sie_batch,
+    fit_sie_double_batch,
+    fit_sis,
+    fit_sis_batch,
+)
 from .profiles import (
     shear_deflection,
     shear_hessian,
@@ -22,6 +30,7 @@ __all__ = [
     "LensFitBatch",
     "fit_sie",
     "fit_sie_batch",
+    "fit_sie_double_batch",
     "fit_sis",
     "fit_sis_batch",
     "shear_deflection",

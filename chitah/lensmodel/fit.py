@@ -20,7 +20,8 @@ from .batch import MODELS, ellipticity_to_q_phi, q_phi_to_ellipticity
 from .chi2 import CHI2_KINDS, residuals
 from .lm import levenberg_marquardt
 
-__all__ = ["LensFit", "LensFitBatch", "fit_sie", "fit_sie_batch", "fit_sis", "fit_sis_batch"]
+__all__ = ["LensFit", "LensFitBatch", "fit_sie", "fit_sie_batch", "fit_sie_double_batch",
+           "fit_sis", "fit_sis_batch"]
 
 #: Two images (or an image and the lens centre) closer than this (arcsec) are rejected.
 COINCIDENT_TOL = 1e-6
@@ -39,7 +40,7 @@ class LensFit:
     model : str
         ``"sie"``, ``"sis"`` or ``"sie_shear"``.
     chi2, chi2_src, chi2_c : float
-        Eq. (10), Eq. (7) and Eq. (9) at the best fit.
+        Eq. (10), Eq. (7) and Eq. (9) at the best fit (``chi2`` includes ``chi2_prior``).
     theta_e : float
         Einstein radius of Eq. (6) (arcsec): the semi-major axis of the iso-density
         ellipse with mean convergence one inside.  ``theta_e_circ = sqrt(q) * theta_e`` is
@@ -86,6 +87,7 @@ class LensFit:
     n_starts: int = 1
     n_iter: int = 0
     params: np.ndarray = field(default=None, repr=False)
+    chi2_prior: float = 0.0
 
     @property
     def theta_e_circ(self):
@@ -103,7 +105,8 @@ class LensFitBatch:
     """Best fits of N configurations, as arrays (the fields of :class:`LensFit`).
 
     ``error[i]`` is ``""`` for a fitted configuration and the reason otherwise (then the
-    numbers are NaN); only with ``errors="mask"``.
+    numbers are NaN); only with ``errors="mask"``.  ``chi2_prior`` is the ellipticity
+    prior of :func:`fit_sie_double_batch` (zeros for the other fits).
     """
 
     model: str
@@ -125,6 +128,7 @@ class LensFitBatch:
     error: np.ndarray
     n_starts: int
     n_iter: int
+    chi2_prior: np.ndarray | None = None
 
     def __len__(self):
         return self.chi2.size
@@ -139,6 +143,7 @@ class LensFitBatch:
             gamma2=float(self.gamma2[i]), chi2_kind=self.chi2_kind,
             converged=bool(self.converged[i]), n_starts=self.n_starts, n_iter=self.n_iter,
             params=self.params[i].copy(),
+            chi2_prior=0.0 if self.chi2_prior is None else float(self.chi2_prior[i]),
         )
 
 
@@ -273,14 +278,18 @@ class _Problem:
     ``log theta_e = c + h tanh((u0 - c) / h)`` with ``c`` the log of the median image
     distance from the light centre and ``h = log 30`` (theta_e within a factor 30 of it),
     the ellipticity (and the shear) ``= m tanh(|u|) u / |u|`` with ``m`` the largest allowed
-    modulus, the centre unchanged.  Bounds hold by construction.
+    modulus, the centre unchanged.  Bounds hold by construction.  With ``sigma_e`` the
+    ellipticity has a Gaussian prior of that width per component (two residual rows after
+    the centre's).
     """
 
-    def __init__(self, spec, x, y, center, sigma, sigma_c, kind, q_min, gamma_max):
+    def __init__(self, spec, x, y, center, sigma, sigma_c, kind, q_min, gamma_max,
+                 sigma_e=None):
         self.spec, self.x, self.y = spec, x, y
         r0 = np.median(np.hypot(x - center[:, :1], y - center[:, 1:]), axis=1)
         self.log_c, self.log_h = np.log(np.maximum(r0, 1e-6)), np.log(30.0)
         self.center, self.sigma, self.sigma_c, self.kind = center, sigma, sigma_c, kind
+        self.sigma_e = sigma_e
         self.ic = spec.center_index
         self.pairs = [(1, 2, (1.0 - q_min) / (1.0 + q_min))] if spec.name != "sis" else []
         if spec.name == "sie_shear":
@@ -332,19 +341,24 @@ class _Problem:
 
     def evaluate(self, p, rows):
         ev = self.spec.evaluate(p, self.x[rows], self.y[rows], self.kind == "tensor")
-        out = residuals(ev, p[:, self.ic:self.ic + 2], self.center[rows], self.sigma[rows],
-                        self.sigma_c[rows], self.kind)
-        return ev, out
+        res, jsrc, src, mu = residuals(ev, p[:, self.ic:self.ic + 2], self.center[rows],
+                                       self.sigma[rows], self.sigma_c[rows], self.kind)
+        if self.sigma_e is not None:
+            res = np.concatenate([res, p[:, 1:3] / self.sigma_e], axis=1)
+        return ev, (res, jsrc, src, mu)
 
     def __call__(self, u, rows):
         p, dp = self.to_physical(u, with_jac=True, rows=rows)
         _, (res, jsrc, _, _) = self.evaluate(p, rows)
         S, n = p.shape
-        jac = np.zeros((S, jsrc.shape[1] + 2, n))
-        jac[:, :-2] = jsrc @ dp
+        m = jsrc.shape[1]
+        jac = np.zeros((S, res.shape[1], n))
+        jac[:, :m] = jsrc @ dp
         isc = 1.0 / self.sigma_c[rows]
-        jac[:, -2, self.ic] = isc
-        jac[:, -1, self.ic + 1] = isc
+        jac[:, m, :] = isc[:, None] * dp[:, self.ic, :]
+        jac[:, m + 1, :] = isc[:, None] * dp[:, self.ic + 1, :]
+        if self.sigma_e is not None:
+            jac[:, m + 2:m + 4] = dp[:, 1:3, :] / self.sigma_e
         return res, jac
 
 
@@ -376,7 +390,7 @@ def _best_distinct(params, chi2, n_cfg, per, n_keep):
 
 
 def _search(spec, x, y, center, sig, sigc, kind, starts, q_min, gamma_max, max_iter,
-            n_keep=6, n_explore=8):
+            n_keep=6, n_explore=8, sigma_e=None):
     """Multi-start search for N configurations; returns (N, n) best params and more."""
     if kind not in CHI2_KINDS:
         msg = f"chi2 must be one of {CHI2_KINDS}, got {kind!r}"
@@ -384,7 +398,7 @@ def _search(spec, x, y, center, sig, sigc, kind, starts, q_min, gamma_max, max_i
     n_cfg, per, _ = starts.shape
     cfg = np.repeat(np.arange(n_cfg), per)
     prob = _Problem(spec, x[cfg], y[cfg], center[cfg], sig[cfg], sigc[cfg], kind, q_min,
-                    gamma_max)
+                    gamma_max, sigma_e)
     flat = starts.reshape(n_cfg * per, -1)
     n_iter = 0
     if per > n_keep:
@@ -392,7 +406,7 @@ def _search(spec, x, y, center, sig, sigc, kind, starts, q_min, gamma_max, max_i
         rows = _best_distinct(params, chi2, n_cfg, per, n_keep)
         flat = params[rows.ravel()]
         prob = _Problem(spec, *(a[cfg[rows.ravel()]] for a in (x, y, center, sig, sigc)), kind,
-                        q_min, gamma_max)
+                        q_min, gamma_max, sigma_e)
         per = n_keep
     params, chi2, conv, it2 = _run(prob, flat, max_iter, np.repeat(np.arange(n_cfg), per),
                                    PRUNE)
@@ -406,8 +420,10 @@ def _collect(spec, prob, params, conv, ranked, kind, err, n_starts, n_iter):
     best = ranked[:, 0]
     p = params[best]
     ev, (res, _, src, mu) = prob.evaluate(p, best)
-    chi2_src = np.sum(res[:, :-2] ** 2, axis=1)
-    chi2_c = np.sum(res[:, -2:] ** 2, axis=1)
+    m = 2 * prob.x.shape[1]
+    chi2_src = np.sum(res[:, :m] ** 2, axis=1)
+    chi2_c = np.sum(res[:, m:m + 2] ** 2, axis=1)
+    chi2_prior = np.sum(res[:, m + 2:] ** 2, axis=1)
     n = p.shape[0]
     if spec.name == "sis":
         theta_e, q, phi, center = p[:, 0], np.ones(n), np.zeros(n), p[:, 1:3]
@@ -424,12 +440,12 @@ def _collect(spec, prob, params, conv, ranked, kind, err, n_starts, n_iter):
         return a
 
     return LensFitBatch(
-        model=spec.name, chi2_kind=kind, chi2=masked(chi2_src + chi2_c),
+        model=spec.name, chi2_kind=kind, chi2=masked(chi2_src + chi2_c + chi2_prior),
         chi2_src=masked(chi2_src), chi2_c=masked(chi2_c), theta_e=masked(theta_e),
         q=masked(q), pa=masked(np.rad2deg(phi) % 180.0), center=masked(center),
         source=masked(src), source_positions=masked(ev.beta), magnification=masked(mu),
         gamma1=masked(g1), gamma2=masked(g2), converged=conv[best] & ~bad, params=masked(p),
-        error=err, n_starts=n_starts, n_iter=n_iter,
+        error=err, n_starts=n_starts, n_iter=n_iter, chi2_prior=masked(chi2_prior),
     )
 
 
@@ -515,6 +531,56 @@ def fit_sis_batch(x, y, center, sigma_image=0.2, sigma_center=0.2, *, chi2="pape
     starts = sis_starts(x, y, c)
     prob, params, conv, ranked, n_iter = _search(spec, x, y, c, sig, sigc, chi2, starts, 0.5,
                                                  0.1, max_iter, n_keep=starts.shape[1])
+    return _collect(spec, prob, params, conv, ranked, chi2, err, starts.shape[1], n_iter)
+
+
+def fit_sie_double_batch(x, y, center, sigma_image=0.2, sigma_center=0.2, *, sigma_e=0.15,
+                         chi2="paper", q_min=0.2, max_iter=100, errors="raise"):
+    """Fit an SIE with an ellipticity prior to each of N two-image configurations.
+
+    Beyond the paper.  The SIS of a double puts the two images and the lens centre on one
+    line; a real double is bent off it by the mass ellipticity and the environment.  An
+    SIE has more parameters (five and the source) than a double has constraints (four and
+    the centre prior), so its ellipticity ``(e1, e2)`` gets a Gaussian prior of width
+    ``sigma_e`` per component, and ``chi2 = chi2_src + chi2_c + chi2_prior`` with
+    ``chi2_prior = |e|^2 / sigma_e^2``.  At ``sigma_e -> 0`` it is the SIS fit.
+
+    Parameters
+    ----------
+    x, y : array_like, (N, 2)
+        Image positions (arcsec).
+    center : array_like, (N, 2)
+        Lens-light centroids (arcsec).
+    sigma_image, sigma_center : float or array_like
+        As in :func:`fit_sie_batch` (arcsec).
+    sigma_e : float
+        Width of the prior on each ellipticity component (dimensionless; the median
+        ``e = (1 - q) / (1 + q)`` of lens galaxies, q ~ 0.7, is 0.18).
+    chi2, q_min, max_iter, errors
+        As in :func:`fit_sie_batch`.
+
+    Returns
+    -------
+    LensFitBatch
+        ``model`` is ``"sie"``; ``chi2_prior`` holds the prior term.
+    """
+    if not (np.isfinite(sigma_e) and sigma_e > 0):
+        msg = f"fit_sie_double: sigma_e must be positive and finite, got {sigma_e!r}"
+        raise ValueError(msg)
+    x, y, c, sig, sigc, err = _prepare(x, y, center, sigma_image, sigma_center, 2,
+                                       "fit_sie_double", errors)
+    sis = sis_starts(x, y, c)  # (N, 3, 3): theta_e, xc, yc
+    n, k = sis.shape[:2]
+    axis = np.arctan2(y[:, 1] - y[:, 0], x[:, 1] - x[:, 0])
+    # round, and e = 0.1 along and across the line of the images, from every SIS start
+    e = [np.zeros((n, 2))] + [0.1 * np.column_stack([np.cos(2 * (axis + a)),
+                                                     np.sin(2 * (axis + a))])
+                              for a in (0.0, 0.5 * np.pi)]
+    starts = np.concatenate([np.concatenate([sis[:, :, :1], np.repeat(ei[:, None], k, 1),
+                                             sis[:, :, 1:]], axis=2) for ei in e], axis=1)
+    spec = MODELS["sie"]
+    prob, params, conv, ranked, n_iter = _search(spec, x, y, c, sig, sigc, chi2, starts, q_min,
+                                                 0.1, max_iter, sigma_e=sigma_e)
     return _collect(spec, prob, params, conv, ranked, chi2, err, starts.shape[1], n_iter)
 
 

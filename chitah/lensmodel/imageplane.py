@@ -39,7 +39,7 @@ _MAX_JUMP = 0.5  # arcsec: a model image farther than this from its observed one
 class ImagePlaneFit:
     """Image-plane fits of N configurations (arrays over configurations)."""
 
-    chi2: np.ndarray          # chi2_img + chi2_c (inf where the fit failed)
+    chi2: np.ndarray          # chi2_img + chi2_c (+ a prior; inf where the fit failed)
     chi2_image: np.ndarray
     chi2_c: np.ndarray
     params: np.ndarray        # (N, n) lens parameters of chitah.lensmodel.batch
@@ -127,9 +127,9 @@ class _Problem:
     """Residuals of the image-plane chi^2; lens parameters in the bounded coordinates of
     the source-plane fitter, the source position as it is."""
 
-    def __init__(self, spec, x, y, center, sigma, sigma_c, q_min, gamma_max):
+    def __init__(self, spec, x, y, center, sigma, sigma_c, q_min, gamma_max, sigma_e=None):
         self.spec, self.x, self.y, self.c = spec, x, y, center
-        self.sigma, self.sigma_c = sigma, sigma_c
+        self.sigma, self.sigma_c, self.sigma_e = sigma, sigma_c, sigma_e
         self.n = spec.n_params
         self.mapping = _SourceProblem(spec, x, y, center, sigma, sigma_c, "paper", q_min,
                                       gamma_max)
@@ -153,7 +153,10 @@ class _Problem:
         rx, ry = (x - x0) / sig, (y - y0) / sig
         ic = self.spec.center_index
         rc = (p[:, ic:ic + 2] - self.c[rows]) / self.sigma_c[rows][:, None]
-        res = np.concatenate([np.stack([rx, ry], -1).reshape(S, 2 * K), rc], axis=1)
+        parts = [np.stack([rx, ry], -1).reshape(S, 2 * K), rc]
+        if self.sigma_e is not None:
+            parts.append(p[:, 1:3] / self.sigma_e)
+        res = np.concatenate(parts, axis=1)
         res[~np.repeat(ok, 2, axis=1).all(axis=1)] = np.inf
         h = ev.hess
         a11, a22, a12 = 1 - h[..., 0], 1 - h[..., 1], -h[..., 2]
@@ -163,15 +166,18 @@ class _Problem:
         # d theta = A^-1 (d beta_s - d beta/dp dp)
         rhs = np.concatenate([-ev.dbeta, np.broadcast_to(np.eye(2), (S, K, 2, 2))], axis=-1)
         dth = minv @ rhs / sig[..., None, None]
-        jac = np.zeros((S, 2 * K + 2, u.shape[1]))
+        jac = np.zeros((S, res.shape[1], u.shape[1]))
         jac[:, : 2 * K] = dth.reshape(S, 2 * K, -1)
-        jac[:, -2, ic] = jac[:, -1, ic + 1] = 1.0 / self.sigma_c[rows]
+        jac[:, 2 * K, ic] = jac[:, 2 * K + 1, ic + 1] = 1.0 / self.sigma_c[rows]
+        if self.sigma_e is not None:
+            jac[:, 2 * K + 2, 1] = jac[:, 2 * K + 3, 2] = 1.0 / self.sigma_e
         jac[:, :, : self.n] = jac[:, :, : self.n] @ dp
         return np.where(np.isfinite(res), res, 1e150), jac
 
 
 def refine_image_plane(model, x, y, center, params, source, sigma_image=0.2, sigma_center=0.2,
-                       *, q_min=0.2, gamma_max=0.3, max_iter=30):
+                       *, q_min=0.2, gamma_max=0.3, max_iter=30, sigma_e=None,
+                       max_images=None):
     """Refine source-plane fits in the image plane.
 
     Parameters
@@ -189,6 +195,12 @@ def refine_image_plane(model, x, y, center, params, source, sigma_image=0.2, sig
     q_min, gamma_max : float
         Bounds, as in the source-plane fit.
     max_iter : int
+    sigma_e : float, optional
+        Width of a Gaussian prior on each ellipticity component (the SIE of
+        :func:`chitah.lensmodel.fit.fit_sie_double_batch`); its term is part of ``chi2``.
+    max_images : int, optional
+        A model with more images than this fails (inf): an SIE double whose source lies
+        inside the caustic would be a quad.
 
     Returns
     -------
@@ -210,7 +222,7 @@ def refine_image_plane(model, x, y, center, params, source, sigma_image=0.2, sig
     starts = [source, mass + 0.5 * (source - mass), mass + 0.1 * (source - mass)]
     m = len(starts)
     x4, y4, c4, s4, sc4, p4 = (np.repeat(a, m, axis=0) for a in (x, y, center, sig, sigc, params))
-    prob = _Problem(spec, x4, y4, c4, s4, sc4, q_min, gamma_max)
+    prob = _Problem(spec, x4, y4, c4, s4, sc4, q_min, gamma_max, sigma_e)
     u0 = np.column_stack([prob.mapping.to_internal(p4),
                           np.stack(starts, axis=1).reshape(n * m, 2)])
     out = levenberg_marquardt(prob, u0, max_iter=max_iter, ftol=1e-8)
@@ -227,5 +239,9 @@ def refine_image_plane(model, x, y, center, params, source, sigma_image=0.2, sig
     for i in np.flatnonzero(good):
         n_img[i] = _all_images(spec, p[i], src[i])[0].size
     good &= n_img >= x.shape[1]  # the model must have an image for every observed one
+    if max_images is not None:
+        good &= n_img <= max_images
     chi2_img = np.where(good, chi2_img, np.inf)
-    return ImagePlaneFit(chi2_img + chi2_c, chi2_img, chi2_c, p, src, mx, my, n_img, mu)
+    chi2_prior = 0.0 if sigma_e is None else np.sum((p[:, 1:3] / sigma_e) ** 2, axis=1)
+    return ImagePlaneFit(chi2_img + chi2_c + chi2_prior, chi2_img, chi2_c, p, src, mx, my,
+                         n_img, mu)
