@@ -30,7 +30,12 @@ def test_quads_doubles_and_non_lenses():
     assert (q["case"] == 1).all() and (q["attempt"] == 1).all()
     assert (d["kind"] == "double").all() and (d["chi2"] < 1).all() and d["is_lens"].all()
     assert (n["status"] == "ok").all()
-    assert n["is_lens"].sum() <= 2  # chance alignments can fit (paper Fig. 6 e, f)
+    # chance alignments can fit (paper Fig. 6 e, f); the SIE of doubles, whose ellipticity
+    # bends a pair off the line through the centre, accepts one more of these eight
+    assert n["is_lens"].sum() <= 3
+    sis = classify_batch(g[6:], z[6:], pg, pz, 0.186, settings=Settings(double_model="sis"))
+    assert sis["is_lens"].sum() <= 2
+    assert sis["is_lens"].sum() <= n["is_lens"].sum()
     first_lens = (n["status_1"] == "ok") & (n["chi2_1"] < np.where(n["kind_1"] == "quad", 4, 1))
     retried = ~first_lens | (n["kind_1"] == "double")  # quad_over_double retries doubles too
     assert ((n["status_2"] != "") == retried).all()
