@@ -20,6 +20,7 @@ FLAGS = {
     "off_centre": 32,       # a point source on the lens centre was refitted as lens light
     "outlier": 64,          # a point source far out of the configuration was refitted
     "other_case": 128,      # the accepted attempt used the other case of its hypothesis
+    "quad_of_double": 256,  # a potential double by the Section 2.3 rule, fitted as a quad
 }
 
 _F = "f8"

@@ -219,6 +219,13 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
                 _set_configuration(b, alt, conf_alt, cx, cy, pixel_scale, settings)
                 b.phot = (alt, q, w, shifted, cx, cy, pixel_scale)
                 att.alts.append(b)
+        if settings.quad_from_double and conf.kind[0] == "double" and np.all(ps.flux > 0):
+            # the rule's faint B4 can be a real fourth image: the same sources as a quad
+            b = replace(att, flags=att.flags | FLAGS["quad_of_double"], alts=[])
+            _set_configuration(b, ps, replace(conf, kind=np.array(["quad"])), cx, cy,
+                               pixel_scale, settings)
+            b.phot = (ps, q, w, shifted, cx, cy, pixel_scale)
+            att.alts.append(b)
     except ValueError:
         att.status = "bad_fit"
         return att
@@ -453,7 +460,7 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
 def _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
     """Attempts that are not lenses (or double lenses, with ``quad_over_double``), again
     with the lens-residual templates; the choice is that of :func:`decide`."""
-    again = [k for k, a in enumerate(attempts) if a.status == "ok"
+    again = [k for k, a in enumerate(attempts) if a.status in ("ok", "faint_images")
              and _needs_retry(a.is_lens(settings), a.kind, settings)]
     _try_again(attempts, again, lambda a: {"templates": True},
                lambda a, b: decide(a, b, settings) == 1, lambda a: FLAGS["templates"],
@@ -491,13 +498,17 @@ def _try_again(attempts, again, options, better, flags, prepared, todo, pixel_sc
 
 
 def _timed_lens_stage(attempts, settings, index, t0):
-    """The lens stage (of the attempts and their off-centre alternatives, keeping the
-    one with the lower chi2 / chi2_th); its time shared among the fitted objects."""
+    """The lens stage (of the attempts and their alternatives, keeping the one with the
+    lower chi2 / chi2_th, or a quad lens over a double with ``quad_over_double``); its
+    time shared among the fitted objects."""
     start = time.perf_counter()
     alts = [(k, b) for k, a in enumerate(attempts) if a is not None for b in a.alts]
     lens_stage(attempts + [b for _, b in alts], settings)
     for k, b in alts:
-        if b.score(settings) < attempts[k].score(settings):
+        a = attempts[k]
+        upgrade = settings.quad_over_double and a.kind == "double" and b.kind == "quad" \
+            and b.is_lens(settings)
+        if upgrade or b.score(settings) < a.score(settings):
             attempts[k] = b
     for a in attempts:
         if a is not None:

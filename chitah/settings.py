@@ -87,6 +87,11 @@ class Settings:
         distance of the other three (a neighbour, an edge artefact: no SIE quad of the
         study's mocks exceeds 2.6) is refitted as a nuisance, as an alternative for a
         potential quad.  0 disables it.  Beyond the paper.
+    quad_from_double : bool
+        A potential double by the Section 2.3 rule whose four sources all have positive
+        flux is also fitted as a quad (SIE, image plane, flux term); with
+        ``quad_over_double`` a quad lens wins, else the lower chi2 / chi2_th.  The rule's
+        faint B4 is often a real fourth image.  Beyond the paper.
     other_case : bool
         Objects that are not lenses under the case Table 1's sign rule picks are tried
         with the other case of the same colour hypothesis (the sign of ``D1`` at its
@@ -161,6 +166,7 @@ class Settings:
     lens_templates: str = "best"
     centre_exclusion: float = 0.3
     outlier_ratio: float = 2.5
+    quad_from_double: bool = True
     other_case: bool = False
     other_case_above: float = 0.2
     min_snr: float = 0.0
@@ -209,7 +215,8 @@ class Settings:
         """
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
                    tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
-                   other_case=False, flux_at_model=False, flux_pair_fwhm=0.0,
+                   other_case=False, quad_from_double=False, flux_at_model=False,
+                   flux_pair_fwhm=0.0,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,
                    theta_e_min_fwhm=0.0,
                    quad_over_double=False, double_model="sis", **changes)

@@ -173,6 +173,27 @@ def test_a_red_quasar_quad_with_lens_light_on_its_centre():
     assert not plain["is_lens"]
 
 
+def test_a_quad_the_rule_calls_a_double_is_fitted_as_a_quad():
+    """Study mock quad00095 (Gaussian mocks, seed 1; Case 4): its true fluxes give
+    B4/B1 = 0.17 and theta12 = 134 deg, a potential double by the Section 2.3 rule.  The
+    same four sources fitted as a quad make a quad lens."""
+    from pathlib import Path
+
+    from chitah.catalog import FLAGS
+
+    m = np.load(Path(__file__).parent / "data" / "mock_quad_faint_b4_95.npz")
+    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
+    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
+    r = classify_object(*args, 0.186, **var)
+    assert r["is_lens"] and r["kind"] == "quad" and r["flags"] & FLAGS["quad_of_double"]
+    assert r["b4_b1"] < 0.2 and r["theta12"] > 120  # the rule's verdict: double
+    d = np.hypot(np.subtract.outer(m["img_x"], r["img_x"]),
+                 np.subtract.outer(m["img_y"], r["img_y"])).min(axis=1)
+    assert np.sum(d < 0.05) >= 3 and np.all(d < 0.5), d  # the faint B4 sits on the lens
+    plain = classify_object(*args, 0.186, **var, settings=Settings(quad_from_double=False))
+    assert plain["kind"] == "double"
+
+
 def test_flux_term_compares_an_unresolved_pair_by_its_sum():
     from chitah.lensstage import _flux_chi2
 
