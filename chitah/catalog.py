@@ -21,6 +21,7 @@ FLAGS = {
     "outlier": 64,          # a point source far out of the configuration was refitted
     "other_case": 128,      # the accepted attempt used the other case of its hypothesis
     "quad_of_double": 256,  # a potential double by the Section 2.3 rule, fitted as a quad
+    "refit_at_model": 512,  # point sources restarted at the model's image positions
 }
 
 _F = "f8"

@@ -65,6 +65,7 @@ class Attempt:
     ambiguity: float = 0.0  # of the Table 1 case (chitah.separation.Separation)
     alts: list = field(default_factory=list)  # alternative Attempts of a potential quad
     phot: object = None  # (PointSources, Q, weights, PSF, cx, cy, scale) for photometry
+    model_xy: object = None  # (x, y) of the image-plane model's images (arcsec)
 
     def is_lens(self, settings):
         if self.status != "ok" or not np.isfinite(self.chi2):
@@ -512,7 +513,7 @@ def _timed_lens_stage(attempts, settings, index, t0):
             attempts[k] = b
     for a in attempts:
         if a is not None:
-            a.alts, a.phot = [], None
+            a.alts, a.phot, a.model_xy = [], None, None
     ok = [i for i, a in zip(index, attempts, strict=True) if a.status == "ok"]
     if ok:
         t0[ok] += (time.perf_counter() - start) / len(ok)

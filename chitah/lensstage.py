@@ -8,12 +8,14 @@ Works on :class:`chitah.classify.Attempt` objects in place.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from .catalog import FLAGS
 from .lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
 from .lensmodel.imageplane import refine_image_plane
-from .pointsources import forced_fluxes, point_model
+from .pointsources import fit_point_sources, forced_fluxes, point_model
 
 __all__ = ["lens_stage"]
 
@@ -27,8 +29,13 @@ def _model_fluxes(phot, mx, my):
     return forced_fluxes(data, shifted, mx / scale + cx, my / scale + cy, w)
 
 
-def lens_stage(attempts, settings):
-    """Fit SIEs to the potential quads and SISs to the potential doubles, all at once."""
+def lens_stage(attempts, settings, *, again=True):
+    """Fit SIEs to the potential quads and SISs to the potential doubles, all at once.
+
+    With ``settings.refit_below`` (and ``again``) the quads with a finite chi2 below it
+    are fitted once more from point sources restarted at their model's image positions
+    (:func:`_refit_at_model`).
+    """
     for kind in ("quad", "double"):
         todo = [a for a in attempts if a is not None and a.status == "ok" and a.kind == kind]
         if not todo:
@@ -59,6 +66,45 @@ def lens_stage(attempts, settings):
                 a.status = "unresolved"
         if settings.image_plane:
             _refine(todo, fits, x, y, c, settings)
+        if kind == "quad" and again and settings.refit_below > 0:
+            _refit_at_model(todo, settings)
+
+
+def _refit_at_model(todo, settings):
+    """Point sources restarted at the model images, for quads with chi2 < refit_below.
+
+    A faint image on the lens light is often pulled off its place by the lens residual;
+    started at the model's position it can settle there if the data allow it.  The new
+    attempt replaces the old one where its chi2 is lower (so the result does not depend
+    on the threshold).
+    """
+    near = [a for a in todo if a.status == "ok" and a.phot is not None
+            and a.model_xy is not None and a.chi2 < settings.refit_below]
+    again = []
+    for a in near:
+        ps, q, w, shifted, cx, cy, scale = a.phot
+        data = q - (ps.model - point_model(shifted, ps.x, ps.y, ps.flux, q.shape))
+        mx, my = a.model_xy
+        try:
+            new = fit_point_sources(data, shifted, mx.size, weights=w,
+                                    init=(mx / scale + cx, my / scale + cy))
+        except ValueError:
+            continue
+        b = copy.copy(a)
+        b.x, b.y = (new.x - cx) * scale, (new.y - cy) * scale
+        b.flux = new.flux
+        b.snr = new.flux / np.where(new.flux_err > 0, new.flux_err, np.inf)
+        b.fit, b.model_xy, b.chi2 = None, None, np.nan
+        b.chi2_source = b.chi2_image = b.chi2_flux = np.nan
+        b.phot = (new, data, w, shifted, cx, cy, scale)
+        b.flags = a.flags | FLAGS["refit_at_model"]
+        again.append((a, b))
+    if not again:
+        return
+    lens_stage([b for _, b in again], settings, again=False)
+    for a, b in again:
+        if b.status == "ok" and np.isfinite(b.chi2) and b.chi2 < a.chi2:
+            a.__dict__.update(b.__dict__)
 
 
 def _refine(todo, fits, x, y, c, settings):
@@ -88,6 +134,7 @@ def _refine(todo, fits, x, y, c, settings):
         a = todo[i]
         a.chi2 = a.chi2_image = float(chi2[j])
         a.n_model_images = int(n_img[j])
+        a.model_xy = (mx[j], my[j]) if np.isfinite(chi2[j]) else None
         if settings.flux_sigma > 0 and np.isfinite(a.chi2) and (
                 settings.flux_kinds == "both" or a.kind == "quad"):
             k = x.shape[1]

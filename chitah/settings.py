@@ -92,6 +92,11 @@ class Settings:
         flux is also fitted as a quad (SIE, image plane, flux term); with
         ``quad_over_double`` a quad lens wins, else the lower chi2 / chi2_th.  The rule's
         faint B4 is often a real fourth image.  Beyond the paper.
+    refit_below : float
+        Quads with a finite image-plane chi2 below this are fitted once more from point
+        sources restarted at the model's image positions (the rest of the fit
+        subtracted), keeping the lower chi2 (a faint image on the lens light is often
+        pulled off its place); 0 disables it.  Beyond the paper.
     other_case : bool
         Objects that are not lenses under the case Table 1's sign rule picks are tried
         with the other case of the same colour hypothesis (the sign of ``D1`` at its
@@ -167,6 +172,7 @@ class Settings:
     centre_exclusion: float = 0.3
     outlier_ratio: float = 2.5
     quad_from_double: bool = True
+    refit_below: float = 8.0
     other_case: bool = False
     other_case_above: float = 0.2
     min_snr: float = 0.0
@@ -215,7 +221,8 @@ class Settings:
         """
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
                    tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
-                   other_case=False, quad_from_double=False, flux_at_model=False,
+                   other_case=False, quad_from_double=False, refit_below=0.0,
+                   flux_at_model=False,
                    flux_pair_fwhm=0.0,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,
                    theta_e_min_fwhm=0.0,

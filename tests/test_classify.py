@@ -194,6 +194,27 @@ def test_a_quad_the_rule_calls_a_double_is_fitted_as_a_quad():
     assert plain["kind"] == "double"
 
 
+def test_a_narrow_miss_is_refitted_from_the_model_images():
+    """Study mock quad00921 (Gaussian mocks, seed 1; Case 2): the first fit misses
+    chi2_quad = 4 (4.24, mostly the flux term); point sources restarted at the model's
+    image positions fit the data better and make it a lens."""
+    from pathlib import Path
+
+    from chitah.catalog import FLAGS
+
+    m = np.load(Path(__file__).parent / "data" / "mock_quad_refit_921.npz")
+    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
+    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
+    plain = classify_object(*args, 0.186, **var, settings=Settings(refit_below=0.0))
+    assert plain["kind"] == "quad" and 4 <= plain["chi2"] < 8 and not plain["is_lens"]
+    r = classify_object(*args, 0.186, **var)
+    assert r["is_lens"] and r["kind"] == "quad" and r["flags"] & FLAGS["refit_at_model"]
+    assert r["chi2"] < plain["chi2"]
+    d = np.hypot(np.subtract.outer(m["img_x"], r["img_x"]),
+                 np.subtract.outer(m["img_y"], r["img_y"])).min(axis=1)
+    assert np.all(d < 0.3), d
+
+
 def test_flux_term_compares_an_unresolved_pair_by_its_sum():
     from chitah.lensstage import _flux_chi2
 
