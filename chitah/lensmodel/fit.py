@@ -534,7 +534,7 @@ def fit_sis_batch(x, y, center, sigma_image=0.2, sigma_center=0.2, *, chi2="pape
     return _collect(spec, prob, params, conv, ranked, chi2, err, starts.shape[1], n_iter)
 
 
-def fit_sie_double_batch(x, y, center, sigma_image=0.2, sigma_center=0.2, *, sigma_e=0.15,
+def fit_sie_double_batch(x, y, center, sigma_image=0.2, sigma_center=0.2, *, sigma_e=0.3,
                          chi2="paper", q_min=0.2, max_iter=100, errors="raise"):
     """Fit an SIE with an ellipticity prior to each of N two-image configurations.
 
