@@ -209,6 +209,7 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         return att
     try:
         conf = _configuration(ps, att.center, cx, cy, pixel_scale, settings)
+        rest = (q, w, shifted, cx, cy, pixel_scale)
         for alt, flag in refits:
             # a source is refitted as a nuisance only for a potential quad (the inner image
             # of a double can lie near the centre), as an alternative kept if it fits better
@@ -216,23 +217,26 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
                 continue
             conf_alt = _configuration(alt, att.center, cx, cy, pixel_scale, settings)
             if conf_alt.kind[0] == "quad":
-                b = replace(att, flags=att.flags | flag, alts=[])
-                _set_configuration(b, alt, conf_alt, cx, cy, pixel_scale, settings)
-                b.phot = (alt, q, w, shifted, cx, cy, pixel_scale)
-                att.alts.append(b)
+                att.alts.append(_alternative(att, alt, conf_alt, flag, rest, settings))
         if settings.quad_from_double and conf.kind[0] == "double" and np.all(ps.flux > 0):
             # the rule's faint B4 can be a real fourth image: the same sources as a quad
-            b = replace(att, flags=att.flags | FLAGS["quad_of_double"], alts=[])
-            _set_configuration(b, ps, replace(conf, kind=np.array(["quad"])), cx, cy,
-                               pixel_scale, settings)
-            b.phot = (ps, q, w, shifted, cx, cy, pixel_scale)
-            att.alts.append(b)
+            att.alts.append(_alternative(att, ps, replace(conf, kind=np.array(["quad"])),
+                                         FLAGS["quad_of_double"], rest, settings))
     except ValueError:
         att.status = "bad_fit"
         return att
     _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings)
     att.phot = (ps, q, w, shifted, cx, cy, pixel_scale)
     return att
+
+
+def _alternative(att, ps, conf, flag, rest, settings):
+    """A copy of ``att`` with the sources ``ps`` in configuration ``conf``, flagged
+    ``flag``; ``rest`` is ``(Q, weights, PSF, cx, cy, scale)`` for its photometry."""
+    b = replace(att, flags=att.flags | flag, alts=[])
+    _set_configuration(b, ps, conf, rest[3], rest[4], rest[5], settings)
+    b.phot = (ps, *rest)
+    return b
 
 
 def _outliers(ps, x0, y0, ratio):

@@ -20,13 +20,18 @@ from .pointsources import fit_point_sources, forced_fluxes, point_model
 __all__ = ["lens_stage"]
 
 
-def _model_fluxes(phot, mx, my):
-    """Fluxes of point sources at the model image positions ``mx, my`` (arcsec), on the
-    quasar image minus everything of its fit but the point sources (templates, a
+def _points_only(phot):
+    """The quasar image minus everything of its fit but the point sources (templates, a
     nuisance source)."""
-    ps, q, w, shifted, cx, cy, scale = phot
-    data = q - (ps.model - point_model(shifted, ps.x, ps.y, ps.flux, q.shape))
-    return forced_fluxes(data, shifted, mx / scale + cx, my / scale + cy, w)
+    ps, q, _, shifted = phot[:4]
+    return q - (ps.model - point_model(shifted, ps.x, ps.y, ps.flux, q.shape))
+
+
+def _model_fluxes(phot, mx, my):
+    """Fluxes of point sources at the model image positions ``mx, my`` (arcsec), on
+    :func:`_points_only`."""
+    _, _, w, shifted, cx, cy, scale = phot
+    return forced_fluxes(_points_only(phot), shifted, mx / scale + cx, my / scale + cy, w)
 
 
 def lens_stage(attempts, settings, *, again=True):
@@ -82,8 +87,8 @@ def _refit_at_model(todo, settings):
             and a.model_xy is not None and a.chi2 < settings.refit_below]
     again = []
     for a in near:
-        ps, q, w, shifted, cx, cy, scale = a.phot
-        data = q - (ps.model - point_model(shifted, ps.x, ps.y, ps.flux, q.shape))
+        _, _, w, shifted, cx, cy, scale = a.phot
+        data = _points_only(a.phot)
         mx, my = a.model_xy
         try:
             new = fit_point_sources(data, shifted, mx.size, weights=w,

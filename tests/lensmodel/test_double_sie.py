@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from chitah.lensmodel import fit_sie_double_batch, fit_sis_batch
+from chitah.lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
 from chitah.lensmodel.batch import MODELS
 from chitah.lensmodel.fit import _Problem
 from chitah.lensmodel.imageplane import refine_image_plane
@@ -96,8 +96,6 @@ def test_image_plane_rejects_a_model_with_more_images():
     im = solve_lens_equation(0.05, 0.03, 1.0, 0.7, 0.3, (0.0, 0.0), 0.0, 0.0)
     assert len(im) == 4
     x, y, c = im.x[None], im.y[None], np.zeros((1, 2))
-    from chitah.lensmodel import fit_sie_batch
-
     fit = fit_sie_batch(x, y, c)
     free = refine_image_plane("sie", x, y, c, fit.params, fit.source)
     capped = refine_image_plane("sie", x, y, c, fit.params, fit.source, max_images=3)
