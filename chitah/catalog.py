@@ -47,6 +47,8 @@ COLUMNS = [
     ("chi2_source", _F, "Eq. (10) of the source-plane fit (= chi2 unless image_plane)"),
     ("chi2_image", _F, "image-plane chi^2 + Eq. (9) (NaN unless refined; inf: no fit)"),
     ("chi2_flux", _F, "image magnitudes vs model magnifications (flux_sigma > 0 only)"),
+    ("ext_frac", _F, "quads: extended quasar-image flux about the lens (2 sigma lowered) "
+                     "over the images' flux"),
     ("n_model_images", "i1", "images of the best model (image-plane refinement only)"),
     ("theta_e_circ", _F, "circularised Einstein radius sqrt(q) theta_e (arcsec)"),
     ("q", _F, "axis ratio of the mass (1 for the SIS)"),

@@ -58,6 +58,7 @@ class Attempt:
     chi2_image: float = np.nan
     chi2_flux: float = np.nan
     n_model_images: int = 0
+    ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
     fit: object = None
     flags: int = 0
     templates: bool = False
@@ -465,7 +466,7 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
 def _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
     """Attempts that are not lenses (or double lenses, with ``quad_over_double``), again
     with the lens-residual templates; the choice is that of :func:`decide`."""
-    again = [k for k, a in enumerate(attempts) if a.status in ("ok", "faint_images")
+    again = [k for k, a in enumerate(attempts) if a.status in ("ok", "faint_images", "extended")
              and _needs_retry(a.is_lens(settings), a.kind, settings)]
     _try_again(attempts, again, lambda a: {"templates": True},
                lambda a, b: decide(a, b, settings) == 1, lambda a: FLAGS["templates"],
@@ -554,6 +555,7 @@ def _fill_row(row, first, second, settings):
     row["chi2_source"], row["chi2_image"] = acc.chi2_source, acc.chi2_image
     row["chi2_flux"] = acc.chi2_flux
     row["n_model_images"] = acc.n_model_images
+    row["ext_frac"] = acc.ext_frac
     row["is_lens"] = acc.is_lens(settings)
     row["flags"] |= acc.flags
     row["img_x"], row["img_y"], row["img_flux"] = acc.x, acc.y, acc.flux

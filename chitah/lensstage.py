@@ -15,7 +15,7 @@ import numpy as np
 from .catalog import FLAGS
 from .lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
 from .lensmodel.imageplane import refine_image_plane
-from .pointsources import fit_point_sources, forced_fluxes, point_model
+from .pointsources import extended_fraction, fit_point_sources, forced_fluxes, point_model
 
 __all__ = ["lens_stage"]
 
@@ -41,6 +41,7 @@ def lens_stage(attempts, settings, *, again=True):
     are fitted once more from point sources restarted at their model's image positions
     (:func:`_refit_at_model`).
     """
+    _extended(attempts, settings)
     for kind in ("quad", "double"):
         todo = [a for a in attempts if a is not None and a.status == "ok" and a.kind == kind]
         if not todo:
@@ -73,6 +74,21 @@ def lens_stage(attempts, settings, *, again=True):
             _refine(todo, fits, x, y, c, settings)
         if kind == "quad" and again and settings.refit_below > 0:
             _refit_at_model(todo, settings)
+
+
+def _extended(attempts, settings):
+    """``ext_frac`` of the potential quads; ``status = "extended"`` above
+    ``settings.max_extended`` (:func:`chitah.pointsources.extended_fraction`)."""
+    for a in attempts:
+        if a is None or a.status != "ok" or a.kind != "quad" or a.phot is None:
+            continue
+        ps, q, w, _, cx, cy, scale = a.phot
+        a.ext_frac = extended_fraction(
+            q - ps.model, w, a.x[:4] / scale + cx, a.y[:4] / scale + cy, a.flux[:4],
+            a.center[0] / scale + cx, a.center[1] / scale + cy, a.fwhm / scale,
+            n_sigma=2.0 if settings.use_variance else 0.0)
+        if settings.max_extended > 0 and a.ext_frac > settings.max_extended:
+            a.status = "extended"
 
 
 def _refit_at_model(todo, settings):

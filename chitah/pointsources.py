@@ -19,9 +19,9 @@ import numpy as np
 from scipy import fft as sfft
 from scipy.signal import fftconvolve
 
-__all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "fit_point_sources",
-           "forced_fluxes", "lens_templates", "point_model", "refit_off_centre",
-           "refit_with_nuisance"]
+__all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "extended_fraction",
+           "fit_point_sources", "forced_fluxes", "lens_templates", "point_model",
+           "refit_off_centre", "refit_with_nuisance"]
 
 
 def _odd_fast_size(n):
@@ -323,6 +323,50 @@ def forced_fluxes(image, psf, x, y, weights=None):
     x, y = np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
     basis = _basis(psf, x, y, image.shape, False)
     return _fluxes(basis, np.where(w > 0, image, 0.0).ravel(), w.ravel())
+
+
+def extended_fraction(residual, weights, x, y, flux, x0, y0, fwhm, *, n_sigma=2.0):
+    """Flux the point sources leave unexplained around a lens, over their flux.
+
+    The residual (quasar image minus the point-source fit) is summed in a disc about the
+    lens centre of radius the farthest image's distance plus 1.5 PSF FWHM.  A lensed
+    quasar's light is point-like; a star-forming ring, spiral arms or a colour gradient
+    that the point sources took for images leave extended flux there.
+
+    Parameters
+    ----------
+    residual : ndarray, (ny, nx)
+        Quasar image minus the point-source model (image units).
+    weights : ndarray, (ny, nx)
+        Inverse variances; 0 marks a masked pixel.
+    x, y, flux : array_like
+        Positions (pixels: column, row) and fluxes of the images.
+    x0, y0 : float
+        Lens centre (pixels).
+    fwhm : float
+        PSF FWHM (pixels).
+    n_sigma : float
+        The extended flux is lowered by this many standard deviations of its noise (so
+        that noise in the disc of a faint system does not count as extended light);
+        needs ``weights`` that are inverse variances, use 0 with uniform weights.
+
+    Returns
+    -------
+    fraction : float
+        ``(E - n_sigma sigma_E) / sum(flux)`` (can be negative), ``E`` the summed residual;
+        NaN without positive point-source flux.
+    """
+    x, y, flux = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, flux))
+    total = float(np.sum(flux[flux > 0]))
+    if not total > 0:
+        return np.nan
+    w = np.asarray(weights, dtype=float)
+    yy, xx = np.indices(w.shape)
+    radius = np.max(np.hypot(x - x0, y - y0)) + 1.5 * fwhm
+    disc = (np.hypot(xx - x0, yy - y0) < radius) & (w > 0)
+    e = float(np.sum(np.asarray(residual, dtype=float)[disc]))
+    sigma = float(np.sqrt(np.sum(1.0 / w[disc])))
+    return (e - n_sigma * sigma) / total
 
 
 def point_model(psf, x, y, flux, shape):

@@ -97,6 +97,13 @@ class Settings:
         sources restarted at the model's image positions (the rest of the fit
         subtracted), keeping the lower chi2 (a faint image on the lens light is often
         pulled off its place); 0 disables it.  Beyond the paper.
+    max_extended : float
+        Potential quads whose quasar image keeps more extended flux about the lens than
+        this fraction of the images' flux (after the point sources, less 2 sigma of its
+        noise; :func:`chitah.pointsources.extended_fraction`) get ``status =
+        "extended"``: star-forming rings, spiral arms and colour gradients, not a quasar's
+        point-like images.  0 disables it.  It would also reject a lensed quasar whose
+        host's arc is that bright in the quasar image.  Beyond the paper.
     other_case : bool
         Objects that are not lenses under the case Table 1's sign rule picks are tried
         with the other case of the same colour hypothesis (the sign of ``D1`` at its
@@ -173,6 +180,7 @@ class Settings:
     outlier_ratio: float = 2.5
     quad_from_double: bool = True
     refit_below: float = 8.0
+    max_extended: float = 0.2
     other_case: bool = False
     other_case_above: float = 0.2
     min_snr: float = 0.0
@@ -196,6 +204,7 @@ class Settings:
             (self.quad_model in ("sie", "sie_shear"), "quad_model must be 'sie' or 'sie_shear'"),
             (self.double_model in ("sis", "sie"), "double_model must be 'sis' or 'sie'"),
             (self.double_e_sigma > 0, "double_e_sigma must be positive"),
+            (self.max_extended >= 0, "max_extended must be >= 0 (0 disables it)"),
             (self.min_snr >= 0 and self.double_min_snr >= 0, "SNR limits must be >= 0"),
             (0 < self.q_min < 1, "q_min must be in (0, 1)"),
             (self.n_sources >= 2, "n_sources must be at least 2"),
@@ -221,7 +230,7 @@ class Settings:
         """
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
                    tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
-                   other_case=False, quad_from_double=False, refit_below=0.0,
+                   other_case=False, quad_from_double=False, refit_below=0.0, max_extended=0.0,
                    flux_at_model=False,
                    flux_pair_fwhm=0.0,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,

@@ -228,3 +228,21 @@ def test_flux_term_compares_an_unresolved_pair_by_its_sum():
     assert _flux_chi2(split, mu, 0.7, x, y, 0.4) < 1e-20  # compared as one it fits
     assert _flux_chi2(good * np.array([1, 1, 3, 1]), mu, 0.7, x, y, 0.4) > 1  # still a test
     assert _flux_chi2(split, mu, 0.7, x, y, 0.1) == _flux_chi2(split, mu, 0.7)  # too far
+
+
+def test_a_star_forming_ring_is_not_taken_for_a_quad():
+    """Study mock dud05073, a ring with knots (Gaussian PSF, seed 1): without the extended
+    flux limit its knots make a quad lens (chi2 2.1) with 65% of the images' flux left in
+    the quasar image about the lens."""
+    from pathlib import Path
+
+    m = np.load(Path(__file__).parent / "data" / "mock_ring_5073.npz")
+    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
+    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
+    plain = classify_object(*args, 0.186, **var, settings=Settings(max_extended=0.0))
+    assert plain["is_lens"] and plain["kind"] == "quad" and plain["ext_frac"] > 0.5
+    r = classify_object(*args, 0.186, **var)
+    assert Settings().max_extended == 0.2
+    assert not r["is_lens"]
+    assert r["ext_frac"] < 0.2  # what is left is the template attempt, which fits worse
+    assert r["chi2"] > Settings().chi2_quad

@@ -152,3 +152,42 @@ def test_a_far_neighbour_is_refitted_as_a_nuisance():
     fit = refit_with_nuisance(plain, q, pz, 4, far, C, C, 1.0, **options)
     assert np.all(_match(fit.x, fit.y, s.x, s.y) * SCALE < 0.05)
     assert not _outliers(fit, C, C, 2.5).any()
+
+
+def test_extended_fraction_counts_the_ring_inside_the_disc_only():
+    from chitah.pointsources import extended_fraction
+    from chitah.render import ring
+
+    shape, x0, y0, fwhm = (43, 43), 21.0, 21.0, 4.0
+    x, y, f = np.array([28.0, 14.0, 21.0, 21.0]), np.array([21.0, 21.0, 28.0, 14.0]), \
+        np.full(4, 100.0)
+    w = np.ones(shape)
+    band = ring(shape, x0, y0, 120.0, 7.0, 0.8)  # well inside 7 + 1.5 FWHM = 13 pixels
+    far = np.zeros(shape)
+    far[2, 2] = 500.0  # 27 pixels from the centre: outside the disc
+    got = extended_fraction(band + far, w, x, y, f, x0, y0, fwhm, n_sigma=0.0)
+    assert_allclose(got, band.sum() / 400.0, rtol=1e-3)
+    assert band.sum() / 400.0 == pytest.approx(0.3, rel=1e-2)
+    # masked pixels (weight 0) do not count
+    w_half = w.copy()
+    w_half[:, :21] = 0.0
+    assert extended_fraction(band, w_half, x, y, f, x0, y0, fwhm, n_sigma=0.0) < 0.6 * got
+    # no positive point-source flux: undefined
+    assert np.isnan(extended_fraction(band, w, x, y, -f, x0, y0, fwhm))
+
+
+def test_extended_fraction_of_pure_noise_is_not_positive():
+    from chitah.pointsources import extended_fraction
+
+    rng = np.random.default_rng(5)
+    sigma = 2.0
+    x, y, f = np.array([28.0, 14.0, 21.0, 21.0]), np.array([21.0, 21.0, 28.0, 14.0]), \
+        np.full(4, 50.0)
+    w = np.full((43, 43), 1 / sigma**2)
+    values = [extended_fraction(rng.normal(0, sigma, (43, 43)), w, x, y, f, 21.0, 21.0, 4.0)
+              for _ in range(200)]
+    # E - 2 sigma_E > 0 in ~2% of the draws; with n_sigma = 0 in about half
+    assert np.mean(np.array(values) > 0) < 0.06
+    raw = [extended_fraction(rng.normal(0, sigma, (43, 43)), w, x, y, f, 21.0, 21.0, 4.0,
+                             n_sigma=0.0) for _ in range(200)]
+    assert 0.35 < np.mean(np.array(raw) > 0) < 0.65
