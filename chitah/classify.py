@@ -271,7 +271,7 @@ def _set_sources(att, ps, cx, cy, pixel_scale):
     att.x = (ps.x - cx) * pixel_scale
     att.y = (ps.y - cy) * pixel_scale
     att.flux = ps.flux
-    att.snr = ps.flux / np.where(ps.flux_err > 0, ps.flux_err, np.inf)
+    att.snr = ps.snr
 
 
 def _configuration(ps, center, cx, cy, pixel_scale, settings):
@@ -463,10 +463,15 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
     return attempts
 
 
+#: Attempt statuses the template pass may mend: the templates take up the lens residual
+#: that made an image too faint or left extended light.
+_TEMPLATE_RETRY = ("ok", "faint_images", "extended")
+
+
 def _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
     """Attempts that are not lenses (or double lenses, with ``quad_over_double``), again
     with the lens-residual templates; the choice is that of :func:`decide`."""
-    again = [k for k, a in enumerate(attempts) if a.status in ("ok", "faint_images", "extended")
+    again = [k for k, a in enumerate(attempts) if a.status in _TEMPLATE_RETRY
              and _needs_retry(a.is_lens(settings), a.kind, settings)]
     _try_again(attempts, again, lambda a: {"templates": True},
                lambda a, b: decide(a, b, settings) == 1, lambda a: FLAGS["templates"],

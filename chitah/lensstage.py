@@ -115,7 +115,7 @@ def _refit_at_model(todo, settings):
         o = np.argsort(-new.flux, kind="stable")  # B1 first, as the configuration
         b.x, b.y = (new.x[o] - cx) * scale, (new.y[o] - cy) * scale
         b.flux = new.flux[o]
-        b.snr = (new.flux / np.where(new.flux_err > 0, new.flux_err, np.inf))[o]
+        b.snr = new.snr[o]
         b.fit, b.model_xy, b.chi2 = None, None, np.nan
         b.chi2_source = b.chi2_image = b.chi2_flux = np.nan
         b.phot = (new, data, w, shifted, cx, cy, scale)

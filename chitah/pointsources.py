@@ -187,6 +187,8 @@ class PointSources:
     flux_err : ndarray or None
         1-sigma flux uncertainties at the fitted positions, scaled by the reduced chi^2
         of the fit (so right also with uniform weights).
+    snr : ndarray
+        ``flux / flux_err`` (property).
     """
 
     x: np.ndarray
@@ -197,6 +199,14 @@ class PointSources:
     n_iter: int
     converged: bool
     flux_err: np.ndarray | None = None
+
+    @property
+    def snr(self):
+        """Flux signal-to-noise ratios (0 where the error is not positive, NaN without
+        errors)."""
+        if self.flux_err is None:
+            return np.full(np.shape(self.flux), np.nan)
+        return self.flux / np.where(self.flux_err > 0, self.flux_err, np.inf)
 
 
 def _with_errors(ps, psf, data, w):

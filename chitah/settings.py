@@ -230,12 +230,11 @@ class Settings:
         """
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
                    tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
-                   other_case=False, quad_from_double=False, refit_below=0.0, max_extended=0.0,
-                   flux_at_model=False,
-                   flux_pair_fwhm=0.0,
+                   other_case=False, quad_from_double=False, refit_below=0.0,
+                   max_extended=0.0, flux_at_model=False, flux_pair_fwhm=0.0,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,
-                   theta_e_min_fwhm=0.0,
-                   quad_over_double=False, double_model="sis", **changes)
+                   theta_e_min_fwhm=0.0, quad_over_double=False, double_model="sis",
+                   **changes)
 
     def to_dict(self):
         return asdict(self)
