@@ -131,6 +131,12 @@ class Settings:
         sigma in the quasar image).  0 (the paper) accepts any.  Beyond the paper.
     centroid_radius : float
         Radius of the aperture of the lens-light first moments (arcsec).
+    centroid_start : {"peak", "centre"}
+        Where the recentring lens-light aperture starts: "peak" (the paper's
+        brightest-pixel start: the brightest z pixel in cases 1/3, the brightest ``L``
+        pixel in cases 2/4, where it can sit on a quasar image's residual) or "centre",
+        the cutout centre (the preselected galaxy).  On the study's mocks "centre" finds
+        more true quads and more false ones (``docs/study.md``).
     smooth_peaks : bool
         Locate the brightest pixels of step b) and d) (and read alpha, beta) on images
         smoothed by the matched PSF; False is the paper's raw-pixel rule.
@@ -187,6 +193,7 @@ class Settings:
     double_min_snr: float = 5.0
     theta_e_min_fwhm: float = 0.5
     centroid_radius: float = 1.0
+    centroid_start: str = "peak"
     smooth_peaks: bool = False
     use_variance: bool = True
     retry: bool = True
@@ -213,6 +220,8 @@ class Settings:
             (self.lens_templates in ("off", "best", "always"),
              "lens_templates must be 'off', 'best' or 'always'"),
             (self.centroid_radius > 0, "centroid_radius must be positive"),
+            (self.centroid_start in ("peak", "centre"),
+             "centroid_start must be 'peak' or 'centre'"),
             (0 <= self.max_bad_fraction < 1, "max_bad_fraction must be in [0, 1)"),
             (0 < self.kernel_gauss_level < self.kernel_ratio_level < 1,
              "kernel levels must satisfy 0 < gauss_level < ratio_level < 1"),

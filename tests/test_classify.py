@@ -246,3 +246,24 @@ def test_a_star_forming_ring_is_not_taken_for_a_quad():
     assert not r["is_lens"]
     assert r["ext_frac"] < 0.2  # what is left is the template attempt, which fits worse
     assert r["chi2"] > Settings().chi2_quad
+
+
+def test_centroid_start_at_the_cutout_centre_finds_a_case2_quad():
+    """Study mock quad00437 (case 2: the quasar is brighter in z than the lens).  The
+    paper's start, the brightest pixel of ``L``, sits on a quasar image's residual and
+    the aperture settles 1.7" from the lens; started at the cutout centre, it finds the
+    lens, and the quad is a lens."""
+    from pathlib import Path
+
+    m = np.load(Path(__file__).parent / "data" / "mock_quad_0437.npz")
+    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
+    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
+    peak = classify_object(*args, 0.186, **var)
+    assert Settings().centroid_start == "peak"
+    assert np.hypot(peak["light_x"], peak["light_y"]) > 1.0
+    assert not peak["is_lens"]
+    centre = classify_object(*args, 0.186, **var, settings=Settings(centroid_start="centre"))
+    assert np.hypot(centre["light_x"], centre["light_y"]) < 0.2  # truth: 0.04" from centre
+    assert centre["is_lens"] and centre["kind"] == "quad"
+    with pytest.raises(ValueError, match="centroid_start"):
+        Settings(centroid_start="middle")
