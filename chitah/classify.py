@@ -64,6 +64,7 @@ class Attempt:
     templates: bool = False
     fwhm: float = np.nan  # arcsec, of the matched PSF
     ambiguity: float = 0.0  # of the Table 1 case (chitah.separation.Separation)
+    peak_z: tuple = (np.nan, np.nan)  # (x, y) of the brightest z pixel (pixels)
     alts: list = field(default_factory=list)  # alternative Attempts of a potential quad
     phot: object = None  # (PointSources, Q, weights, PSF, cx, cy, scale) for photometry
     model_xy: object = None  # (x, y) of the image-plane model's images (arcsec)
@@ -176,6 +177,7 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         return att
     att.case, att.alpha, att.beta = sep.case, sep.alpha, sep.beta
     att.ambiguity = sep.ambiguity
+    att.peak_z = (float(sep.peak_z[1]), float(sep.peak_z[0]))
     if settings.use_variance and sep.var_q is not None:
         w = np.where(bad | ~(sep.var_q > 0), 0.0, 1.0 / np.where(sep.var_q > 0, sep.var_q, 1.0))
     else:

@@ -42,6 +42,7 @@ def lens_stage(attempts, settings, *, again=True):
     (:func:`_refit_at_model`).
     """
     _extended(attempts, settings)
+    _case_check(attempts, settings)
     for kind in ("quad", "double"):
         todo = [a for a in attempts if a is not None and a.status == "ok" and a.kind == kind]
         if not todo:
@@ -89,6 +90,28 @@ def _extended(attempts, settings):
             n_sigma=2.0 if settings.use_variance else 0.0)
         if settings.max_extended > 0 and a.ext_frac > settings.max_extended:
             a.status = "extended"
+
+
+def _case_check(attempts, settings):
+    """``status = "case_conflict"`` for potential lenses of cases 2 and 4 (the quasar
+    brighter in z than the lens) whose brightest z pixel is farther than
+    ``settings.max_peak_offset`` FWHM from every image, or nearer than that to the lens
+    centre: by the case's own premise (Table 1) that pixel is a quasar image's, and no
+    bright image of a lens sits on its centre."""
+    if settings.max_peak_offset <= 0:
+        return
+    for a in attempts:
+        if a is None or a.status != "ok" or a.case not in (2, 4) or a.phot is None \
+                or a.kind not in ("quad", "double"):
+            continue
+        k = 4 if a.kind == "quad" else 2
+        _, _, _, _, cx, cy, scale = a.phot
+        px, py = a.peak_z
+        near = settings.max_peak_offset * a.fwhm / scale
+        d = np.hypot(a.x[:k] / scale + cx - px, a.y[:k] / scale + cy - py)
+        lens = np.hypot(a.center[0] / scale + cx - px, a.center[1] / scale + cy - py)
+        if not np.nanmin(d) <= near or lens < near:
+            a.status = "case_conflict"
 
 
 def _refit_at_model(todo, settings):

@@ -120,7 +120,9 @@ class Settings:
         that are not lenses without, keeping the better attempt.  Beyond the paper.
     theta_e_min_fwhm : float
         Einstein radii below this many PSF FWHM are not resolved lenses: such fits get
-        ``status = "unresolved"``; 0 (the paper) accepts any.
+        ``status = "unresolved"``; 0 (the paper) accepts any.  At 0.75 (0.6" for the
+        study's 0.8" PSF) it rejects the compact crosses that a lens core's colour
+        residual makes.
     min_snr : float
         Flux signal-to-noise every image that enters the lens model must have (all four
         of a potential quad, B1 and B2 of a double); 0 (the paper) accepts any.  Objects
@@ -131,12 +133,17 @@ class Settings:
         sigma in the quasar image).  0 (the paper) accepts any.  Beyond the paper.
     centroid_radius : float
         Radius of the aperture of the lens-light first moments (arcsec).
-    centroid_start : {"peak", "centre"}
-        Where the recentring lens-light aperture starts: "peak" (the paper's
-        brightest-pixel start: the brightest z pixel in cases 1/3, the brightest ``L``
-        pixel in cases 2/4, where it can sit on a quasar image's residual) or "centre",
-        the cutout centre (the preselected galaxy).  On the study's mocks "centre" finds
-        more true quads and more false ones (``docs/study.md``).
+    centroid_start : {"centre", "peak"}
+        Where the recentring lens-light aperture starts: "centre", the cutout centre
+        (the preselected galaxy), or "peak" (the paper's brightest-pixel start: the
+        brightest z pixel in cases 1/3, the brightest ``L`` pixel in cases 2/4, where it
+        can sit on a quasar image's residual and settle off the lens).  Beyond the paper.
+    max_peak_offset : float
+        Cases 2 and 4 say the quasar is brighter in z than the lens, so the brightest z
+        pixel is a quasar image's.  Potential lenses of those cases whose brightest z
+        pixel is farther than this many PSF FWHM from every image, or nearer than that
+        to the lens centre, get ``status = "case_conflict"`` (a galaxy's core residual
+        taken for a cross).  0 disables it.  Beyond the paper.
     smooth_peaks : bool
         Locate the brightest pixels of step b) and d) (and read alpha, beta) on images
         smoothed by the matched PSF; False is the paper's raw-pixel rule.
@@ -191,9 +198,10 @@ class Settings:
     other_case_above: float = 0.2
     min_snr: float = 0.0
     double_min_snr: float = 5.0
-    theta_e_min_fwhm: float = 0.5
+    theta_e_min_fwhm: float = 0.75
     centroid_radius: float = 1.0
-    centroid_start: str = "peak"
+    centroid_start: str = "centre"
+    max_peak_offset: float = 0.5
     smooth_peaks: bool = False
     use_variance: bool = True
     retry: bool = True
@@ -220,6 +228,7 @@ class Settings:
             (self.lens_templates in ("off", "best", "always"),
              "lens_templates must be 'off', 'best' or 'always'"),
             (self.centroid_radius > 0, "centroid_radius must be positive"),
+            (self.max_peak_offset >= 0, "max_peak_offset must be >= 0 (0 disables it)"),
             (self.centroid_start in ("peak", "centre"),
              "centroid_start must be 'peak' or 'centre'"),
             (0 <= self.max_bad_fraction < 1, "max_bad_fraction must be in [0, 1)"),
@@ -242,7 +251,8 @@ class Settings:
                    other_case=False, quad_from_double=False, refit_below=0.0,
                    max_extended=0.0, flux_at_model=False, flux_pair_fwhm=0.0,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,
-                   theta_e_min_fwhm=0.0, quad_over_double=False, double_model="sis",
+                   theta_e_min_fwhm=0.0, centroid_start="peak", max_peak_offset=0.0,
+                   quad_over_double=False, double_model="sis",
                    **changes)
 
     def to_dict(self):

@@ -197,7 +197,8 @@ def test_a_quad_the_rule_calls_a_double_is_fitted_as_a_quad():
 def test_a_narrow_miss_is_refitted_from_the_model_images():
     """Study mock quad00921 (Gaussian mocks, seed 1; Case 2): the first fit misses
     chi2_quad = 4 (4.24, mostly the flux term); point sources restarted at the model's
-    image positions fit the data better and make it a lens."""
+    image positions fit the data better and make it a lens (with the paper's centroid
+    start)."""
     from pathlib import Path
 
     from chitah.catalog import FLAGS
@@ -205,9 +206,11 @@ def test_a_narrow_miss_is_refitted_from_the_model_images():
     m = np.load(Path(__file__).parent / "data" / "mock_quad_refit_921.npz")
     args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
     var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
-    plain = classify_object(*args, 0.186, **var, settings=Settings(refit_below=0.0))
+    # the paper's centroid start (from the cutout centre the first fit is a lens: 3.5)
+    peak = {"centroid_start": "peak"}
+    plain = classify_object(*args, 0.186, **var, settings=Settings(refit_below=0.0, **peak))
     assert plain["kind"] == "quad" and 4 <= plain["chi2"] < 8 and not plain["is_lens"]
-    r = classify_object(*args, 0.186, **var)
+    r = classify_object(*args, 0.186, **var, settings=Settings(**peak))
     assert r["is_lens"] and r["kind"] == "quad" and r["flags"] & FLAGS["refit_at_model"]
     assert r["chi2"] < plain["chi2"]
     d = np.hypot(np.subtract.outer(m["img_x"], r["img_x"]),
@@ -248,22 +251,42 @@ def test_a_star_forming_ring_is_not_taken_for_a_quad():
     assert r["chi2"] > Settings().chi2_quad
 
 
-def test_centroid_start_at_the_cutout_centre_finds_a_case2_quad():
-    """Study mock quad00437 (case 2: the quasar is brighter in z than the lens).  The
-    paper's start, the brightest pixel of ``L``, sits on a quasar image's residual and
-    the aperture settles 1.7" from the lens; started at the cutout centre, it finds the
-    lens, and the quad is a lens."""
+def _study_mock(name):
     from pathlib import Path
 
-    m = np.load(Path(__file__).parent / "data" / "mock_quad_0437.npz")
+    m = np.load(Path(__file__).parent / "data" / f"{name}.npz")
     args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
-    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
-    peak = classify_object(*args, 0.186, **var)
-    assert Settings().centroid_start == "peak"
+    return args, {k: m[k].astype(float) for k in ("var_g", "var_z")}
+
+
+def test_centroid_start_at_the_cutout_centre_finds_a_quad():
+    """Study mock quad00437.  The paper's start, the brightest pixel of ``L`` under the
+    Case 3/4 attempt, sits on a quasar image's residual: the aperture settles 1.7" from
+    the lens and neither attempt is a lens.  Started at the cutout centre it finds the
+    lens, and the quad is a lens."""
+    args, var = _study_mock("mock_quad_0437")
+    peak = classify_object(*args, 0.186, **var, settings=Settings(centroid_start="peak"))
     assert np.hypot(peak["light_x"], peak["light_y"]) > 1.0
     assert not peak["is_lens"]
-    centre = classify_object(*args, 0.186, **var, settings=Settings(centroid_start="centre"))
+    assert Settings().centroid_start == "centre"
+    centre = classify_object(*args, 0.186, **var)
     assert np.hypot(centre["light_x"], centre["light_y"]) < 0.2  # truth: 0.04" from centre
     assert centre["is_lens"] and centre["kind"] == "quad"
     with pytest.raises(ValueError, match="centroid_start"):
         Settings(centroid_start="middle")
+
+
+def test_case_conflict_rejects_a_galaxy_core_taken_for_a_cross():
+    """Study mock dud00095, a plain galaxy.  Under "quasar redder", case 4 (the quasar
+    brighter in z) puts the quasar at the brightest z pixel, the galaxy's core; the
+    core's colour residual makes a compact quad lens, and with the quad rejected, a
+    double with one image on the lens centre.  Neither is possible in case 4."""
+    args, var = _study_mock("mock_plain_5095")
+    off = classify_object(*args, 0.186, **var, settings=Settings(max_peak_offset=0.0))
+    assert off["is_lens"] and off["case"] == 4
+    r = classify_object(*args, 0.186, **var)
+    assert Settings().max_peak_offset == 0.5
+    assert r["case_2"] == 4 and r["status_2"] == "case_conflict"
+    assert not r["is_lens"]
+    with pytest.raises(ValueError, match="max_peak_offset"):
+        Settings(max_peak_offset=-1.0)
