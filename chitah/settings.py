@@ -120,9 +120,9 @@ class Settings:
         that are not lenses without, keeping the better attempt.  Beyond the paper.
     theta_e_min_fwhm : float
         Einstein radii below this many PSF FWHM are not resolved lenses: such fits get
-        ``status = "unresolved"``; 0 (the paper) accepts any.  At 0.75 (0.6" for the
-        study's 0.8" PSF) it rejects the compact crosses that a lens core's colour
-        residual makes.
+        ``status = "unresolved"``; 0 (the paper) accepts any.  0.75 removes a fifth of
+        the false bright doubles on the study's mocks (compact pairs on a galaxy's core)
+        and a quarter of the true small-separation ones (``docs/study.md``).
     min_snr : float
         Flux signal-to-noise every image that enters the lens model must have (all four
         of a potential quad, B1 and B2 of a double); 0 (the paper) accepts any.  Objects
@@ -198,7 +198,7 @@ class Settings:
     other_case_above: float = 0.2
     min_snr: float = 0.0
     double_min_snr: float = 5.0
-    theta_e_min_fwhm: float = 0.75
+    theta_e_min_fwhm: float = 0.5
     centroid_radius: float = 1.0
     centroid_start: str = "centre"
     max_peak_offset: float = 0.5
