@@ -1,11 +1,22 @@
 """End-to-end classification of synthetic cutouts, the retry, and bad input."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from synth import QSO_RED_GZ, make_system
 
 from chitah.classify import classify_batch, classify_object
 from chitah.settings import Settings
+
+DATA = Path(__file__).parent / "data"
+
+
+def _study_mock(name):
+    """Images, PSFs and variances of a stored study mock, and the file's arrays."""
+    m = np.load(DATA / f"{name}.npz")
+    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
+    return args, {k: m[k].astype(float) for k in ("var_g", "var_z")}, m
 
 
 def _stack(systems):
@@ -154,13 +165,9 @@ def test_a_red_quasar_quad_with_lens_light_on_its_centre():
     """Study mock quad00688 (Gaussian mocks, seed 1; quasar redder than the lens, Case 4):
     the Case 3/4 quasar image keeps lens light on the centre, which takes a point source
     from the faintest image unless the centre is excluded."""
-    from pathlib import Path
-
     from chitah.catalog import FLAGS
 
-    m = np.load(Path(__file__).parent / "data" / "mock_red_quad_688.npz")
-    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
-    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
+    args, var, m = _study_mock("mock_red_quad_688")
     r = classify_object(*args, 0.186, **var)
     assert r["is_lens"] and r["kind"] == "quad" and r["case"] == 4 and r["attempt"] == 2
     assert r["flags"] & FLAGS["off_centre"]
@@ -177,13 +184,9 @@ def test_a_quad_the_rule_calls_a_double_is_fitted_as_a_quad():
     """Study mock quad00095 (Gaussian mocks, seed 1; Case 4): its true fluxes give
     B4/B1 = 0.17 and theta12 = 134 deg, a potential double by the Section 2.3 rule.  The
     same four sources fitted as a quad make a quad lens."""
-    from pathlib import Path
-
     from chitah.catalog import FLAGS
 
-    m = np.load(Path(__file__).parent / "data" / "mock_quad_faint_b4_95.npz")
-    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
-    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
+    args, var, m = _study_mock("mock_quad_faint_b4_95")
     r = classify_object(*args, 0.186, **var)
     assert r["is_lens"] and r["kind"] == "quad" and r["flags"] & FLAGS["quad_of_double"]
     assert r["b4_b1"] < 0.2 and r["theta12"] > 120  # the rule's verdict: double
@@ -199,13 +202,9 @@ def test_a_narrow_miss_is_refitted_from_the_model_images():
     chi2_quad = 4 (4.24, mostly the flux term); point sources restarted at the model's
     image positions fit the data better and make it a lens (with the paper's centroid
     start)."""
-    from pathlib import Path
-
     from chitah.catalog import FLAGS
 
-    m = np.load(Path(__file__).parent / "data" / "mock_quad_refit_921.npz")
-    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
-    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
+    args, var, m = _study_mock("mock_quad_refit_921")
     # the paper's centroid start (from the cutout centre the first fit is a lens: 3.5)
     peak = {"centroid_start": "peak"}
     plain = classify_object(*args, 0.186, **var, settings=Settings(refit_below=0.0, **peak))
@@ -237,11 +236,7 @@ def test_a_star_forming_ring_is_not_taken_for_a_quad():
     """Study mock dud05073, a ring with knots (Gaussian PSF, seed 1): without the extended
     flux limit its knots make a quad lens (chi2 2.1) with 65% of the images' flux left in
     the quasar image about the lens."""
-    from pathlib import Path
-
-    m = np.load(Path(__file__).parent / "data" / "mock_ring_5073.npz")
-    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
-    var = {k: m[k].astype(float) for k in ("var_g", "var_z")}
+    args, var, _ = _study_mock("mock_ring_5073")
     plain = classify_object(*args, 0.186, **var, settings=Settings(max_extended=0.0))
     assert plain["is_lens"] and plain["kind"] == "quad" and plain["ext_frac"] > 0.5
     r = classify_object(*args, 0.186, **var)
@@ -251,20 +246,12 @@ def test_a_star_forming_ring_is_not_taken_for_a_quad():
     assert r["chi2"] > Settings().chi2_quad
 
 
-def _study_mock(name):
-    from pathlib import Path
-
-    m = np.load(Path(__file__).parent / "data" / f"{name}.npz")
-    args = [m[k].astype(float) for k in ("g", "z", "psf_g", "psf_z")]
-    return args, {k: m[k].astype(float) for k in ("var_g", "var_z")}
-
-
 def test_centroid_start_at_the_cutout_centre_finds_a_quad():
     """Study mock quad00437.  The paper's start, the brightest pixel of ``L`` under the
     Case 3/4 attempt, sits on a quasar image's residual: the aperture settles 1.7" from
     the lens and neither attempt is a lens.  Started at the cutout centre it finds the
     lens, and the quad is a lens."""
-    args, var = _study_mock("mock_quad_0437")
+    args, var, _ = _study_mock("mock_quad_0437")
     peak = classify_object(*args, 0.186, **var, settings=Settings(centroid_start="peak"))
     assert np.hypot(peak["light_x"], peak["light_y"]) > 1.0
     assert not peak["is_lens"]
@@ -281,7 +268,7 @@ def test_case_conflict_rejects_a_galaxy_core_taken_for_a_cross():
     brighter in z) puts the quasar at the brightest z pixel, the galaxy's core; the
     core's colour residual makes a compact quad lens, and with the quad rejected, a
     double with one image on the lens centre.  Neither is possible in case 4."""
-    args, var = _study_mock("mock_plain_5095")
+    args, var, _ = _study_mock("mock_plain_5095")
     off = classify_object(*args, 0.186, **var, settings=Settings(max_peak_offset=0.0))
     assert off["is_lens"] and off["case"] == 4
     r = classify_object(*args, 0.186, **var)
