@@ -184,7 +184,7 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         w = np.where(bad, 0.0, 1.0)
     try:
         start = (cx, cy) if settings.centroid_start == "centre" else \
-            (sep.peak_z[1], sep.peak_z[0]) if sep.case in (1, 3) else None
+            att.peak_z if sep.case in (1, 3) else None
         lx, ly, _ = lens_centroid(sep.l, settings.centroid_radius / pixel_scale, start=start,
                                   mask=bad)
         tpl = lens_templates(np.where(bad, 0.0, sep.l), lx, ly, shifted.stamp) \

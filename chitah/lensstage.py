@@ -77,17 +77,24 @@ def lens_stage(attempts, settings, *, again=True):
             _refit_at_model(todo, settings)
 
 
+def _in_pixels(a, k):
+    """The first ``k`` image positions, the lens centre and the FWHM of attempt ``a`` in
+    the pixels of its cutout: ``(x, y, x0, y0, fwhm)``."""
+    cx, cy, scale = a.phot[4:7]
+    return (a.x[:k] / scale + cx, a.y[:k] / scale + cy, a.center[0] / scale + cx,
+            a.center[1] / scale + cy, a.fwhm / scale)
+
+
 def _extended(attempts, settings):
     """``ext_frac`` of the potential quads; ``status = "extended"`` above
     ``settings.max_extended`` (:func:`chitah.pointsources.extended_fraction`)."""
     for a in attempts:
         if a is None or a.status != "ok" or a.kind != "quad" or a.phot is None:
             continue
-        ps, q, w, _, cx, cy, scale = a.phot
-        a.ext_frac = extended_fraction(
-            q - ps.model, w, a.x[:4] / scale + cx, a.y[:4] / scale + cy, a.flux[:4],
-            a.center[0] / scale + cx, a.center[1] / scale + cy, a.fwhm / scale,
-            n_sigma=2.0 if settings.use_variance else 0.0)
+        ps, q, w = a.phot[:3]
+        x, y, x0, y0, fwhm = _in_pixels(a, 4)
+        a.ext_frac = extended_fraction(q - ps.model, w, x, y, a.flux[:4], x0, y0, fwhm,
+                                       n_sigma=2.0 if settings.use_variance else 0.0)
         if settings.max_extended > 0 and a.ext_frac > settings.max_extended:
             a.status = "extended"
 
@@ -104,13 +111,10 @@ def _case_check(attempts, settings):
         if a is None or a.status != "ok" or a.case not in (2, 4) or a.phot is None \
                 or a.kind not in ("quad", "double"):
             continue
-        k = 4 if a.kind == "quad" else 2
-        _, _, _, _, cx, cy, scale = a.phot
+        x, y, x0, y0, fwhm = _in_pixels(a, 4 if a.kind == "quad" else 2)
         px, py = a.peak_z
-        near = settings.max_peak_offset * a.fwhm / scale
-        d = np.hypot(a.x[:k] / scale + cx - px, a.y[:k] / scale + cy - py)
-        lens = np.hypot(a.center[0] / scale + cx - px, a.center[1] / scale + cy - py)
-        if not np.nanmin(d) <= near or lens < near:
+        near = settings.max_peak_offset * fwhm
+        if not np.nanmin(np.hypot(x - px, y - py)) <= near or np.hypot(x0 - px, y0 - py) < near:
             a.status = "case_conflict"
 
 
