@@ -49,6 +49,8 @@ COLUMNS = [
     ("chi2_flux", _F, "image magnitudes vs model magnifications (flux_sigma > 0 only)"),
     ("ext_frac", _F, "quads: extended quasar-image flux about the lens (2 sigma lowered) "
                      "over the images' flux"),
+    ("fifth_frac", _F, "quads: brightest residual point source about the lens over the "
+                       "faintest image's flux"),
     ("n_model_images", "i1", "images of the best model (image-plane refinement only)"),
     ("theta_e_circ", _F, "circularised Einstein radius sqrt(q) theta_e (arcsec)"),
     ("q", _F, "axis ratio of the mass (1 for the SIS)"),

@@ -59,6 +59,7 @@ class Attempt:
     chi2_flux: float = np.nan
     n_model_images: int = 0
     ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
+    fifth_frac: float = np.nan  # brightest residual point source over the faintest image
     fit: object = None
     flags: int = 0
     templates: bool = False
@@ -468,7 +469,7 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
 
 #: Attempt statuses the template pass may mend: the templates take up the lens residual
 #: that made an image too faint or left extended light.
-_TEMPLATE_RETRY = ("ok", "faint_images", "extended")
+_TEMPLATE_RETRY = ("ok", "faint_images", "extended", "fifth_source")
 
 
 def _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
@@ -483,12 +484,15 @@ def _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, 
 
 def _try_other_case(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
     """Attempts that are not lenses (or double lenses, with ``quad_over_double``), again
-    with the other case of their hypothesis; the choice is that of :func:`decide`."""
+    with the other case of their hypothesis; the choice is that of :func:`decide` (with
+    ``other_case_kinds == "quad"``, only a quad lens replaces the first)."""
     swap = {1: 2, 2: 1, 3: 4, 4: 3}
     again = [k for k, a in enumerate(attempts) if a.case in swap and _needs_retry(
         a.is_lens(settings), a.kind, settings) and a.ambiguity >= settings.other_case_above]
+    quads = settings.other_case_kinds == "quad"
     _try_again(attempts, again, lambda a: {"templates": a.templates, "case": swap[a.case]},
-               lambda a, b: decide(a, b, settings) == 1,
+               lambda a, b: decide(a, b, settings) == 1 and (
+                   not quads or (b.kind == "quad" and b.is_lens(settings))),
                lambda a: FLAGS["other_case"] | (a.flags & FLAGS["templates"]),
                prepared, todo, pixel_scale, hypothesis, settings, t0)
 
@@ -564,6 +568,7 @@ def _fill_row(row, first, second, settings):
     row["chi2_flux"] = acc.chi2_flux
     row["n_model_images"] = acc.n_model_images
     row["ext_frac"] = acc.ext_frac
+    row["fifth_frac"] = acc.fifth_frac
     row["is_lens"] = acc.is_lens(settings)
     row["flags"] |= acc.flags
     row["img_x"], row["img_y"], row["img_flux"] = acc.x, acc.y, acc.flux
@@ -598,8 +603,9 @@ def classify_object(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None,
     >>> g = np.random.default_rng(0).normal(0, 1, (43, 43))
     >>> z = np.random.default_rng(1).normal(0, 1, (43, 43))
     >>> r = classify_object(g, z, gaussian_psf(25, 4.3), gaussian_psf(25, 3.8), 0.186)
-    >>> r["status"] in ("ok", "no_peak", "bad_fit", "no_quasar")
-    True
+    >>> bool(r["is_lens"]), r["status"] in ("ok", "no_peak", "bad_fit", "no_quasar",
+    ...                                      "fifth_source", "extended", "faint_images")
+    (False, True)
     """
     rows = classify_batch(np.asarray(g)[None], np.asarray(z)[None], psf_g, psf_z, pixel_scale,
                           var_g=None if var_g is None else np.asarray(var_g)[None],

@@ -113,16 +113,31 @@ def _cmd_study(args):
 
 
 def _cmd_show(args):
+    from pathlib import Path
+
     from .figures import candidate_figure
     from .io.release import load_candidate
 
-    c = load_candidate(args.catalogue, args.id, stack=args.stack)
-    out = args.output or f"{args.id}.png"
-    candidate_figure(out, c["g"], c["z"], c["row"], pixel_scale=c["pixel_scale"],
-                     psf_g=c["psf_g"], psf_z=c["psf_z"], var_g=c["var_g"], var_z=c["var_z"],
-                     wcs=c["wcs"], title=str(args.id), settings=_settings_from(args))
-    print(f"wrote {out}", file=sys.stderr)
-    return 0
+    many = len(args.id) > 1
+    if many and args.output:
+        Path(args.output).mkdir(parents=True, exist_ok=True)
+    settings = _settings_from(args)
+    failed = 0
+    for i in args.id:
+        try:
+            c = load_candidate(args.catalogue, i, stack=args.stack)
+        except ValueError as exc:  # one unknown id does not stop the others
+            print(f"chitah show: {exc}", file=sys.stderr)
+            failed += 1
+            continue
+        name = f"{i}.png"
+        out = Path(args.output) / name if many and args.output else \
+            Path(args.output or name)
+        candidate_figure(out, c["g"], c["z"], c["row"], pixel_scale=c["pixel_scale"],
+                         psf_g=c["psf_g"], psf_z=c["psf_z"], var_g=c["var_g"],
+                         var_z=c["var_z"], wcs=c["wcs"], title=str(i), settings=settings)
+        print(f"wrote {out}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _cmd_validate(args):
@@ -201,14 +216,16 @@ def build_parser():
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_classify)
 
-    p = sub.add_parser("show", help="draw the diagnostic figure of one object",
-                       description="Draw one object: cutouts, lens light with its centroid, "
+    p = sub.add_parser("show", help="draw the diagnostic figures of objects",
+                       description="Draw objects: cutouts, lens light with its centroid, "
                                    "quasar images with the fitted positions, critical curve, "
-                                   "caustics and mapped sources, and the numbers.")
+                                   "caustics and mapped sources, what the point sources "
+                                   "leave, and the numbers.")
     p.add_argument("catalogue", help="a release catalogue (with cutouts) or a classify "
                                      "catalogue (then give --stack)")
-    p.add_argument("id", help="object id")
-    p.add_argument("-o", "--output", help="PNG to write (default ID.png)")
+    p.add_argument("id", nargs="+", help="object ids")
+    p.add_argument("-o", "--output", help="PNG to write (one id; default ID.png), or the "
+                                          "folder of the ID.png (several ids)")
     p.add_argument("--stack", help="the cutout stack of a classify catalogue")
     _add_settings_options(p)
     p.set_defaults(func=_cmd_show)

@@ -3,8 +3,10 @@
 Panels: the blue and red cutouts; the separated lens light ``L`` with its centroid (red
 cross); the quasar image ``Q`` with the fitted point sources (blue dots, area ~ flux), the
 best model's critical curve and caustics (red, analytic) and the images mapped to the
-source plane (green squares); and the numbers.  Images use an asinh stretch; with a WCS,
-North and East arrows; a 1" scale bar.
+source plane (green squares); ``Q`` less the point sources, smoothed by the PSF, with the
+brightest point source left about a quad lens (magenta cross,
+:func:`chitah.pointsources.fifth_source`); and the numbers.  Images use an asinh
+stretch; with a WCS, North and East arrows; a 1" scale bar.
 """
 
 from __future__ import annotations
@@ -14,10 +16,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.signal import fftconvolve
 
 from .classify import _matched, _Matcher
 from .lensmodel.critical import caustics, critical_curve
 from .lensmodel.solve import lens_map
+from .pointsources import fifth_source, point_model
 from .separation import separate
 from .settings import Settings
 
@@ -26,15 +30,44 @@ __all__ = ["candidate_figure", "chi2_figure", "contact_sheet", "separated_images
 
 def separated_images(g, z, psf_g, psf_z, case, *, var_g=None, var_z=None, settings=None):
     """``(Q, L)`` of an object under the hypothesis of its case (1/2 bluer, 3/4 redder)."""
+    return _separation(g, z, psf_g, psf_z, case, var_g, var_z, settings)[:2]
+
+
+def _separation(g, z, psf_g, psf_z, case, var_g, var_z, settings):
+    """``(Q, L, PSF, FWHM)``: the separated images, the matched PSF (ShiftedPSF) and its
+    FWHM (pixels)."""
     settings = settings or Settings()
     m = _Matcher(settings)
-    match, shifted, dil, _ = m.get(np.asarray(psf_g, float), np.asarray(psf_z, float))
+    match, shifted, dil, fwhm = m.get(np.asarray(psf_g, float), np.asarray(psf_z, float))
     mg, mz, vg, vz, bad = _matched(np.asarray(g, float), np.asarray(z, float), var_g, var_z,
                                    match, dil)
     hyp = "redder" if int(case) in (3, 4) else "bluer"
     sep = separate(mg, mz, hyp, var_g=vg, var_z=vz, mask=bad,
                    smooth=shifted.stamp if settings.smooth_peaks else None)
-    return np.where(bad, np.nan, sep.q), np.where(bad, np.nan, sep.l)
+    return np.where(bad, np.nan, sep.q), np.where(bad, np.nan, sep.l), shifted, fwhm
+
+
+def _residual(q_img, row, psf, fwhm, pixel_scale):
+    """``Q`` less the fitted point sources, and the brightest point source left about a
+    quad lens (arcsec, cutout frame; None unless a quad)."""
+    ny, nx = q_img.shape
+    cx, cy = (nx - 1) / 2, (ny - 1) / 2
+    ix, iy = (np.asarray(_value(row, k, []), dtype=float) for k in ("img_x", "img_y"))
+    flux = np.asarray(_value(row, "img_flux", []), dtype=float)
+    good = np.isfinite(ix) & np.isfinite(iy) & np.isfinite(flux)
+    if not good.any():
+        return q_img, None
+    x, y = ix[good] / pixel_scale + cx, iy[good] / pixel_scale + cy
+    res = q_img - point_model(psf, x, y, flux[good], q_img.shape)
+    lx, ly = _value(row, "light_x"), _value(row, "light_y")
+    if _value(row, "kind", "") != "quad" or good.sum() < 4 or not np.isfinite(lx):
+        return res, None
+    w = np.where(np.isfinite(res), 1.0, 0.0)
+    f, (px, py) = fifth_source(res, w, psf, x, y, lx / pixel_scale + cx, ly / pixel_scale + cy,
+                               fwhm)
+    if not np.isfinite(f):
+        return res, None
+    return res, ((px - cx) * pixel_scale, (py - cy) * pixel_scale, f)
 
 
 def _stretch(img):
@@ -81,30 +114,42 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
     -------
     dict
         What was drawn (arcsec, cutout frame): ``images`` (x, y), ``center``, ``critical``,
-        ``sources`` (mapped), for tests and for reuse.
+        ``sources`` (mapped), ``residual`` (Q less the point sources, pixels) and
+        ``fifth`` (x, y, flux of the brightest point source left about a quad), for tests
+        and for reuse.
     """
     ny, nx = np.shape(z)
     half = np.array([(nx - 1) / 2, (ny - 1) / 2]) * pixel_scale
     ext = [-half[0] - pixel_scale / 2, half[0] + pixel_scale / 2,
            -half[1] - pixel_scale / 2, half[1] + pixel_scale / 2]
     case = int(_value(row, "case", 0) or 0)
-    drawn = {"images": None, "center": None, "critical": None, "sources": None}
-    q_img = l_img = None
+    drawn = {"images": None, "center": None, "critical": None, "sources": None,
+             "residual": None, "fifth": None}
+    q_img = l_img = r_img = None
     if case:
-        q_img, l_img = separated_images(g, z, psf_g, psf_z, case, var_g=var_g, var_z=var_z,
-                                        settings=settings)
-    fig, axes = plt.subplots(1, 5, figsize=(17, 3.8),
-                             gridspec_kw={"width_ratios": [1, 1, 1, 1, 0.9]})
-    names = ("blue", "red", "lens light L", "quasar images Q")
-    for ax, img, name in zip(axes[:4], (g, z, l_img, q_img), names, strict=True):
+        q_img, l_img, psf, fwhm = _separation(g, z, psf_g, psf_z, case, var_g, var_z, settings)
+        r_img, drawn["fifth"] = _residual(q_img, row, psf, fwhm, pixel_scale)
+        drawn["residual"] = r_img
+    fig, axes = plt.subplots(1, 6, figsize=(20, 3.8),
+                             gridspec_kw={"width_ratios": [1, 1, 1, 1, 1, 0.9]})
+    names = ("blue", "red", "lens light L", "quasar images Q", "Q - point sources (smoothed)")
+    for k, (ax, img, name) in enumerate(zip(axes[:5], (g, z, l_img, q_img, r_img), names,
+                                            strict=True)):
         if img is None:
             ax.text(0.5, 0.5, "no separation", ha="center", va="center",
                     transform=ax.transAxes)
+        elif k == 4:  # smoothed by the PSF (what the fifth-source search sees)
+            sm = fftconvolve(np.nan_to_num(img), psf.flip, mode="same")
+            v = float(np.nanpercentile(np.abs(sm), 99.5)) or 1.0
+            ax.imshow(sm, origin="lower", cmap="RdBu_r", extent=ext, interpolation="nearest",
+                      vmin=-v, vmax=v)
         else:
             ax.imshow(_stretch(img), origin="lower", cmap="gray", extent=ext,
                       interpolation="nearest")
         ax.set_title(name, fontsize=10)
         ax.set_xlabel('x (")')
+    if drawn["fifth"] is not None:
+        axes[4].plot(*drawn["fifth"][:2], "x", color="magenta", ms=12, mew=2)
     axes[0].set_ylabel('y (")')
     lx, ly = _value(row, "light_x"), _value(row, "light_y")
     if np.isfinite(lx):
@@ -137,13 +182,16 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
         bx, by, *_ = lens_map(ix[:k][good], iy[:k][good], te, q, phi, cen, g1, g2)
         ax.plot(bx, by, "s", mfc="none", mec="lime", ms=7, mew=1.5)
         drawn["sources"] = (bx, by)
-    for a in axes[:4]:
+    if drawn["images"] is not None:
+        axes[4].scatter(*drawn["images"], s=60, facecolors="none", edgecolors="lime",
+                        linewidths=0.8, zorder=3)
+    for a in axes[:5]:
         a.set_xlim(ext[0], ext[1])
         a.set_ylim(ext[2], ext[3])
     _scale_bar(axes[0], ext)
     if wcs is not None:
         _compass(axes[1], wcs, ext, pixel_scale, (nx, ny))
-    _text(axes[4], row)
+    _text(axes[5], row)
     if title:
         fig.suptitle(title, fontsize=11)
     # fixed margins: tight_layout costs a third of the drawing time of a figure
@@ -178,7 +226,7 @@ def _text(ax, row):
     fmt = [("id", "{}"), ("kind", "{}"), ("case", "{}"), ("status", "{}"), ("chi2", "{:.3f}"),
            ("chi2_src", "{:.3f}"), ("chi2_c", "{:.3f}"), ("theta_e", '{:.3f}"'), ("q", "{:.2f}"),
            ("pa", "{:.0f} deg"), ("b4_b1", "{:.2f}"), ("theta12", "{:.0f} deg"),
-           ("is_lens", "{}")]
+           ("ext_frac", "{:.2f}"), ("fifth_frac", "{:.2f}"), ("is_lens", "{}")]
     lines = []
     for key, f in fmt:
         v = _value(row, key, None)

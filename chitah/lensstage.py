@@ -15,7 +15,13 @@ import numpy as np
 from .catalog import FLAGS
 from .lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
 from .lensmodel.imageplane import refine_image_plane
-from .pointsources import extended_fraction, fit_point_sources, forced_fluxes, point_model
+from .pointsources import (
+    extended_fraction,
+    fifth_source,
+    fit_point_sources,
+    forced_fluxes,
+    point_model,
+)
 
 __all__ = ["lens_stage"]
 
@@ -86,8 +92,10 @@ def _in_pixels(a, k):
 
 
 def _extended(attempts, settings):
-    """``ext_frac`` of the potential quads; ``status = "extended"`` above
-    ``settings.max_extended`` (:func:`chitah.pointsources.extended_fraction`)."""
+    """``ext_frac`` and ``fifth_frac`` of the potential quads; ``status = "extended"``
+    above ``settings.max_extended`` (:func:`chitah.pointsources.extended_fraction`),
+    ``"fifth_source"`` above ``settings.max_fifth``
+    (:func:`chitah.pointsources.fifth_source`)."""
     for a in attempts:
         if a is None or a.status != "ok" or a.kind != "quad" or a.phot is None:
             continue
@@ -97,6 +105,12 @@ def _extended(attempts, settings):
                                        n_sigma=2.0 if settings.use_variance else 0.0)
         if settings.max_extended > 0 and a.ext_frac > settings.max_extended:
             a.status = "extended"
+        faintest = np.min(a.flux[:4])
+        if faintest > 0:
+            a.fifth_frac = fifth_source(q - ps.model, w, a.phot[3], x, y, x0, y0, fwhm)[0] \
+                / faintest
+        if a.status == "ok" and settings.max_fifth > 0 and a.fifth_frac > settings.max_fifth:
+            a.status = "fifth_source"
 
 
 def _case_check(attempts, settings):

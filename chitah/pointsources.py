@@ -19,7 +19,7 @@ import numpy as np
 from scipy import fft as sfft
 from scipy.signal import fftconvolve
 
-__all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "extended_fraction",
+__all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "extended_fraction", "fifth_source",
            "fit_point_sources", "forced_fluxes", "lens_templates", "point_model",
            "refit_off_centre", "refit_with_nuisance"]
 
@@ -377,6 +377,60 @@ def extended_fraction(residual, weights, x, y, flux, x0, y0, fwhm, *, n_sigma=2.
     e = float(np.sum(np.asarray(residual, dtype=float)[disc]))
     sigma = float(np.sqrt(np.sum(1.0 / w[disc])))
     return (e - n_sigma * sigma) / total
+
+
+def fifth_source(residual, weights, psf, x, y, x0, y0, fwhm, *, exclusion=1.0):
+    """The brightest point source the fit left about a lens (a fifth image).
+
+    A quad lens has four bright images; its fifth is at the lens centre and faint (none
+    for a singular isothermal lens).  The knots of a star-forming ring or the clumps of a
+    spiral arm come in any number, and the four point sources take only four of them.
+    The residual (quasar image minus the point-source fit) is matched-filtered with the
+    PSF, which gives at each pixel the flux of a point source there, and its maximum is
+    taken in the disc about the lens centre of radius the farthest image's distance plus
+    1 FWHM, outside ``exclusion`` FWHM of the lens centre and of every image.
+
+    Parameters
+    ----------
+    residual : ndarray, (ny, nx)
+        Quasar image minus the point-source model (image units); NaN is masked.
+    weights : ndarray, (ny, nx)
+        Inverse variances (or 1); 0 marks a masked pixel.
+    psf : ShiftedPSF
+        The point sources' PSF.
+    x, y : array_like
+        Positions of the images (pixels: column, row).
+    x0, y0 : float
+        Lens centre (pixels).
+    fwhm : float
+        PSF FWHM (pixels).
+    exclusion : float
+        Radius (FWHM) about the lens centre and each image left out.
+
+    Returns
+    -------
+    flux : float
+        Flux of the brightest residual point source (image units; NaN if the region is
+        empty).
+    position : (float, float)
+        Its pixel (column, row).
+    """
+    w = np.where(np.isfinite(residual), np.asarray(weights, dtype=float), 0.0)
+    r = np.where(w > 0, np.nan_to_num(np.asarray(residual, dtype=float)), 0.0)
+    num = fftconvolve(r * w, psf.flip, mode="same")
+    den = fftconvolve(w, psf.flip**2, mode="same")
+    x, y = np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
+    yy, xx = np.indices(r.shape)
+    d0 = np.hypot(xx - x0, yy - y0)
+    region = (d0 < np.max(np.hypot(x - x0, y - y0)) + fwhm) & (d0 > exclusion * fwhm) \
+        & (den > 0.1 * np.max(den))
+    for xi, yi in zip(x, y, strict=True):
+        region &= np.hypot(xx - xi, yy - yi) > exclusion * fwhm
+    if not region.any():
+        return np.nan, (np.nan, np.nan)
+    flux = np.where(region, num / np.where(den > 0, den, 1.0), -np.inf)
+    k = int(np.argmax(flux))
+    return float(flux.flat[k]), (float(xx.flat[k]), float(yy.flat[k]))
 
 
 def point_model(psf, x, y, flux, shape):

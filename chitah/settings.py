@@ -104,11 +104,24 @@ class Settings:
         "extended"``: star-forming rings, spiral arms and colour gradients, not a quasar's
         point-like images.  0 disables it.  It would also reject a lensed quasar whose
         host's arc is that bright in the quasar image.  Beyond the paper.
+    max_fifth : float
+        Potential quads whose quasar image keeps, after the four point sources, a point
+        source brighter than this fraction of the faintest image (about the lens, more
+        than 1 FWHM from its centre and from every image;
+        :func:`chitah.pointsources.fifth_source`) get ``status = "fifth_source"``: a
+        quad lens has four bright images, a ring or an arm any number of knots.  0
+        disables it.  It would also reject a quad with a bright companion galaxy
+        inside its images.  Beyond the paper.
     other_case : bool
         Objects that are not lenses under the case Table 1's sign rule picks are tried
         with the other case of the same colour hypothesis (the sign of ``D1`` at its
         extreme is a coin toss when lens and quasar are about equally bright in z); the
         better attempt is kept.  Beyond the paper.
+    other_case_kinds : {"both", "quad"}
+        With ``other_case``, which results of the other case replace the first attempt:
+        "both" (whichever :func:`chitah.classify.decide` prefers) or "quad" (only a quad
+        lens; the other case of a star or a companion beside a galaxy is more often a
+        false double than a true one).
     other_case_above : float
         With ``other_case``, only objects whose case is ambiguous: the weaker extreme of
         ``D1`` at least this fraction of the stronger (``Separation.ambiguity``).
@@ -194,7 +207,9 @@ class Settings:
     quad_from_double: bool = True
     refit_below: float = 8.0
     max_extended: float = 0.2
-    other_case: bool = False
+    max_fifth: float = 0.45
+    other_case: bool = True
+    other_case_kinds: str = "quad"
     other_case_above: float = 0.2
     min_snr: float = 0.0
     double_min_snr: float = 5.0
@@ -220,11 +235,14 @@ class Settings:
             (self.double_model in ("sis", "sie"), "double_model must be 'sis' or 'sie'"),
             (self.double_e_sigma > 0, "double_e_sigma must be positive"),
             (self.max_extended >= 0, "max_extended must be >= 0 (0 disables it)"),
+            (self.max_fifth >= 0, "max_fifth must be >= 0 (0 disables it)"),
             (self.min_snr >= 0 and self.double_min_snr >= 0, "SNR limits must be >= 0"),
             (0 < self.q_min < 1, "q_min must be in (0, 1)"),
             (self.n_sources >= 2, "n_sources must be at least 2"),
             (self.merge_fwhm >= 0, "merge_fwhm must be >= 0"),
             (self.flux_kinds in ("both", "quad"), "flux_kinds must be 'both' or 'quad'"),
+            (self.other_case_kinds in ("both", "quad"),
+             "other_case_kinds must be 'both' or 'quad'"),
             (self.lens_templates in ("off", "best", "always"),
              "lens_templates must be 'off', 'best' or 'always'"),
             (self.centroid_radius > 0, "centroid_radius must be positive"),
@@ -249,7 +267,7 @@ class Settings:
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
                    tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
                    other_case=False, quad_from_double=False, refit_below=0.0,
-                   max_extended=0.0, flux_at_model=False, flux_pair_fwhm=0.0,
+                   max_extended=0.0, max_fifth=0.0, flux_at_model=False, flux_pair_fwhm=0.0,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,
                    theta_e_min_fwhm=0.0, centroid_start="peak", max_peak_offset=0.0,
                    quad_over_double=False, double_model="sis",

@@ -40,7 +40,8 @@ def test_quads_doubles_and_non_lenses():
     assert np.allclose(q["theta_e"], [0.9, 1.3, 1.8], rtol=0.1)
     assert (q["case"] == 1).all() and (q["attempt"] == 1).all()
     assert (d["kind"] == "double").all() and (d["chi2"] < 1).all() and d["is_lens"].all()
-    assert (n["status"] == "ok").all()
+    # random points fitted as a quad leave the others of a crowded field behind
+    assert np.isin(n["status"], ["ok", "fifth_source"]).all()
     # chance alignments can fit (paper Fig. 6 e, f); the SIE of doubles, whose ellipticity
     # bends a pair off the line through the centre, accepts one more of these eight
     assert n["is_lens"].sum() <= 3
@@ -237,7 +238,8 @@ def test_a_star_forming_ring_is_not_taken_for_a_quad():
     flux limit its knots make a quad lens (chi2 2.1) with 65% of the images' flux left in
     the quasar image about the lens."""
     args, var, _ = _study_mock("mock_ring_5073")
-    plain = classify_object(*args, 0.186, **var, settings=Settings(max_extended=0.0))
+    plain = classify_object(*args, 0.186, **var,
+                            settings=Settings(max_extended=0.0, max_fifth=0.0))
     assert plain["is_lens"] and plain["kind"] == "quad" and plain["ext_frac"] > 0.5
     r = classify_object(*args, 0.186, **var)
     assert Settings().max_extended == 0.2
@@ -277,3 +279,21 @@ def test_case_conflict_rejects_a_galaxy_core_taken_for_a_cross():
     assert not r["is_lens"]
     with pytest.raises(ValueError, match="max_peak_offset"):
         Settings(max_peak_offset=-1.0)
+
+
+def test_a_fifth_point_source_rejects_a_ring_of_knots():
+    """Study mock dud00043 (seed 2), a star-forming ring with more knots than four: four
+    of them make a quad lens (chi2 1.3, its extended flux under the limit), and the
+    quasar image keeps another knot, 0.8 times as bright as the faintest "image".  A quad
+    lens has four bright images, and no fifth away from its centre."""
+    args, var, _ = _study_mock("mock_ring_5043")
+    off = classify_object(*args, 0.186, **var, settings=Settings(max_fifth=0.0))
+    assert off["is_lens"] and off["kind"] == "quad" and off["ext_frac"] < 0.2
+    assert off["fifth_frac"] > 0.6  # measured with the limit off too
+    r = classify_object(*args, 0.186, **var)
+    assert Settings().max_fifth == 0.45
+    assert r["status"] == "fifth_source" and not r["is_lens"]
+    assert r["fifth_frac"] > 0.6  # of the template attempt, which kept the knot
+    assert Settings.paper().max_fifth == 0
+    with pytest.raises(ValueError, match="max_fifth"):
+        Settings(max_fifth=-0.1)

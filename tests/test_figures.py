@@ -1,12 +1,13 @@
 """Diagnostic figures, contact sheets, exports (rendered headless with Agg)."""
 
 import numpy as np
+import pytest
 from matplotlib.path import Path as MPath
 from PIL import Image
 from synth import make_system
 
 from chitah.classify import classify_object
-from chitah.figures import candidate_figure, chi2_figure, contact_sheet
+from chitah.figures import candidate_figure, chi2_figure, contact_sheet, separated_images
 
 
 def test_candidate_figure_draws_the_catalogue_numbers(tmp_path):
@@ -16,7 +17,7 @@ def test_candidate_figure_draws_the_catalogue_numbers(tmp_path):
     drawn = candidate_figure(out, s.g, s.z, row, pixel_scale=0.186, psf_g=s.psf_g,
                              psf_z=s.psf_z, dpi=100)
     with Image.open(out) as im:
-        assert im.format == "PNG" and im.size == (1700, 380)  # 17 x 3.8 inches at 100 dpi
+        assert im.format == "PNG" and im.size == (2000, 380)  # 20 x 3.8 inches at 100 dpi
     assert np.array_equal(drawn["images"][0], row["img_x"])
     assert np.array_equal(drawn["images"][1], row["img_y"])
     assert drawn["center"] == (row["light_x"], row["light_y"])
@@ -26,6 +27,15 @@ def test_candidate_figure_draws_the_catalogue_numbers(tmp_path):
     # the four mapped sources coincide for a lens (chi2 ~ 0)
     bx, by = drawn["sources"]
     assert np.hypot(bx - bx.mean(), by - by.mean()).max() < 0.1
+    # the point sources take the quasar's light: little is left at the images
+    res = drawn["residual"]
+    assert res.shape == s.z.shape
+    ij = np.round(np.column_stack([row["img_y"], row["img_x"]]) / 0.186 + 21).astype(int)
+    q_img = separated_images(s.g, s.z, s.psf_g, s.psf_z, row["case"])[0]
+    assert np.all(np.abs(res[ij[:, 0], ij[:, 1]]) < 0.1 * q_img[ij[:, 0], ij[:, 1]])
+    ff = drawn["fifth"][2]  # no fifth source: noise, well below the faintest image
+    assert ff / np.min(row["img_flux"]) == pytest.approx(row["fifth_frac"], abs=0.1)
+    assert row["fifth_frac"] < 0.3
 
 
 def test_figure_of_a_failed_object_and_sheets(tmp_path):

@@ -191,3 +191,49 @@ def test_extended_fraction_of_pure_noise_is_not_positive():
     raw = [extended_fraction(rng.normal(0, sigma, (43, 43)), w, x, y, f, 21.0, 21.0, 4.0,
                              n_sigma=0.0) for _ in range(200)]
     assert 0.35 < np.mean(np.array(raw) > 0) < 0.65
+
+
+def _gaussian_psf(fwhm, half=10):
+    yy, xx = np.mgrid[-half:half + 1, -half:half + 1]
+    p = np.exp(-0.5 * (xx**2 + yy**2) / (fwhm / 2.3548) ** 2)
+    return p / p.sum()
+
+
+def test_fifth_source_measures_a_point_source_left_in_the_residual():
+    from chitah.pointsources import ShiftedPSF, fifth_source, point_model
+
+    shape, x0, y0, fwhm = (43, 43), 21.0, 21.0, 4.0
+    psf = ShiftedPSF(_gaussian_psf(fwhm))
+    x, y = np.array([29.0, 13.0, 21.0, 21.0]), np.array([21.0, 21.0, 29.0, 13.0])
+    w = np.ones(shape)
+    knot = point_model(psf, np.array([26.3]), np.array([26.0]), np.array([70.0]), shape)
+    far = point_model(psf, np.array([3.0]), np.array([3.0]), np.array([900.0]), shape)
+    flux, (px, py) = fifth_source(knot + far, w, psf, x, y, x0, y0, fwhm)
+    assert flux == pytest.approx(70.0, rel=0.03)  # the matched filter's flux estimate
+    assert abs(px - 26.3) <= 0.5 and abs(py - 26.0) <= 0.5  # the far one is outside
+    # light on an image (PSF mismatch) or on the lens centre (its core) is left out but
+    # for the wing of the matched filter beyond `exclusion` = 1 FWHM
+    for sx, sy in ((29.0, 21.0), (21.0, 21.0)):
+        on = point_model(psf, np.array([sx]), np.array([sy]), np.array([70.0]), shape)
+        assert fifth_source(on, w, psf, x, y, x0, y0, fwhm)[0] < 0.3 * 70.0
+    # inverse-variance weights do not bias it; a masked knot is not seen
+    assert fifth_source(knot, 0.25 * w, psf, x, y, x0, y0, fwhm)[0] == pytest.approx(70.0,
+                                                                                     rel=0.03)
+    masked = w.copy()
+    masked[22:31, 22:31] = 0.0
+    assert fifth_source(knot, masked, psf, x, y, x0, y0, fwhm)[0] < 0.3 * 70.0
+
+
+def test_fifth_source_of_pure_noise_is_a_few_sigma():
+    from chitah.pointsources import ShiftedPSF, fifth_source
+
+    rng = np.random.default_rng(3)
+    fwhm, sigma = 4.0, 2.0
+    psf = ShiftedPSF(_gaussian_psf(fwhm))
+    x, y = np.array([29.0, 13.0, 21.0, 21.0]), np.array([21.0, 21.0, 29.0, 13.0])
+    w = np.full((43, 43), 1 / sigma**2)
+    flux_sigma = sigma / np.sqrt(np.sum(psf.stamp**2))  # of one matched-filter flux
+    peaks = np.array([fifth_source(rng.normal(0, sigma, (43, 43)), w, psf, x, y, 21.0, 21.0,
+                                   fwhm)[0] for _ in range(50)]) / flux_sigma
+    # the maximum over a few independent PSF areas of a unit Gaussian
+    assert 1.0 < np.median(peaks) < 3.5

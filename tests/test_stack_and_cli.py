@@ -135,3 +135,24 @@ def test_release_gallery_draws_every_candidate_once_in_parallel(stack, tmp_path)
     assert set(drawn[1]) == {f"{i}.png" for i in ids}
     for name, img in drawn[1].items():  # the same pixels whichever the number of processes
         assert np.array_equal(img, drawn[2][name]), name
+
+
+def test_show_draws_several_objects_and_names_an_unknown_id(stack, tmp_path, capsys):
+    from PIL import Image
+
+    cat = tmp_path / "cat.h5"
+    assert main(["classify", str(stack), "-o", str(cat), "--quiet"]) == 0
+    out = tmp_path / "figs"
+    assert main(["show", str(cat), "obj-0", "obj-1", "--stack", str(stack), "-o",
+                 str(out)]) == 0
+    for name in ("obj-0.png", "obj-1.png"):
+        with Image.open(out / name) as im:
+            assert im.format == "PNG" and im.size == (2000, 380)
+    one = tmp_path / "one.png"
+    assert main(["show", str(cat), "nope", "obj-3", "--stack", str(stack), "-o",
+                 str(tmp_path / "more")]) == 1
+    assert "no object with id 'nope'" in capsys.readouterr().err
+    assert (tmp_path / "more" / "obj-3.png").exists()
+    assert main(["show", str(cat), "obj-3", "--stack", str(stack), "-o", str(one)]) == 0
+    with Image.open(one) as im:
+        assert im.size == (2000, 380)
