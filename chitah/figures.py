@@ -63,8 +63,8 @@ def _residual(q_img, row, psf, fwhm, pixel_scale):
     if _value(row, "kind", "") != "quad" or good.sum() < 4 or not np.isfinite(lx):
         return res, None
     w = np.where(np.isfinite(res), 1.0, 0.0)
-    f, (px, py) = fifth_source(res, w, psf, x, y, lx / pixel_scale + cx, ly / pixel_scale + cy,
-                               fwhm)
+    f, _, (px, py) = fifth_source(res, w, psf, x, y, lx / pixel_scale + cx,
+                                  ly / pixel_scale + cy, fwhm)
     if not np.isfinite(f):
         return res, None
     return res, ((px - cx) * pixel_scale, (py - cy) * pixel_scale, f)

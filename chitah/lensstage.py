@@ -94,8 +94,8 @@ def _in_pixels(a, k):
 def _extended(attempts, settings):
     """``ext_frac`` and ``fifth_frac`` of the potential quads; ``status = "extended"``
     above ``settings.max_extended`` (:func:`chitah.pointsources.extended_fraction`),
-    ``"fifth_source"`` above ``settings.max_fifth``
-    (:func:`chitah.pointsources.fifth_source`)."""
+    ``"fifth_source"`` above ``settings.max_fifth`` (and ``settings.fifth_min_snr``;
+    :func:`chitah.pointsources.fifth_source`)."""
     for a in attempts:
         if a is None or a.status != "ok" or a.kind != "quad" or a.phot is None:
             continue
@@ -107,9 +107,11 @@ def _extended(attempts, settings):
             a.status = "extended"
         faintest = np.min(a.flux[:4])
         if faintest > 0:
-            a.fifth_frac = fifth_source(q - ps.model, w, a.phot[3], x, y, x0, y0, fwhm)[0] \
-                / faintest
-        if a.status == "ok" and settings.max_fifth > 0 and a.fifth_frac > settings.max_fifth:
+            f5, sigma, _ = fifth_source(q - ps.model, w, a.phot[3], x, y, x0, y0, fwhm)
+            a.fifth_frac = f5 / faintest
+            a.fifth_snr = f5 / sigma if settings.use_variance else np.inf
+        if a.status == "ok" and settings.max_fifth > 0 and a.fifth_frac > settings.max_fifth \
+                and a.fifth_snr > settings.fifth_min_snr:
             a.status = "fifth_source"
 
 

@@ -412,6 +412,8 @@ def fifth_source(residual, weights, psf, x, y, x0, y0, fwhm, *, exclusion=1.0):
     flux : float
         Flux of the brightest residual point source (image units; NaN if the region is
         empty).
+    sigma : float
+        The noise of that flux, if ``weights`` are inverse variances (image units).
     position : (float, float)
         Its pixel (column, row).
     """
@@ -427,10 +429,11 @@ def fifth_source(residual, weights, psf, x, y, x0, y0, fwhm, *, exclusion=1.0):
     for xi, yi in zip(x, y, strict=True):
         region &= np.hypot(xx - xi, yy - yi) > exclusion * fwhm
     if not region.any():
-        return np.nan, (np.nan, np.nan)
+        return np.nan, np.nan, (np.nan, np.nan)
     flux = np.where(region, num / np.where(den > 0, den, 1.0), -np.inf)
     k = int(np.argmax(flux))
-    return float(flux.flat[k]), (float(xx.flat[k]), float(yy.flat[k]))
+    return float(flux.flat[k]), float(1.0 / np.sqrt(den.flat[k])), \
+        (float(xx.flat[k]), float(yy.flat[k]))
 
 
 def point_model(psf, x, y, flux, shape):

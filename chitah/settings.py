@@ -112,6 +112,10 @@ class Settings:
         quad lens has four bright images, a ring or an arm any number of knots.  0
         disables it.  It would also reject a quad with a bright companion galaxy
         inside its images.  Beyond the paper.
+    fifth_min_snr : float
+        With ``max_fifth``, only a fifth source of at least this signal-to-noise (with
+        ``use_variance``) rejects: the faintest image of a faint quad is a few sigma, and
+        a noise peak can be half as bright.
     other_case : bool
         Objects that are not lenses under the case Table 1's sign rule picks are tried
         with the other case of the same colour hypothesis (the sign of ``D1`` at its
@@ -208,6 +212,7 @@ class Settings:
     refit_below: float = 8.0
     max_extended: float = 0.2
     max_fifth: float = 0.45
+    fifth_min_snr: float = 3.0
     other_case: bool = True
     other_case_kinds: str = "quad"
     other_case_above: float = 0.2
@@ -236,6 +241,7 @@ class Settings:
             (self.double_e_sigma > 0, "double_e_sigma must be positive"),
             (self.max_extended >= 0, "max_extended must be >= 0 (0 disables it)"),
             (self.max_fifth >= 0, "max_fifth must be >= 0 (0 disables it)"),
+            (self.fifth_min_snr >= 0, "fifth_min_snr must be >= 0"),
             (self.min_snr >= 0 and self.double_min_snr >= 0, "SNR limits must be >= 0"),
             (0 < self.q_min < 1, "q_min must be in (0, 1)"),
             (self.n_sources >= 2, "n_sources must be at least 2"),

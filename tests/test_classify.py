@@ -294,6 +294,11 @@ def test_a_fifth_point_source_rejects_a_ring_of_knots():
     assert Settings().max_fifth == 0.45
     assert r["status"] == "fifth_source" and not r["is_lens"]
     assert r["fifth_frac"] > 0.6  # of the template attempt, which kept the knot
+    # the knot is a 5.6 sigma source; a limit above that lets the quad through again
+    assert Settings().fifth_min_snr == 3.0
+    assert classify_object(*args, 0.186, **var, settings=Settings(fifth_min_snr=8.0))["is_lens"]
     assert Settings.paper().max_fifth == 0
     with pytest.raises(ValueError, match="max_fifth"):
         Settings(max_fifth=-0.1)
+    with pytest.raises(ValueError, match="fifth_min_snr"):
+        Settings(fifth_min_snr=-1.0)

@@ -208,7 +208,8 @@ def test_fifth_source_measures_a_point_source_left_in_the_residual():
     w = np.ones(shape)
     knot = point_model(psf, np.array([26.3]), np.array([26.0]), np.array([70.0]), shape)
     far = point_model(psf, np.array([3.0]), np.array([3.0]), np.array([900.0]), shape)
-    flux, (px, py) = fifth_source(knot + far, w, psf, x, y, x0, y0, fwhm)
+    flux, sigma, (px, py) = fifth_source(knot + far, w, psf, x, y, x0, y0, fwhm)
+    assert sigma == pytest.approx(1 / np.sqrt(np.sum(psf.stamp**2)), rel=1e-6)  # unit noise
     assert flux == pytest.approx(70.0, rel=0.03)  # the matched filter's flux estimate
     assert abs(px - 26.3) <= 0.5 and abs(py - 26.0) <= 0.5  # the far one is outside
     # light on an image (PSF mismatch) or on the lens centre (its core) is left out but
@@ -216,9 +217,9 @@ def test_fifth_source_measures_a_point_source_left_in_the_residual():
     for sx, sy in ((29.0, 21.0), (21.0, 21.0)):
         on = point_model(psf, np.array([sx]), np.array([sy]), np.array([70.0]), shape)
         assert fifth_source(on, w, psf, x, y, x0, y0, fwhm)[0] < 0.3 * 70.0
-    # inverse-variance weights do not bias it; a masked knot is not seen
-    assert fifth_source(knot, 0.25 * w, psf, x, y, x0, y0, fwhm)[0] == pytest.approx(70.0,
-                                                                                     rel=0.03)
+    # inverse-variance weights do not bias it (the noise scales); a masked knot is not seen
+    f4, s4, _ = fifth_source(knot, 0.25 * w, psf, x, y, x0, y0, fwhm)
+    assert f4 == pytest.approx(70.0, rel=0.03) and s4 == pytest.approx(2 * sigma, rel=1e-6)
     masked = w.copy()
     masked[22:31, 22:31] = 0.0
     assert fifth_source(knot, masked, psf, x, y, x0, y0, fwhm)[0] < 0.3 * 70.0
@@ -233,7 +234,9 @@ def test_fifth_source_of_pure_noise_is_a_few_sigma():
     x, y = np.array([29.0, 13.0, 21.0, 21.0]), np.array([21.0, 21.0, 29.0, 13.0])
     w = np.full((43, 43), 1 / sigma**2)
     flux_sigma = sigma / np.sqrt(np.sum(psf.stamp**2))  # of one matched-filter flux
-    peaks = np.array([fifth_source(rng.normal(0, sigma, (43, 43)), w, psf, x, y, 21.0, 21.0,
-                                   fwhm)[0] for _ in range(50)]) / flux_sigma
+    found = [fifth_source(rng.normal(0, sigma, (43, 43)), w, psf, x, y, 21.0, 21.0, fwhm)
+             for _ in range(50)]
+    assert all(f[1] == pytest.approx(flux_sigma, rel=1e-6) for f in found)
+    peaks = np.array([f[0] for f in found]) / flux_sigma
     # the maximum over a few independent PSF areas of a unit Gaussian
     assert 1.0 < np.median(peaks) < 3.5
