@@ -60,7 +60,6 @@ class Attempt:
     n_model_images: int = 0
     ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
     fifth_frac: float = np.nan  # brightest residual point source over the faintest image
-    fifth_snr: float = np.nan  # its signal-to-noise
     fit: object = None
     flags: int = 0
     templates: bool = False

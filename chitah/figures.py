@@ -62,8 +62,7 @@ def _residual(q_img, row, psf, fwhm, pixel_scale):
     lx, ly = _value(row, "light_x"), _value(row, "light_y")
     if _value(row, "kind", "") != "quad" or good.sum() < 4 or not np.isfinite(lx):
         return res, None
-    w = np.where(np.isfinite(res), 1.0, 0.0)
-    f, _, (px, py) = fifth_source(res, w, psf, x, y, lx / pixel_scale + cx,
+    f, _, (px, py) = fifth_source(res, np.ones_like(res), psf, x, y, lx / pixel_scale + cx,
                                   ly / pixel_scale + cy, fwhm)
     if not np.isfinite(f):
         return res, None

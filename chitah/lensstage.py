@@ -99,19 +99,21 @@ def _extended(attempts, settings):
     for a in attempts:
         if a is None or a.status != "ok" or a.kind != "quad" or a.phot is None:
             continue
-        ps, q, w = a.phot[:3]
+        ps, q, w, psf = a.phot[:4]
+        res = q - ps.model
         x, y, x0, y0, fwhm = _in_pixels(a, 4)
-        a.ext_frac = extended_fraction(q - ps.model, w, x, y, a.flux[:4], x0, y0, fwhm,
+        a.ext_frac = extended_fraction(res, w, x, y, a.flux[:4], x0, y0, fwhm,
                                        n_sigma=2.0 if settings.use_variance else 0.0)
         if settings.max_extended > 0 and a.ext_frac > settings.max_extended:
             a.status = "extended"
         faintest = np.min(a.flux[:4])
-        if faintest > 0:
-            f5, sigma, _ = fifth_source(q - ps.model, w, a.phot[3], x, y, x0, y0, fwhm)
-            a.fifth_frac = f5 / faintest
-            a.fifth_snr = f5 / sigma if settings.use_variance else np.inf
-        if a.status == "ok" and settings.max_fifth > 0 and a.fifth_frac > settings.max_fifth \
-                and a.fifth_snr > settings.fifth_min_snr:
+        if not faintest > 0:
+            continue
+        f5, sigma, _ = fifth_source(res, w, psf, x, y, x0, y0, fwhm)
+        a.fifth_frac = f5 / faintest
+        # uniform weights give no noise: then the fraction alone decides
+        snr_ok = not settings.use_variance or f5 / sigma > settings.fifth_min_snr
+        if a.status == "ok" and 0 < settings.max_fifth < a.fifth_frac and snr_ok:
             a.status = "fifth_source"
 
 
