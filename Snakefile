@@ -27,3 +27,7 @@ rule all:
     input:
         get_final_outputs(),
     default_target: True
+
+
+onsuccess:
+    print_run_summary()

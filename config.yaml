@@ -25,7 +25,7 @@ preselect:                         # potential lens galaxies (chitah.preselect)
   mag_max: 22.5
   colour_min: 0.8
   colour_max: 3.5
-  size_min: 1.15
+  spread_min: 0.0015
 
 psf:
   size: 31

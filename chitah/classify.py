@@ -314,7 +314,7 @@ def _psf_of(psf, i):
 
 
 def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, ids=None,
-                   settings=None, matcher=None, stage="both", previous=None):
+                   settings=None, matcher=None, stage="both", previous=None, hypotheses=None):
     """Classify a batch of objects.
 
     Parameters
@@ -340,6 +340,12 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         lenses, re-deciding each object; "both": the two in one go.
     previous : ndarray, optional
         Rows of the "first" stage, for ``stage="retry"``.
+    hypotheses : ndarray of bool, (N, 2), optional
+        Which colour hypotheses ("bluer", "redder") the preselection's decomposition
+        supports for each object (:mod:`chitah.decompose`: extended red light with blue
+        point sources; point-like red light beside bluer light).  With
+        ``settings.two_colour`` only those are tried, and an object with neither gets
+        ``status = "one_colour"``.  None: both for every object.
 
     Returns
     -------
@@ -378,26 +384,37 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         vg = None if var_g is None else var_g[i]
         vz = None if var_z is None else var_z[i]
         mg, mz, mvg, mvz, bad = _matched(g[i], z[i], vg, vz, match, dilate)
-        status = _object_status(g[i], z[i], bad, settings)
+        status, note = _object_status(g[i], z[i], bad, settings, pixel_scale)
         if bad.any():
             rows["flags"][i] |= FLAGS["masked"]
         rows["n_masked"][i] = int(bad.sum())
         if status != "ok":
             rows["status"][i] = status
+            rows["note"][i] = note
             continue
         prepared[i] = (mg, mz, mvg, mvz, bad, shifted, fwhm)
         t0[i] += time.perf_counter() - start
-    todo = [i for i in range(n) if prepared[i] is not None]
     if stage not in ("both", "first", "retry"):
         raise ValueError(f"stage must be 'both', 'first' or 'retry', got {stage!r}")
+    allowed = _allowed(hypotheses, n, settings)
+    for i in range(n):
+        if prepared[i] is not None and not allowed[i].any():
+            prepared[i] = None
+            rows["status"][i] = "one_colour"
+            rows["note"][i] = "the preselection found light of one colour only"
+    todo = [i for i in range(n) if prepared[i] is not None]
     if stage == "retry":
-        return _retry_rows(prepared, previous, rows, pixel_scale, settings, t0)
-    for i, a in zip(todo, _hypothesis(prepared, todo, "bluer", pixel_scale, settings, t0),
+        return _retry_rows(prepared, previous, rows, pixel_scale, settings, t0, allowed)
+    blue = [i for i in todo if allowed[i, 0]]
+    for i, a in zip(blue, _hypothesis(prepared, blue, "bluer", pixel_scale, settings, t0),
                     strict=True):
         first[i] = a
+    for i in todo:
+        if first[i] is None:
+            first[i] = Attempt("bluer", status="not_tried")
     if settings.retry and stage == "both":
-        todo = [i for i in todo if settings.retry_all or _needs_retry(
-            first[i].is_lens(settings), first[i].kind, settings)]
+        todo = [i for i in todo if allowed[i, 1] and (settings.retry_all or _needs_retry(
+            first[i].is_lens(settings), first[i].kind, settings))]
         for i, a in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
                         strict=True):
             second[i] = a
@@ -408,15 +425,26 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     return rows
 
 
-def _retry_rows(prepared, previous, rows, pixel_scale, settings, t0):
+def _allowed(hypotheses, n, settings):
+    """(N, 2) bool: the hypotheses ("bluer", "redder") to try for each object."""
+    if hypotheses is None or not settings.two_colour:
+        return np.ones((n, 2), bool)
+    h = np.asarray(hypotheses, dtype=bool)
+    if h.shape != (n, 2):
+        raise ValueError(f"hypotheses must be an (N, 2) bool array, got shape {h.shape}")
+    return h
+
+
+def _retry_rows(prepared, previous, rows, pixel_scale, settings, t0, allowed):
     """Second stage: the Case 3/4 attempt for the non-lenses of ``previous``."""
     if previous is None or len(previous) != len(rows):
         raise ValueError("stage='retry' needs the first stage's rows of the same objects")
     out = previous.copy()
-    todo = [i for i in range(len(rows)) if prepared[i] is not None
+    todo = [i for i in range(len(rows)) if prepared[i] is not None and allowed[i, 1]
             and (settings.retry_all or _needs_retry(bool(previous["is_lens"][i]),
                                                     str(previous["kind"][i]), settings))
-            and str(previous["status"][i]) not in ("nan_pixels", "blank", "bad_psf")]
+            and str(previous["status"][i]) not in ("nan_pixels", "blank", "bad_psf",
+                                                   "one_colour")]
     for i, b in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
                     strict=True):
         first = Attempt("bluer", status=str(previous["status_1"][i]),
@@ -536,17 +564,29 @@ def _timed_lens_stage(attempts, settings, index, t0):
         t0[ok] += (time.perf_counter() - start) / len(ok)
 
 
-def _object_status(g, z, bad, settings):
+#: Radius (arcsec) of the disc about the centre whose pixels must be mostly usable: where
+#: a lens's galaxy and images are.
+_CORE_RADIUS = 2.5
+
+
+def _object_status(g, z, bad, settings, pixel_scale):
+    """``(status, note)``: "nan_pixels" when more than ``max_bad_fraction`` of the disc
+    of 2.5" about the centre (or its central 3 x 3 pixels) is masked, "blank" without
+    signal; else "ok".  An object on a tile edge is classified from what it has."""
     good = ~bad
-    if bad.mean() > settings.max_bad_fraction:
-        return "nan_pixels"
     ny, nx = g.shape
     cy, cx = ny // 2, nx // 2
+    yy, xx = np.ogrid[:ny, :nx]
+    core = np.hypot(yy - cy, xx - cx) <= _CORE_RADIUS / pixel_scale
+    frac = float(bad[core].mean())
+    if frac > settings.max_bad_fraction:
+        return "nan_pixels", (f"{100 * frac:.0f}% of the pixels within {_CORE_RADIUS}\" of "
+                              f"the centre are masked (non-finite, zero weight or flagged)")
     if bad[cy - 1:cy + 2, cx - 1:cx + 2].all():
-        return "nan_pixels"
+        return "nan_pixels", "the central pixels are masked"
     if np.ptp(g[good]) == 0 or np.ptp(z[good]) == 0:
-        return "blank"
-    return "ok"
+        return "blank", "a band is constant over the cutout"
+    return "ok", ""
 
 
 def _fill_row(row, first, second, settings):

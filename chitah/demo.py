@@ -1,11 +1,29 @@
-"""A simulated data release: tiles with stars, field galaxies, injected lenses and duds.
+"""A simulated survey release: overlapping tiles of a realistic sky with injected lenses.
 
-The embedded default run of the workflow.  Each tile is a g and a z image on one TAN
-grid (0.186"/pixel, North up, East left) with its own Moffat PSFs (g wider than z, both
-varying from tile to tile), sky and Poisson noise from the depths of
-:class:`chitah.simulate.SurveyConfig`, ~100 stars (for the PSF stage), ~150 field
-galaxies, and mock quads, doubles and duds from :mod:`chitah.simulate`, rendered with the
-tile's PSFs and placed at least 12" apart.  The truth table lists every injected object.
+The embedded default run of the workflow, and the test bench of the survey benchmark
+(``benchmarks/bench_survey.py``).  What it holds, and why:
+
+* **Tiles** on a grid of one TAN projection, each ``size`` pixels square, neighbours
+  sharing ``overlap`` pixels of sky: objects in an overlap are seen by two or four tiles,
+  objects near the release's outer edge by none whole.  Each tile is its own coadd (as
+  DES tiles): its own PSF and noise, so an object in an overlap looks a little different
+  in each tile that holds it.
+* **PSF** a Moffat (beta 3.2, g wider than z) whose FWHM is drawn per tile
+  (``fwhm_scatter`` rms) with a gentle gradient across the tile (``fwhm_gradient`` rms,
+  edge to edge); every object is rendered with its tile's PSF at its own position.
+* **Field** (:mod:`chitah.field`): galaxies of both colours and all sizes to z = 24.5 and
+  stars from z = 14 to 24, placed at random (they overlap as on the sky).  Stars brighter
+  than the ``saturation`` level are clipped there, bleed along their columns, and are
+  flagged in a ``MASK`` extension, as a survey's pipeline does.
+* **Injected** lenses (:mod:`chitah.simulate`: Cases 1-4 in their natural mix, bright
+  quasars mostly outshining their lens in the red band) and non-lens look-alikes
+  (:mod:`chitah.duds`), at random positions at least 6" apart, anywhere in the release
+  (overlaps and edges included).
+* **Noise**: sky from the CFHTLS-like depths of :class:`chitah.simulate.SurveyConfig` plus
+  source Poisson noise, drawn per tile.
+
+The truth table lists every injected object with the tile that holds it best (farthest
+from its edges).
 """
 
 from __future__ import annotations
@@ -16,153 +34,320 @@ import numpy as np
 from astropy.wcs import WCS
 
 from .duds import render_dud
+from .field import FieldConfig, draw_galaxies, draw_stars, render_galaxy
 from .psf import moffat_alpha_from_fwhm, moffat_psf
-from .render import add_noise, mag_to_flux, point_sources, sersic
+from .render import mag_to_flux, point_sources
 from .simulate import PopulationConfig, SurveyConfig, _render_lens, _truth_row
 
-__all__ = ["DemoConfig", "simulate_tile", "tile_names"]
-
+__all__ = ["DemoConfig", "simulate_release", "tile_layout", "tile_names"]
 
 @dataclass(frozen=True)
 class DemoConfig:
-    """The demo release (numbers per tile unless said otherwise)."""
+    """The simulated release (lens and dud numbers per tile)."""
 
     n_tiles: int = 4
     size: int = 1500
+    overlap: int = 100
     pixel_scale: float = 0.186
     ra0: float = 150.1
     dec0: float = 2.2
-    n_stars: int = 100
-    n_galaxies: int = 150
     n_quads: int = 6
     n_doubles: int = 6
     n_duds: int = 8
+    galaxy_density: float = FieldConfig.galaxy_density
+    star_density: float = FieldConfig.star_density
+    saturation: float = 1.0e4      # counts per pixel (zero point 30: a z ~ 16.6 star)
     fwhm_g: float = 0.85
     fwhm_z: float = 0.72
-    fwhm_scatter: float = 0.04
+    fwhm_scatter: float = 0.05
+    fwhm_gradient: float = 0.015
     moffat_beta: float = 3.2
     psf_size: int = 31
     seed: int = 1
+
+    def __post_init__(self):
+        if self.n_tiles < 1 or self.size < 100:
+            raise ValueError(f"DemoConfig: n_tiles >= 1 and size >= 100 needed, got "
+                             f"{self.n_tiles}, {self.size}")
+        if not 0 <= self.overlap < self.size // 2:
+            raise ValueError(f"DemoConfig.overlap must be in [0, size/2), got {self.overlap}")
 
     def population(self):
         """Lenses a survey can find: bright or faint, theta_e above 0.8"."""
         return PopulationConfig(theta_e=(0.8, 2.3), group_weights={"bright": 2.0, "faint": 1.0,
                                                                    "ultrafaint": 0.0})
 
+    def field(self):
+        return replace(FieldConfig(), galaxy_density=self.galaxy_density,
+                       star_density=self.star_density)
+
 
 def tile_names(cfg):
-    """Names of the demo tiles."""
+    """Names of the tiles."""
     return [f"demo{i:02d}" for i in range(cfg.n_tiles)]
 
 
-def _wcs(cfg, i):
+def tile_layout(cfg):
+    """``(ncol, nrow, origins, mosaic_shape)``: the grid, each tile's ``(x0, y0)`` in
+    release pixels, and the release's ``(ny, nx)``."""
+    ncol = int(np.ceil(np.sqrt(cfg.n_tiles)))
+    nrow = int(np.ceil(cfg.n_tiles / ncol))
+    step = cfg.size - cfg.overlap
+    origins = [((i % ncol) * step, (i // ncol) * step) for i in range(cfg.n_tiles)]
+    nx = max(x for x, _ in origins) + cfg.size
+    ny = max(y for _, y in origins) + cfg.size
+    return ncol, nrow, origins, (ny, nx)
+
+
+def _release_wcs(cfg, shape):
     w = WCS(naxis=2)
-    step = cfg.size * cfg.pixel_scale / 3600.0
     w.wcs.ctype = ["RA---TAN", "DEC--TAN"]
-    w.wcs.crval = [cfg.ra0 + (i % 2) * step / np.cos(np.deg2rad(cfg.dec0)),
-                   cfg.dec0 + (i // 2) * step]
-    w.wcs.crpix = [(cfg.size + 1) / 2.0, (cfg.size + 1) / 2.0]
+    w.wcs.crval = [cfg.ra0, cfg.dec0]
+    w.wcs.crpix = [(shape[1] + 1) / 2.0, (shape[0] + 1) / 2.0]
     s = cfg.pixel_scale / 3600.0
     w.wcs.cd = [[-s, 0.0], [0.0, s]]
     return w
 
 
-def _positions(rng, n, size, margin, min_dist, taken=()):
-    pts = list(taken)
+def _tile_wcs(wcs, x0, y0):
+    w = wcs.deepcopy()
+    w.wcs.crpix = [wcs.wcs.crpix[0] - x0, wcs.wcs.crpix[1] - y0]
+    return w
+
+
+class _PSFField:
+    """Moffat PSFs of every tile: a FWHM drawn per tile (``fwhm_scatter`` rms about the
+    band's mean), with a gentle gradient across it (``fwhm_gradient`` rms from one edge
+    to the other); stamps cached per 0.005"."""
+
+    def __init__(self, cfg):
+        rng = np.random.default_rng([cfg.seed, 11])
+        self.cfg, self.cache = cfg, {}
+        self.tiles = []
+        for _ in range(cfg.n_tiles):
+            t = {}
+            for b, base in (("g", cfg.fwhm_g), ("z", cfg.fwhm_z)):
+                a = rng.uniform(0, 2 * np.pi)
+                t[b] = (base + rng.normal(0, cfg.fwhm_scatter),
+                        rng.normal(0, cfg.fwhm_gradient) * np.array([np.cos(a), np.sin(a)]))
+            self.tiles.append(t)
+
+    def fwhm(self, tile, band, x, y):
+        """FWHM (arcsec) of tile ``tile`` at its pixel (x, y)."""
+        f0, grad = self.tiles[tile][band]
+        n = self.cfg.size
+        return float(f0 + grad[0] * (x / n - 0.5) + grad[1] * (y / n - 0.5))
+
+    def stamps(self, tile, x, y, size=None):
+        size = size or self.cfg.psf_size
+        out = {}
+        for b in "gz":
+            f = round(self.fwhm(tile, b, x, y) / 0.005) * 0.005
+            key = (b, f, size)
+            if key not in self.cache:
+                alpha = moffat_alpha_from_fwhm(f / self.cfg.pixel_scale, self.cfg.moffat_beta)
+                self.cache[key] = moffat_psf(size, alpha, self.cfg.moffat_beta)
+            out[b] = self.cache[key]
+        return out
+
+
+class _Canvas:
+    """The noise-free model of every tile, filled object by object: an object is rendered
+    for each tile it falls on, with that tile's PSF at its position."""
+
+    def __init__(self, cfg, psf_field):
+        self.cfg, self.psf = cfg, psf_field
+        _, _, self.origins, self.shape = tile_layout(cfg)
+        n = cfg.size
+        self.model = [{b: np.zeros((n, n)) for b in "gz"} for _ in self.origins]
+
+    def add(self, render, X, Y, half, psf_size=None):
+        """Add ``render(psfs)`` (odd stamps of half-side <= ``half`` centred on the
+        integer release pixel (X, Y)) to every tile it falls on."""
+        n = self.cfg.size
+        for i, ((x0, y0), model) in enumerate(zip(self.origins, self.model, strict=True)):
+            if Y + half < y0 or X + half < x0 or Y - half >= y0 + n or X - half >= x0 + n:
+                continue
+            stamps = render(self.psf.stamps(i, X - x0, Y - y0, psf_size))
+            for b, st in stamps.items():
+                h = st.shape[0] // 2
+                ya, yb = Y - h - y0, Y + h + 1 - y0
+                xa, xb = X - h - x0, X + h + 1 - x0
+                if yb <= 0 or xb <= 0 or ya >= n or xa >= n:
+                    continue
+                sy, sx = slice(max(ya, 0), min(yb, n)), slice(max(xa, 0), min(xb, n))
+                model[b][sy, sx] += st[sy.start - ya:sy.stop - ya, sx.start - xa:sx.stop - xa]
+
+
+def _covered(cfg, X, Y, margin=0):
+    """Whether release pixels (X, Y) lie on some tile (at least ``margin`` inside it)."""
+    _, _, origins, _ = tile_layout(cfg)
+    X, Y = np.asarray(X, float), np.asarray(Y, float)
+    n = cfg.size
+    return np.any([(X >= x0 + margin) & (X <= x0 + n - 1 - margin) & (Y >= y0 + margin)
+                   & (Y <= y0 + n - 1 - margin) for x0, y0 in origins], axis=0)
+
+
+def _uniform_positions(rng, n, cfg, shape, margin=0):
+    """``n`` positions uniform over the tiles' union (a grid may have empty cells)."""
+    ny, nx = shape
+    out = np.zeros((0, 2))
+    while len(out) < n:
+        p = np.column_stack([rng.uniform(0, nx - 1, 2 * n + 8), rng.uniform(0, ny - 1,
+                                                                            2 * n + 8)])
+        out = np.vstack([out, p[_covered(cfg, p[:, 0], p[:, 1], margin)]])
+    return out[:n]
+
+
+def _union_pixels(cfg, shape):
+    ny, nx = shape
+    yy, xx = np.mgrid[0:ny:10, 0:nx:10]
+    return float(np.mean(_covered(cfg, xx.ravel(), yy.ravel()))) * nx * ny
+
+
+def _injection_positions(rng, n, cfg, shape, min_dist):
     out = []
-    for _ in range(50 * n):
+    for _ in range(200 * max(n, 1)):
         if len(out) == n:
             break
-        p = rng.uniform(margin, size - 1 - margin, 2)
-        if all(np.hypot(*(p - q)) >= min_dist for q in pts):
-            pts.append(p)
+        p = _uniform_positions(rng, 1, cfg, shape, margin=5)[0]
+        if all(np.hypot(*(p - q)) >= min_dist for q in out):
             out.append(p)
     return np.array(out).reshape(-1, 2)
 
 
-def _add(image, stamp, x, y):
-    """Add ``stamp`` (odd side) centred on integer pixel (x, y), clipped to the image."""
-    h = stamp.shape[0] // 2
-    ny, nx = image.shape
-    y0, x0 = y - h, x - h
-    ya, yb, xa, xb = max(y0, 0), min(y0 + stamp.shape[0], ny), max(x0, 0), min(x0 + stamp.shape[1],
-                                                                               nx)
-    if ya < yb and xa < xb:
-        image[ya:yb, xa:xb] += stamp[ya - y0:yb - y0, xa - x0:xb - x0]
+def _best_tile(cfg, X, Y):
+    """Index of the tile farthest from its edges at release pixel (X, Y), and that
+    distance (pixels; negative outside every tile)."""
+    _, _, origins, _ = tile_layout(cfg)
+    d = [min(X - x0, Y - y0, x0 + cfg.size - 1 - X, y0 + cfg.size - 1 - Y) for x0, y0 in origins]
+    k = int(np.argmax(d))
+    return k, float(d[k])
 
 
-def simulate_tile(cfg, index):
-    """Images, variances, WCS, PSFs and truth of demo tile ``index``.
+def _saturate(img, level):
+    """Clip at ``level``; spread the clipped flux along each column (a bleed trail).
+    Returns the image and the mask of saturated pixels."""
+    over = img > level
+    if not over.any():
+        return img, over
+    out = img.copy()
+    mask = over.copy()
+    for col in np.unique(np.nonzero(over)[1]):
+        rows = np.nonzero(over[:, col])[0]
+        excess = float(np.sum(img[rows, col] - level))
+        extra = int(np.ceil(excess / level / 2))
+        lo, hi = max(rows.min() - extra, 0), min(rows.max() + extra + 1, img.shape[0])
+        out[lo:hi, col] = level
+        mask[lo:hi, col] = True
+    return out, mask
+
+
+def simulate_release(cfg, progress=None):
+    """Every tile of the release.
+
+    Parameters
+    ----------
+    cfg : DemoConfig
+    progress : callable, optional
+        Called with a short text at each step.
 
     Returns
     -------
-    dict
-        ``images`` and ``variances`` ({"g", "z"} float32 arrays), ``wcs``, ``psfs``
-        ({"g", "z"} true PSF stamps), ``fwhm`` ({"g", "z"} arcsec), ``truth`` (list of
-        dicts of the injected objects, with ``id``, ``ra``, ``dec``, ``tile``).
+    list of dict
+        One per tile: ``name``, ``images`` and ``variances`` ({"g", "z"} float32),
+        ``mask`` (uint8, non-zero = saturated or bled), ``wcs``, ``fwhm`` ({"g", "z"}
+        arcsec at the tile centre), ``truth`` (dicts of the injected objects this tile
+        holds best, with ``id``, ``ra``, ``dec``, ``tile``, ``edge_dist``).
     """
-    rng = np.random.default_rng([cfg.seed, 1000 + index])
-    s, n = cfg.pixel_scale, cfg.size
-    fwhm = {"g": cfg.fwhm_g + rng.normal(0, cfg.fwhm_scatter),
-            "z": cfg.fwhm_z + rng.normal(0, cfg.fwhm_scatter)}
-    psfs = {b: moffat_psf(cfg.psf_size, moffat_alpha_from_fwhm(fwhm[b] / s, cfg.moffat_beta),
-                          cfg.moffat_beta) for b in "gz"}
-    survey = replace(SurveyConfig(psf="moffat"), pixel_scale=s)
-    sky = survey.sky_sigma()
-    model = {b: np.zeros((n, n)) for b in "gz"}
+    rng = np.random.default_rng([cfg.seed, 1])
+    _, _, origins, shape = tile_layout(cfg)
+    wcs = _release_wcs(cfg, shape)
+    names = tile_names(cfg)
+    s = cfg.pixel_scale
+    area = _union_pixels(cfg, shape) * (s / 3600.0) ** 2
+    psf_field = _PSFField(cfg)
+    canvas = _Canvas(cfg, psf_field)
+    survey = replace(SurveyConfig(psf="moffat"), pixel_scale=s, size=81)
     pop = cfg.population()
-    wcs = _wcs(cfg, index)
-    name = tile_names(cfg)[index]
-    # injected lenses and duds, 12" apart and from the edges
-    kinds = ["quad"] * cfg.n_quads + ["double"] * cfg.n_doubles + ["dud"] * cfg.n_duds
-    pos = _positions(rng, len(kinds), n, 40, 12.0 / s)
-    truth = []
-    for k, (kind, (px, py)) in enumerate(zip(kinds, pos, strict=False)):
-        orng = np.random.default_rng([cfg.seed, 2000 + index, k])
-        if kind == "dud":
-            dud = pop.dud_kinds[k % len(pop.dud_kinds)]
-            stamps, extra = render_dud(orng, dud, survey, (psfs["g"], psfs["z"]))
-            t = _truth_row(survey.size)
-            t.update(extra)
-            t.update({"type": "dud", "dud_kind": dud})
-        else:
-            stamps, t = _render_lens(orng, kind, survey, pop, (psfs["g"], psfs["z"]))
-        ix, iy = int(round(px)), int(round(py))
-        for b in "gz":
-            _add(model[b], stamps[b], ix, iy)
-        ra, dec = wcs.wcs_pix2world([ix + t["light_x"] / s], [iy + t["light_y"] / s], 0)
-        t.update({"id": f"{name}-inj{k:03d}", "tile": name, "ra": float(ra[0]),
-                  "dec": float(dec[0]), "x": ix, "y": iy})
-        truth.append(t)
-    # stars, then field galaxies, away from the injected objects
-    spos = _positions(rng, cfg.n_stars, n, 20, 6.0 / s, taken=pos)
-    zmag = rng.uniform(17.5, 22.5, len(spos))
-    gz = rng.uniform(0.2, 2.4, len(spos))
-    for b, off in (("g", gz), ("z", 0.0)):
-        model[b] += _points(spos, mag_to_flux(zmag + off), psfs[b], n)
-    gpos = _positions(rng, cfg.n_galaxies, n, 20, 5.0 / s, taken=np.vstack([pos, spos]))
-    for px, py in gpos:
-        zm, col = rng.uniform(19.0, 23.5), rng.uniform(0.4, 2.2)
-        reff, nser = rng.uniform(0.3, 1.2) / s, rng.uniform(1.0, 4.5)
-        q, pa = rng.uniform(0.4, 1.0), rng.uniform(0, np.pi)
-        ix, iy = int(round(px)), int(round(py))
-        for b, off in (("g", col), ("z", 0.0)):
-            st = sersic((61, 61), 30 + px - ix, 30 + py - iy, mag_to_flux(zm + off), reff, nser,
-                        q, pa, psf=psfs[b])
-            _add(model[b], st, ix, iy)
-    images, variances = {}, {}
-    for b, sig in zip("gz", sky, strict=True):
-        img, var = add_noise(model[b], sig, survey.gain, rng)
-        images[b], variances[b] = img.astype(np.float32), var.astype(np.float32)
-    return {"images": images, "variances": variances, "wcs": wcs, "psfs": psfs, "fwhm": fwhm,
-            "truth": truth}
+    # injected lenses and duds
+    kinds = (["quad"] * cfg.n_quads + ["double"] * cfg.n_doubles + ["dud"] * cfg.n_duds) \
+        * cfg.n_tiles
+    pos = _injection_positions(rng, len(kinds), cfg, shape, 6.0 / s)
+    truths = [[] for _ in names]
+    for k, (kind, (X, Y)) in enumerate(zip(kinds, pos, strict=False)):
+        out = {}
 
+        def render(psfs, k=k, kind=kind, out=out):
+            orng = np.random.default_rng([cfg.seed, 2000, k])  # the same object every tile
+            if kind == "dud":
+                dud = pop.dud_kinds[k % len(pop.dud_kinds)]
+                stamps, extra = render_dud(orng, dud, survey, (psfs["g"], psfs["z"]))
+                t = _truth_row(survey.size)
+                t.update(extra)
+                t.update({"type": "dud", "dud_kind": dud})
+            else:
+                stamps, t = _render_lens(orng, kind, survey, pop, (psfs["g"], psfs["z"]))
+            out["truth"] = t
+            return stamps
 
-def _points(pos, flux, psf, n):
-    out = np.zeros((n, n))
-    h = psf.shape[0] // 2 + 1
-    for (px, py), f in zip(pos, flux, strict=True):
-        ix, iy = int(round(px)), int(round(py))
-        st = point_sources((2 * h + 1, 2 * h + 1), [h + px - ix], [h + py - iy], [f], psf)
-        _add(out, st, ix, iy)
-    return out
+        iX, iY = int(round(X)), int(round(Y))
+        canvas.add(render, iX, iY, survey.size // 2)
+        t = out["truth"]
+        lx, ly = iX + t["light_x"] / s, iY + t["light_y"] / s
+        ra, dec = wcs.wcs_pix2world([lx], [ly], 0)
+        best, dist = _best_tile(cfg, lx, ly)
+        x0, y0 = origins[best]
+        t.update({"id": f"inj{k:04d}", "tile": names[best], "ra": float(ra[0]),
+                  "dec": float(dec[0]), "x": lx - x0, "y": ly - y0, "edge_dist": dist})
+        truths[best].append(t)
+    if progress:
+        progress(f"{len(kinds)} injected objects")
+    # stars
+    n_stars = rng.poisson(cfg.star_density * area)
+    zmag, gz = draw_stars(rng, n_stars, cfg.field())
+    for (X, Y), m, c in zip(_uniform_positions(rng, n_stars, cfg, shape), zmag, gz, strict=True):
+        size = 61 if m < 18 else cfg.psf_size
+        iX, iY = int(round(X)), int(round(Y))
+        h = size // 2 + 1
+
+        def star(psfs, dx=X - iX, dy=Y - iY, m=m, c=c, h=h):
+            return {b: point_sources((2 * h + 1, 2 * h + 1), [h + dx], [h + dy],
+                                     [mag_to_flux(m + (c if b == "g" else 0.0))], psfs[b])
+                    for b in "gz"}
+
+        canvas.add(star, iX, iY, h, psf_size=size)
+    if progress:
+        progress(f"{n_stars} stars")
+    # field galaxies
+    n_gal = rng.poisson(cfg.galaxy_density * area)
+    gals = draw_galaxies(rng, n_gal, cfg.field())
+    for (X, Y), gal in zip(_uniform_positions(rng, n_gal, cfg, shape), gals, strict=True):
+        half = int(np.clip(8 * max(gal["reff"], gal.get("bulge_reff", 0)) / s, 15, 60))
+        iX, iY = int(round(X)), int(round(Y))
+
+        def galaxy(psfs, gal=gal, dx=X - iX, dy=Y - iY, half=half):
+            return render_galaxy(gal, half + dx, half + dy, (2 * half + 1,) * 2, psfs, s)
+
+        canvas.add(galaxy, iX, iY, half)
+    if progress:
+        progress(f"{n_gal} field galaxies")
+    sky = survey.sky_sigma()
+    tiles = []
+    for i, ((x0, y0), model) in enumerate(zip(origins, canvas.model, strict=True)):
+        images, variances, masks = {}, {}, []
+        for b, sig in zip("gz", sky, strict=True):
+            var = sig**2 + np.clip(model[b], 0.0, None) / survey.gain
+            noise = np.random.default_rng([cfg.seed, 13, i, "gz".index(b)]).normal(
+                0.0, 1.0, var.shape)
+            img = model[b] + noise * np.sqrt(var)
+            img, sat = _saturate(img, cfg.saturation)
+            images[b], variances[b] = img.astype(np.float32), var.astype(np.float32)
+            masks.append(sat)
+        cx = cy = cfg.size / 2
+        tiles.append({"name": names[i], "images": images, "variances": variances,
+                      "mask": {b: m.astype(np.uint8) for b, m in zip("gz", masks, strict=True)},
+                      "wcs": _tile_wcs(wcs, x0, y0),
+                      "fwhm": {b: psf_field.fwhm(i, b, cx, cy) for b in "gz"},
+                      "truth": truths[i]})
+    return tiles

@@ -66,9 +66,20 @@ def _classify_chunk(path, start, stop, settings, stage="both", previous=None):
         prev = _strip_passthrough(prev)
     rows = classify_batch(c["g"], c["z"], c["psf_g"], c["psf_z"], stack.pixel_scale,
                           var_g=c["var_g"], var_z=c["var_z"], ids=c["ids"], settings=settings,
-                          matcher=matcher, stage=stage, previous=prev)
+                          matcher=matcher, stage=stage, previous=prev,
+                          hypotheses=_hypotheses(stack.objects[start:stop]))
     return _with_passthrough(rows, stack.objects[start:stop],
                              _passthrough_dtype(stack.objects))
+
+
+def _hypotheses(objects):
+    """The colour hypotheses the preselection supports (columns ``composite`` and
+    ``red_point`` of the stack's objects), or None without them."""
+    names = objects.dtype.names or ()
+    if not {"composite", "red_point"} <= set(names):
+        return None
+    return np.column_stack([np.asarray(objects["composite"], bool),
+                            np.asarray(objects["red_point"], bool)])
 
 
 def _strip_passthrough(rows):

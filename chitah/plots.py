@@ -1,4 +1,5 @@
-"""Figures of the performance study (the analogues of the paper's Figures 7-10)."""
+"""Figures of the performance study (the analogues of the paper's Figures 7-10) and of a
+release's loss funnel."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["roc_figure", "tpr_theta_e_figure"]
+__all__ = ["funnel_figure", "roc_figure", "tpr_theta_e_figure"]
 
 _GROUPS = {"bright": r"bright ($z_m < 22.5$)", "faint": r"faint ($22.5 < z_m < 24$)",
            "ultrafaint": r"ultra-faint ($24 < z_m < 25.5$)"}
@@ -78,4 +79,43 @@ def tpr_theta_e_figure(result, path, title=""):
         fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def funnel_figure(path, funnel, fates=(), *, title=""):
+    """The loss funnel of a release: objects left after each step (left) and, for a
+    simulated release, where the injected quads, doubles and duds ended (right)."""
+    from .funnel import STAGES
+
+    n = 2 if fates else 1
+    fig, axes = plt.subplots(1, n, figsize=(6.5 * n, 4.2), squeeze=False)
+    ax = axes[0, 0]
+    names = list(funnel)
+    vals = [max(funnel[k], 0.8) for k in names]
+    ax.barh(range(len(names)), vals, color="tab:grey")
+    for i, k in enumerate(names):
+        ax.text(vals[i] * 1.05, i, f"{funnel[k]:,}", va="center", fontsize=9)
+    ax.set_yticks(range(len(names)), names, fontsize=9)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set_xlabel("objects left (log scale)")
+    ax.set_title("objects after each step", fontsize=10)
+    if fates:
+        ax = axes[0, 1]
+        kinds = [k for k in ("quad", "double", "dud") if any(f["type"] == k for f in fates)]
+        colours = {"quad": "tab:red", "double": "tab:blue", "dud": "tab:grey"}
+        width = 0.8 / max(len(kinds), 1)
+        for j, kind in enumerate(kinds):
+            c = [sum(f["type"] == kind and f["stage"] == st for f in fates) for st in STAGES]
+            ax.barh(np.arange(len(STAGES)) + (j - (len(kinds) - 1) / 2) * width, c, width,
+                    color=colours[kind], label=f"{kind} ({sum(c)})")
+        ax.set_yticks(range(len(STAGES)), [f"lost: {s}" if s != "candidate" else s
+                                          for s in STAGES], fontsize=9)
+        ax.invert_yaxis()
+        ax.set_xlabel("injected objects")
+        ax.legend(fontsize=9, loc="lower right")
+        ax.set_title("where each injected object ended", fontsize=10)
+    fig.suptitle(title or "loss funnel", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
     plt.close(fig)

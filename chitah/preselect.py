@@ -1,72 +1,121 @@
-"""Catalogue preselection of potential lens galaxies (the first stage of a survey search)."""
+"""Preselection of potential lens galaxies: the first stage of a survey search.
+
+A lensed quasar from the ground is a red galaxy with blue point sources around it, and
+when the quasar is bright it outshines the galaxy: the blend's colour is the quasar's,
+its centroid sits on the images.  Cuts on the blend keep only the lenses whose galaxy
+dominates.  So the colour and the extendedness are measured on the galaxy itself, after
+a quick two-colour decomposition (:func:`chitah.decompose.decompose`), and the object is
+re-centred on the galaxy.  The cuts, in order, each recorded with the number left:
+
+``magnitude``
+    ``mag_min <= mag <= mag_max`` on the red-band magnitude of the whole object (galaxy
+    and quasar light: a lens is never fainter than its galaxy).  Removes the faint
+    majority of the detections, which the classifier could not use.
+``masked``
+    The galaxy's centre pixel is usable (not saturated, not off the tile).
+``colour``
+    ``colour_min <= colour <= colour_max`` on the galaxy's colour (blue - red, AB):
+    the colour at the galaxy's centre once the blue point sources of a composite are
+    removed.  Keeps red (early-type) lens galaxies whatever their quasars; removes blue
+    galaxies, blue stars and quasars.
+``extended``
+    ``spread >= spread_min`` (SExtractor's ``SPREAD_MODEL`` of the galaxy's red light):
+    removes stars and single point sources at every magnitude, the extendedness not
+    shrinking with magnitude as a FWHM measured on an isophote does.
+
+Objects whose galaxies coincide (within one FWHM: a lens detected as a galaxy and as
+its brightest image) are kept once, the brighter detection (``duplicate``).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["DEFAULT_CUTS", "preselect", "star_locus"]
+__all__ = ["CUTS", "DEFAULT_CUTS", "apply_cuts"]
 
-#: Default cuts: red-band magnitude, blue - red colour (lenses are red early types), size
-#: (FWHM relative to the stellar locus: extended), distance to the tile edge (pixels).
+#: The cuts in the order they are applied.
+CUTS = ("magnitude", "masked", "colour", "extended", "duplicate")
+
+#: Default cut values (red-band magnitudes and colours AB; ``spread`` dimensionless).
 DEFAULT_CUTS = {"mag_min": 16.0, "mag_max": 22.5, "colour_min": 0.8, "colour_max": 3.5,
-                "size_min": 1.15, "edge_min": 0.0}
+                "spread_min": 0.0015}
 
 
-def star_locus(table, *, snr_min=30.0):
-    """Median FWHM (pixels) of bright compact sources: the stellar locus of the tile."""
-    snr = np.asarray(table["flux"]) / np.maximum(np.asarray(table["flux_err"]), 1e-300)
-    f = np.asarray(table["fwhm"], dtype=float)
-    sel = (snr > snr_min) & np.isfinite(f) & (f > 0)
-    if sel.sum() < 3:
-        return float(np.nanmedian(f)) if np.isfinite(f).any() else np.nan
-    low = f[sel] <= np.percentile(f[sel], 40)  # stars: the compact end
-    return float(np.median(f[sel][low]))
-
-
-def preselect(table, blue, red, cuts=None):
-    """Which detected sources could be lens galaxies.
-
-    Parameters
-    ----------
-    table : astropy.table.Table
-        Output of :func:`chitah.detect.detect_tile` (with ``apmag_<band>`` columns) or a
-        survey catalogue with columns ``mag`` (red band), ``apmag_<blue>``,
-        ``apmag_<red>`` (or ``colour``) and ``fwhm`` (pixels).
-    blue, red : str
-        Band names.
-    cuts : dict, optional
-        Overrides of :data:`DEFAULT_CUTS`.
-
-    Returns
-    -------
-    keep : ndarray of bool
-    record : dict
-        The cuts used, the stellar locus and the number of sources left after each cut.
-    """
+def check_cuts(cuts):
+    """The default cuts updated by ``cuts``; unknown names or bad values raise ValueError
+    naming them."""
     c = {**DEFAULT_CUTS, **(cuts or {})}
     unknown = set(c) - set(DEFAULT_CUTS)
     if unknown:
         msg = f"unknown preselection cut(s) {sorted(unknown)}; known: {sorted(DEFAULT_CUTS)}"
         raise ValueError(msg)
-    n = len(table)
-    mag = np.asarray(table["mag"], dtype=float)
-    if "colour" in table.colnames:
-        colour = np.asarray(table["colour"], dtype=float)
-    else:
-        colour = np.asarray(table[f"apmag_{blue}"], dtype=float) - np.asarray(
-            table[f"apmag_{red}"], dtype=float)
-    locus = star_locus(table) if n else np.nan
-    size = np.asarray(table["fwhm"], dtype=float) / locus if np.isfinite(locus) else \
-        np.full(n, np.inf)
-    steps = [("detected", np.ones(n, bool)),
-             ("magnitude", (mag >= c["mag_min"]) & (mag <= c["mag_max"])),
-             ("colour", (colour >= c["colour_min"]) & (colour <= c["colour_max"])),
-             ("extended", size >= c["size_min"])]
-    if "edge_dist" in table.colnames:
-        steps.append(("edge", np.asarray(table["edge_dist"]) >= c["edge_min"]))
+    for k, v in c.items():
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+            raise ValueError(f"preselection cut {k!r} must be a finite number, got {v!r}")
+    for lo, hi in (("mag_min", "mag_max"), ("colour_min", "colour_max")):
+        if c[lo] > c[hi]:
+            raise ValueError(f"preselection cuts: {lo} = {c[lo]} is above {hi} = {c[hi]}")
+    return c
+
+
+def apply_cuts(mag, masked, colour, spread, x, y, cuts=None, *, duplicate_radius=4.0):
+    """Which objects pass, and the first cut each one failed.
+
+    Parameters
+    ----------
+    mag : ndarray
+        Red-band magnitude of the whole object.
+    masked : ndarray of bool
+        The galaxy's centre is masked.
+    colour, spread : ndarray
+        Of the galaxy (NaN where not measured: such objects fail the cut).
+    x, y : ndarray
+        Galaxy centres (pixels of one frame), for the duplicate test.
+    cuts : dict, optional
+        Overrides of :data:`DEFAULT_CUTS`.
+    duplicate_radius : float
+        Pixels within which two galaxy centres are one object.
+
+    Returns
+    -------
+    keep : ndarray of bool
+    failed : ndarray of str
+        The name of the first cut failed (:data:`CUTS`), "" where kept.
+    counts : dict
+        Objects left after each cut, ``detected`` first.
+    """
+    c = check_cuts(cuts)
+    mag, colour, spread = (np.asarray(a, dtype=float) for a in (mag, colour, spread))
+    n = mag.size
+    with np.errstate(invalid="ignore"):
+        tests = {"magnitude": (mag >= c["mag_min"]) & (mag <= c["mag_max"]),
+                 "masked": ~np.asarray(masked, dtype=bool),
+                 "colour": (colour >= c["colour_min"]) & (colour <= c["colour_max"]),
+                 "extended": spread >= c["spread_min"]}
     keep = np.ones(n, bool)
-    counts = {}
-    for name, sel in steps:
-        keep &= np.where(np.isfinite(sel), sel, False).astype(bool)
+    failed = np.full(n, "", dtype="U9")
+    counts = {"detected": n}
+    for name in CUTS[:-1]:
+        drop = keep & ~tests[name]
+        failed[drop] = name
+        keep &= tests[name]
         counts[name] = int(keep.sum())
-    return keep, {"cuts": c, "star_fwhm_pix": locus, "counts": counts}
+    dup = _duplicates(np.asarray(x, float), np.asarray(y, float), mag, keep, duplicate_radius)
+    failed[dup] = "duplicate"
+    keep &= ~dup
+    counts["duplicate"] = int(keep.sum())
+    return keep, failed, counts
+
+
+def _duplicates(x, y, mag, keep, radius):
+    """Kept objects whose centre lies within ``radius`` of a brighter kept one's."""
+    idx = np.flatnonzero(keep)
+    idx = idx[np.argsort(mag[idx], kind="stable")]
+    out = np.zeros(x.size, bool)
+    taken = []
+    for i in idx:
+        if any(np.hypot(x[i] - x[j], y[i] - y[j]) < radius for j in taken):
+            out[i] = True
+        else:
+            taken.append(i)
+    return out

@@ -167,6 +167,14 @@ class Settings:
     use_variance : bool
         Weight the point-source fit by the inverse variance when the stack has one; False
         is the paper's uniform weighting.
+    two_colour : bool
+        Try only the colour hypotheses that the preselection's two-colour decomposition
+        supports (:mod:`chitah.decompose`, columns ``composite`` and ``red_point`` of a
+        cutout stack; stacks without them are not gated): Cases 1/2 where it found
+        extended red light among blue point sources, Cases 3/4 where it found point-like
+        red light beside bluer extended light; an object of one colour only (a galaxy
+        with no second light: no quasar to be lensed) gets ``status = "one_colour"``.
+        Beyond the paper.
     retry : bool
         Classify the objects that fail as Cases 1/2 again as Cases 3/4.
     quad_over_double : bool
@@ -179,7 +187,9 @@ class Settings:
         Run the Case 3/4 attempt for every object (so that the decision can be re-made
         at any threshold afterwards, as ``chitah evaluate`` does).
     max_bad_fraction : float
-        Objects with more non-finite / masked pixels than this are not classified.
+        Objects with more non-finite / masked pixels than this within 2.5" of the centre
+        are not classified (status "nan_pixels"); fewer are classified from what is
+        left, and flagged "masked" (and "edge" off a tile's edge).
     kernel_ratio_level, kernel_gauss_level : float
         Levels of the hybrid PSF-matching kernel (see :mod:`chitah.matching`).
     """
@@ -224,6 +234,7 @@ class Settings:
     max_peak_offset: float = 0.5
     smooth_peaks: bool = False
     use_variance: bool = True
+    two_colour: bool = True
     retry: bool = True
     quad_over_double: bool = True
     retry_all: bool = False
@@ -273,10 +284,11 @@ class Settings:
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
                    tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
                    other_case=False, quad_from_double=False, refit_below=0.0,
-                   max_extended=0.0, max_fifth=0.0, flux_at_model=False, flux_pair_fwhm=0.0,
+                   max_extended=0.0, max_fifth=0.0,
+                   flux_at_model=False, flux_pair_fwhm=0.0,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,
                    theta_e_min_fwhm=0.0, centroid_start="peak", max_peak_offset=0.0,
-                   quad_over_double=False, double_model="sis",
+                   quad_over_double=False, double_model="sis", two_colour=False,
                    **changes)
 
     def to_dict(self):

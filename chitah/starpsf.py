@@ -1,4 +1,5 @@
-"""PSFs from field stars (photutils ``EPSFBuilder``), or from a user's model.
+"""PSFs from field stars (a Fourier-registered stack, or photutils ``EPSFBuilder``), or
+from a user's model.
 
 Star selection rule (documented, configurable): sources within ``fwhm_tol`` of the
 stellar locus (the median FWHM of the compact end of bright sources), round
@@ -15,14 +16,24 @@ import numpy as np
 from astropy.nddata import NDData
 from astropy.table import Table
 
-from .preselect import star_locus
 from .psf import gaussian_psf, psf_fwhm
 
-__all__ = ["PSFError", "build_psf", "psfex_stamp", "select_stars"]
+__all__ = ["METHODS", "PSFError", "build_psf", "psfex_stamp", "select_stars", "star_locus"]
 
 
 class PSFError(ValueError):
     """No usable PSF (too few stars, a bad model)."""
+
+
+def star_locus(table, *, snr_min=30.0):
+    """Median FWHM (pixels) of bright compact sources: the stellar locus of the tile."""
+    snr = np.asarray(table["flux"]) / np.maximum(np.asarray(table["flux_err"]), 1e-300)
+    f = np.asarray(table["fwhm"], dtype=float)
+    sel = (snr > snr_min) & np.isfinite(f) & (f > 0)
+    if sel.sum() < 3:
+        return float(np.nanmedian(f)) if np.isfinite(f).any() else np.nan
+    low = f[sel] <= np.percentile(f[sel], 40)  # stars: the compact end
+    return float(np.median(f[sel][low]))
 
 
 def _nearest_neighbour(x, y):
@@ -57,9 +68,13 @@ def select_stars(table, shape, pixel_scale, *, fwhm_tol=0.15, max_ellipticity=0.
     return idx[np.argsort(-np.asarray(table["flux"])[idx])][:max_stars]
 
 
-def build_psf(tile, table, *, size=31, oversampling=2, maxiters=8, min_stars=5, fallback=None,
-              **select):
-    """An ePSF stamp of ``tile`` from its field stars.
+#: How a PSF is built from its stars (:func:`build_psf`).
+METHODS = ("stack", "epsf")
+
+
+def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxiters=8,
+              min_stars=5, fallback=None, band_snr_min=30.0, **select):
+    """The PSF stamp of ``tile`` from its field stars.
 
     Parameters
     ----------
@@ -68,12 +83,27 @@ def build_psf(tile, table, *, size=31, oversampling=2, maxiters=8, min_stars=5, 
         Detections of the tile (``x, y, flux, flux_err, fwhm, ellipticity, peak``).
     size : int
         Side of the stamp (odd, native pixels).
-    oversampling, maxiters : int
-        Of ``photutils.psf.EPSFBuilder``.
+    method : {"stack", "epsf"}
+        "stack": each star centred by a 2-D Gaussian fit (``photutils.centroids
+        .centroid_2dg``), shifted onto the stamp's centre by the Fourier shift theorem
+        (no interpolation blur), normalised, and median-stacked.  "epsf": photutils'
+        ``EPSFBuilder``.  On the survey benchmark's tiles (6-16 usable stars) the stack
+        is within 0.02" of the true FWHM in every tile and band, the ePSF 0.03-0.05" too
+        wide at ``oversampling=1`` and, at ``oversampling=2``, twice 0.3" too narrow (a
+        noise-dominated core); with 60 stars both are good (``benchmarks`` note in
+        ``docs/scaling.md``).
+    oversampling : int, optional
+        Of ``EPSFBuilder``; default 2 with at least 20 clean stars, else 1.
+    maxiters : int
+        Of ``EPSFBuilder``.
     min_stars : int
         Fewer usable stars is a failure.
     fallback : float, optional
         FWHM (arcsec) of a Gaussian PSF to use on failure instead of raising.
+    band_snr_min : float
+        Least signal-to-noise ratio of a star in *this* band (within 1.5" of it): the
+        stars are chosen on the detection band, where a red star can be bright and its
+        blue image faint.
     **select
         Passed to :func:`select_stars`.
 
@@ -81,7 +111,7 @@ def build_psf(tile, table, *, size=31, oversampling=2, maxiters=8, min_stars=5, 
     -------
     psf : ndarray (size, size)
     info : dict
-        ``n_stars``, ``fwhm_pix``, ``fwhm_arcsec``, ``method`` ("epsf" or "fallback").
+        ``n_stars``, ``fwhm_pix``, ``fwhm_arcsec``, ``method`` (the method, or "fallback").
 
     Raises
     ------
@@ -90,33 +120,83 @@ def build_psf(tile, table, *, size=31, oversampling=2, maxiters=8, min_stars=5, 
     """
     if size % 2 == 0:
         raise PSFError(f"PSF size must be odd, got {size}")
+    if method not in METHODS:
+        raise PSFError(f"PSF method must be one of {METHODS}, got {method!r}")
     idx = select_stars(table, tile.shape, tile.pixel_scale, **select)
-    if len(idx) < min_stars:
-        msg = (f"{tile.path}: only {len(idx)} usable PSF stars (need {min_stars}); "
-               f"relax the star selection or set a fallback PSF FWHM in the config")
-        if fallback is None:
-            raise PSFError(msg)
-        psf = gaussian_psf(size, fallback / tile.pixel_scale)
-        return psf, {"n_stars": int(len(idx)), "fwhm_pix": psf_fwhm(psf),
-                     "fwhm_arcsec": psf_fwhm(psf) * tile.pixel_scale, "method": "fallback",
-                     "note": msg}
-    from photutils.psf import EPSFBuilder, extract_stars
-
-    h = size // 2 + 2
-    data, cats = [], []
+    h = size // 2 + 4
+    stamps = []
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
+    core = np.hypot(xx, yy) <= 1.5 / tile.pixel_scale
     for i in idx:
         x, y = float(table["x"][i]), float(table["y"][i])
         ix, iy = int(round(x)), int(round(y))
-        img, _, bad = tile.read(iy - h, iy + h + 1, ix - h, ix + h + 1)
+        img, var, bad = tile.read(iy - h, iy + h + 1, ix - h, ix + h + 1)
         if img.shape != (2 * h + 1, 2 * h + 1) or bad.any():
             continue
-        data.append(NDData(img))
-        cats.append(Table({"x": [x - (ix - h)], "y": [y - (iy - h)]}))
-    if len(data) < min_stars:
+        noise = np.sqrt(np.sum(var[core])) if var is not None else \
+            1.4826 * np.median(np.abs(img[~core] - np.median(img[~core]))) * np.sqrt(core.sum())
+        if not np.sum(img[core]) > band_snr_min * noise:
+            continue
+        stamps.append((img, x - (ix - h), y - (iy - h)))
+    if len(stamps) < min_stars:
+        msg = (f"{tile.path}: only {len(stamps)} usable PSF stars (isolated, unsaturated, "
+               f"S/N > {band_snr_min:g} in band {tile.band}; need {min_stars}); relax the "
+               f"star selection or set psf.fallback_fwhm (arcsec) in the config")
         if fallback is None:
-            raise PSFError(f"{tile.path}: only {len(data)} clean PSF star stamps "
-                           f"(need {min_stars})")
-        return build_psf(tile, table[:0], size=size, fallback=fallback, min_stars=min_stars)
+            raise PSFError(msg)
+        psf = gaussian_psf(size, fallback / tile.pixel_scale)
+        return psf, {"n_stars": len(stamps), "fwhm_pix": psf_fwhm(psf),
+                     "fwhm_arcsec": psf_fwhm(psf) * tile.pixel_scale, "method": "fallback",
+                     "note": msg}
+    if method == "stack":
+        psf = _registered_stack(stamps, size)
+        info = {}
+    else:
+        psf, info = _epsf(stamps, size, oversampling, maxiters)
+    psf = np.clip(psf, 0.0, None)
+    psf /= psf.sum()
+    f = psf_fwhm(psf)
+    return psf, {"n_stars": len(stamps), "fwhm_pix": f, "fwhm_arcsec": f * tile.pixel_scale,
+                 "method": method, **info}
+
+
+def _registered_stack(stamps, size):
+    """Median of the stars centred by Fourier shifts (see :func:`build_psf`)."""
+    from photutils.centroids import centroid_2dg
+
+    out = []
+    for img, _, _ in stamps:
+        n = img.shape[0]
+        c = n // 2
+        border = np.concatenate([img[:3].ravel(), img[-3:].ravel(), img[:, :3].ravel(),
+                                 img[:, -3:].ravel()])
+        work = img - np.median(border)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cx, cy = centroid_2dg(work[c - 4:c + 5, c - 4:c + 5])
+        dx, dy = cx - 4, cy - 4
+        if not (np.isfinite(dx) and np.isfinite(dy) and abs(dx) < 2 and abs(dy) < 2):
+            continue
+        ky = np.fft.fftfreq(n)[:, None]
+        kx = np.fft.fftfreq(n)[None, :]
+        shifted = np.real(np.fft.ifft2(np.fft.fft2(work) * np.exp(2j * np.pi * (kx * dx
+                                                                             + ky * dy))))
+        h = size // 2
+        s = shifted[c - h:c + h + 1, c - h:c + h + 1]
+        if s.sum() > 0:
+            out.append(s / s.sum())
+    if not out:
+        raise PSFError("no star could be centred for the PSF stack")
+    return np.median(out, axis=0)
+
+
+def _epsf(stamps, size, oversampling, maxiters):
+    from photutils.psf import EPSFBuilder, extract_stars
+
+    if oversampling is None:
+        oversampling = 2 if len(stamps) >= 20 else 1
+    data = [NDData(img) for img, _, _ in stamps]
+    cats = [Table({"x": [x], "y": [y]}) for _, x, y in stamps]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         stars = extract_stars(data, cats, size=size)
@@ -124,11 +204,7 @@ def build_psf(tile, table, *, size=31, oversampling=2, maxiters=8, min_stars=5, 
     epsf = res[0]
     yy, xx = np.mgrid[-(size // 2):size // 2 + 1, -(size // 2):size // 2 + 1]
     psf = np.asarray(epsf.evaluate(xx, yy, flux=1.0, x_0=0.0, y_0=0.0), dtype=float)
-    psf = np.clip(psf, 0.0, None)
-    psf /= psf.sum()
-    f = psf_fwhm(psf)
-    return psf, {"n_stars": int(len(stars)), "fwhm_pix": f, "fwhm_arcsec": f * tile.pixel_scale,
-                 "method": "epsf"}
+    return psf, {"oversampling": int(oversampling)}
 
 
 def psfex_stamp(path, x=0.0, y=0.0, size=None):

@@ -69,7 +69,7 @@ def make_system(kind="quad", *, theta_e=1.2, q=0.7, phi=0.4, qso_z=21.0, qso_gz=
                                                                       0.25 * theta_e)
         im = solve_lens_equation(*src, theta_e, q, phi)
         x, y, mu = C + im.x / SCALE, C + im.y / SCALE, np.abs(im.magnification)
-    fz = mag_to_flux(qso_z) * mu / mu.min()
+    fz = mag_to_flux(qso_z) * mu / mu.min() if mu.size else mu
     fg = fz * 10 ** (-0.4 * qso_gz)
     shape = (N, N)
     lz = sersic(shape, C, C, mag_to_flux(lens_z), 0.8 / SCALE, 4.0, 0.75, 0.3, psf=pz)

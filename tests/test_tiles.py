@@ -92,7 +92,7 @@ def test_detection_and_star_psf(tmp_path):
         d = np.hypot(det["x"][:, None] - x[None], det["y"][:, None] - y[None]).min(axis=1)
         assert np.median(d) < 0.1
         psf, info = build_psf(t, det, size=31)
-        assert info["method"] == "epsf" and info["n_stars"] >= 20
+        assert info["method"] == "stack" and info["n_stars"] >= 20
         assert abs(psf_fwhm(psf) - psf_fwhm(gaussian_psf(31, 4.0))) < 0.2
         assert abs(psf.sum() - 1) < 1e-9
         with pytest.raises(PSFError, match="usable PSF stars"):

@@ -9,6 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 from astropy.coordinates import SkyCoord
+from astropy.io import fits
 from astropy.table import Table
 
 from .. import __version__
@@ -44,6 +45,10 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
             all_rows = np.concatenate([_common(rows[0].dtype, r) for r in rows])
         else:
             all_rows = read_rows(catalogues[0]) if catalogues else np.zeros(0)
+        keep = unique_objects(all_rows)
+        f.attrs["n_duplicates"] = int(all_rows.size - keep.sum())
+        all_rows = all_rows[keep]
+        f.attrs["area_deg2"] = release_area([p for p in inputs if _is_image(p)])
         f.create_dataset("candidates", data=to_storage(all_rows) if all_rows.size else all_rows)
         if catalogues:
             with h5py.File(catalogues[0]) as c0:
@@ -56,6 +61,75 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
         f.attrs["n_candidates"] = len(cands)
     os.replace(tmp, out)
     return len(cands)
+
+
+def unique_objects(rows, *, radius=1.0):
+    """Which rows to keep so that each sky object appears once: of the rows of different
+    tiles within ``radius`` arcsec of one another (an object in a tile overlap), the one
+    farthest from its tile's edge (``edge_dist``; the first on a tie).
+
+    Returns
+    -------
+    ndarray of bool
+    """
+    n = rows.size
+    keep = np.ones(n, bool)
+    names = rows.dtype.names or ()
+    if n < 2 or not {"ra", "dec", "tile"} <= set(names):
+        return keep
+    ra, dec = np.asarray(rows["ra"], float), np.asarray(rows["dec"], float)
+    ok = np.isfinite(ra) & np.isfinite(dec)
+    if ok.sum() < 2:
+        return keep
+    import astropy.units as u
+
+    sc = SkyCoord(ra[ok], dec[ok], unit="deg")
+    idx = np.flatnonzero(ok)
+    i, j, _, _ = sc.search_around_sky(sc, radius * u.arcsec)
+    i, j = idx[i], idx[j]
+    tiles = np.asarray(rows["tile"])
+    pair = (i < j) & (tiles[i] != tiles[j])
+    score = np.asarray(rows["edge_dist"], float) if "edge_dist" in names else np.zeros(n)
+    score = np.where(np.isfinite(score), score, -np.inf)
+    for a, b in zip(i[pair], j[pair], strict=True):
+        if keep[a] and keep[b]:
+            keep[b if score[a] >= score[b] else a] = False
+    return keep
+
+
+def _is_image(path):
+    name = os.path.basename(str(path))
+    return name.endswith(".fits") and not any(name.endswith(s + ".fits") for s in (
+        "_var", "_variance", "_invvar", "_ivar", "_weight", "_wht", "_mask", "_dq", "_flags"))
+
+
+def release_area(paths, *, step=5.0):
+    """Sky area (deg^2) covered by the images ``paths`` (overlaps counted once), from a
+    grid of ``step``-arcsec points."""
+    from astropy.wcs.utils import proj_plane_pixel_scales
+
+    from .tiles import read_wcs
+
+    if not paths:
+        return 0.0
+    tiles = []
+    for p in paths:
+        with fits.open(p) as h:
+            hdu = next((x for x in h if x.is_image and x.header.get("NAXIS", 0) == 2), None)
+            if hdu is None:
+                continue
+            tiles.append((read_wcs(hdu.header), (hdu.header["NAXIS2"], hdu.header["NAXIS1"])))
+    seen = {}
+    for wcs, shape in tiles:
+        s = float(np.mean(proj_plane_pixel_scales(wcs))) * 3600.0
+        k = max(1, int(step / s))
+        ys, xs = np.mgrid[0:shape[0]:k, 0:shape[1]:k]
+        ra, dec = wcs.wcs_pix2world(xs.ravel() + k / 2, ys.ravel() + k / 2, 0)
+        cell = step / 3600.0
+        key = zip(np.floor(dec / cell).astype(int), np.floor(
+            ra * np.cos(np.deg2rad(dec)) / cell).astype(int), strict=True)
+        seen.update(dict.fromkeys(key))
+    return len(seen) * (step / 3600.0) ** 2
 
 
 def _common(dtype, rows):
@@ -111,51 +185,88 @@ def _write_cutouts(f, stacks, wanted):
             f.create_dataset(f"cutouts/{name}", data=out)
 
 
-def summarize_release(catalogue, out_json, out_table, *, truth=None, match=2.0):
-    """Counts of the release; with a truth table, injected lenses recovered and false ones.
+def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected=(),
+                      funnel_png=None, match=1.5):
+    """Counts of the release, its loss funnel, and with a truth table the fate of every
+    injected object (:mod:`chitah.funnel`).
 
-    Returns the summary dict (also written as JSON); ``out_table`` gets the candidates
-    (ECSV).
+    Parameters
+    ----------
+    catalogue : path
+        The release catalogue.
+    out_json, out_table : path
+        The summary (JSON) and the candidates (ECSV) to write.
+    truth : path, optional
+        Truth table of a simulated release.
+    preselected : list of path
+        Every tile's preselection table (for the funnel).
+    funnel_png : path, optional
+        A figure of the funnel.
+    match : float
+        Arcsec within which a candidate is an injected object.
+
+    Returns
+    -------
+    dict
+        The summary.
     """
+    from astropy.table import vstack
+
+    from ..funnel import lens_fates, release_funnel, score_release
+
     cat = read_catalog(catalogue)
     names, counts = np.unique(np.asarray(cat["status"]), return_counts=True)
+    tables = [Table.read(p) for p in preselected]
     s = {"n_objects": len(cat),
          "status": {str(k): int(v) for k, v in zip(names, counts, strict=True)},
          "quad_candidates": int(np.sum(cat["is_lens"] & (cat["kind"] == "quad"))),
-         "double_candidates": int(np.sum(cat["is_lens"] & (cat["kind"] == "double")))}
+         "double_candidates": int(np.sum(cat["is_lens"] & (cat["kind"] == "double"))),
+         "area_deg2": float(cat.meta.get("area_deg2", np.nan)),
+         "funnel": release_funnel([t.meta.get("preselection", {}).get("counts", {})
+                                   for t in tables], cat)}
+    a = s["area_deg2"]
+    s["candidates_per_deg2"] = (s["quad_candidates"] + s["double_candidates"]) / a \
+        if a > 0 else None
     cands = cat[cat["is_lens"]]
     cols = [c for c in ("id", "tile", "ra", "dec", "kind", "case", "chi2", "theta_e", "q", "pa",
                         "attempt", "status") if c in cands.colnames]
     table = cands[cols]
-    if truth is not None and os.path.exists(truth) and len(cat):
+    fates = []
+    if truth is not None and os.path.exists(truth):
         t = Table.read(truth)
-        lenses = t[t["type"] != "dud"]
-        sc_cat = SkyCoord(cat["ra"], cat["dec"], unit="deg")
-        found, matched_kind = [], []
-        for row in lenses:
-            d = SkyCoord(row["ra"], row["dec"], unit="deg").separation(sc_cat).arcsec
-            j = int(np.argmin(d))
-            ok = d[j] < match
-            found.append(bool(ok and cat["is_lens"][j]))
-            matched_kind.append(str(cat["kind"][j]) if ok else "not preselected")
-        truth_pos = SkyCoord(lenses["ra"], lenses["dec"], unit="deg")
-        false = 0
-        if len(cands):
-            sc_c = SkyCoord(cands["ra"], cands["dec"], unit="deg")
-            if len(lenses):
-                dmin = sc_c.match_to_catalog_sky(truth_pos)[1].arcsec
-                false = int(np.sum(dmin > match))
-            else:
-                false = len(cands)
-        s["injected_lenses"] = len(lenses)
-        s["recovered"] = int(np.sum(found))
-        s["recovered_quads"] = int(np.sum(np.array(found) & (lenses["type"] == "quad")))
-        s["recovered_doubles"] = int(np.sum(np.array(found) & (lenses["type"] == "double")))
-        s["false_candidates"] = false
-        table["injected"] = [bool(x) for x in _is_injected(table, lenses, match)]
+        pre = vstack([x[[c for c in ("ra", "dec", "ra_det", "dec_det", "cut") if c in
+                         x.colnames]] for x in tables], metadata_conflicts="silent") \
+            if tables else Table(names=("ra", "dec", "ra_det", "dec_det", "cut"))
+        fates = lens_fates(t, pre, cat, match=match)
+        score = score_release(t, cat, fates, a if a > 0 else np.nan, match=match)
+        lenses = t["type"] != "dud"
+        found = np.array([f["stage"] == "candidate" for f in fates], bool)
+        s.update({"injected_lenses": int(lenses.sum()), "recovered": int(found[lenses].sum()),
+                  "recovered_quads": int(np.sum(found & (t["type"] == "quad"))),
+                  "recovered_doubles": int(np.sum(found & (t["type"] == "double"))),
+                  "false_candidates": score["false_candidates"],
+                  "false_per_deg2": score["false_per_deg2"], "recall": score["recall"],
+                  "bright_reached_classification": score["bright_reached_classification"],
+                  "lost_at": _lost_at(fates, t), "injected": [
+                      {**f, "group": str(r["group"]), "sep": str(r["sep"]),
+                       "case": int(r["expected_case"])} for f, r in zip(fates, t, strict=True)]})
+        table["injected"] = [bool(x) for x in _is_injected(table, t[lenses], match)]
     write_json(s, out_json)
     write_table(table, out_table)
+    if funnel_png:
+        from ..plots import funnel_figure
+
+        funnel_figure(funnel_png, s["funnel"], fates, title=str(cat.meta.get("release", "")))
     return s
+
+
+def _lost_at(fates, truth):
+    """{type: {stage: count}} of the injected objects."""
+    out = {}
+    for f in fates:
+        d = out.setdefault(f["type"], {})
+        d[f["stage"]] = d.get(f["stage"], 0) + 1
+    return out
 
 
 def _is_injected(cands, lenses, match):

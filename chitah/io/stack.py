@@ -82,21 +82,26 @@ def write_stack(path, objects, images, psfs, pixel_scale, blue_band, red_band, *
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     n = len(ids)
-    with h5py.File(tmp, "w") as f:
-        f.attrs["chitah_format"] = FORMAT
-        f.attrs["format_version"] = VERSION
-        f.attrs["pixel_scale"] = float(pixel_scale)
-        f.attrs["blue_band"] = blue_band
-        f.attrs["red_band"] = red_band
-        for k, v in (attrs or {}).items():
-            f.attrs[k] = v
-        f.create_dataset("objects", data=_encode_table(objects))
-        for group, data in (("images", images), ("variance", variances or {}), ("psf", psfs)):
-            for band, arr in data.items():
-                arr = np.asarray(arr, dtype=np.float32)
-                chunks = (1, *arr.shape[1:]) if arr.ndim == 3 and arr.shape[0] == n else None
-                f.create_dataset(f"{group}/{band}", data=arr, chunks=chunks)
-    os.replace(tmp, path)
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["chitah_format"] = FORMAT
+            f.attrs["format_version"] = VERSION
+            f.attrs["pixel_scale"] = float(pixel_scale)
+            f.attrs["blue_band"] = blue_band
+            f.attrs["red_band"] = red_band
+            for k, v in (attrs or {}).items():
+                f.attrs[k] = v
+            f.create_dataset("objects", data=_encode_table(objects))
+            for group, data in (("images", images), ("variance", variances or {}),
+                                ("psf", psfs)):
+                for band, arr in data.items():
+                    arr = np.asarray(arr, dtype=np.float32)
+                    per_object = arr.ndim == 3 and arr.shape[0] == n and n > 0
+                    f.create_dataset(f"{group}/{band}", data=arr,
+                                     chunks=(1, *arr.shape[1:]) if per_object else None)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 class CutoutStack:

@@ -62,7 +62,10 @@ def write_image(path, data, header=None, extra=None):
     tmp = _tmp(path)
     hdus = [fits.PrimaryHDU(np.asarray(data, dtype=np.float32), header=header)]
     for name, arr in (extra or {}).items():
-        hdus.append(fits.ImageHDU(np.asarray(arr, dtype=np.float32), header=header, name=name))
+        arr = np.asarray(arr)
+        arr = arr if arr.dtype.kind in "iub" else arr.astype(np.float32)
+        hdus.append(fits.ImageHDU(arr.astype(np.uint8) if arr.dtype.kind == "b" else arr,
+                                  header=header, name=name))
     fits.HDUList(hdus).writeto(tmp, overwrite=True)
     os.replace(tmp, path)
 
@@ -76,24 +79,24 @@ def sha256(path, chunk=1 << 20):
 
 
 def make_demo_release(out_dir, options):
-    """Simulate the demo release: tiles ``{tile}_{g,z}.fits`` (VARIANCE extension) and
-    ``truth.ecsv`` in ``out_dir``."""
-    from ..demo import DemoConfig, simulate_tile, tile_names
+    """Simulate the demo release: tiles ``{tile}_{g,z}.fits`` (``VARIANCE`` and ``MASK``
+    extensions) and ``truth.ecsv`` in ``out_dir``."""
+    from ..demo import DemoConfig, simulate_release
     from ..simulate import truth_table
 
     cfg = DemoConfig(**options)
     out = Path(out_dir)
     truths = []
-    for i, name in enumerate(tile_names(cfg)):
-        t = simulate_tile(cfg, i)
+    for t in simulate_release(cfg):
         hdr = t["wcs"].to_header()
         for b in "gz":
             h = hdr.copy()
             h["BAND"] = b
             h["MAGZERO"] = 30.0
-            h["PSF_FWHM"] = (t["fwhm"][b], "true PSF FWHM (arcsec)")
-            write_image(out / f"{name}_{b}.fits", t["images"][b], h,
-                        {"VARIANCE": t["variances"][b]})
+            h["SATURATE"] = (cfg.saturation, "counts: saturated pixels are flagged in MASK")
+            h["PSF_FWHM"] = (t["fwhm"][b], "true PSF FWHM at the tile centre (arcsec)")
+            write_image(out / f"{t['name']}_{b}.fits", t["images"][b], h,
+                        {"VARIANCE": t["variances"][b], "MASK": t["mask"][b]})
         truths.extend(t["truth"])
     table = truth_table(truths) if truths else Table()
     table.meta["demo"] = options
@@ -116,28 +119,132 @@ def detect_step(release_dir, tile, blue, red, out, *, zeropoint=None, **options)
         tb = st.enter_context(open_tile(release_dir, tile, blue))
         table = detect_tile(tr, forced={blue: tb}, zeropoint=_zeropoints(
             {red: tr, blue: tb}, zeropoint or {}), **options)
+        zp = _zeropoints({red: tr, blue: tb}, zeropoint or {})
         table.meta.update({"tile": tile, "detection_band": red, "pixel_scale": tr.pixel_scale,
-                           "shape": list(tr.shape)})
+                           "shape": list(tr.shape), "zeropoint": zp})
     write_table(table, out)
     return len(table)
 
 
-def preselect_step(detections, blue, red, cuts, out, catalogue=None):
-    """Preselected potential lens galaxies (ECSV) with the cuts and counts in its meta."""
-    from ..preselect import preselect
+#: Columns an external catalogue must have (red-band magnitude ``mag``, AB).
+CATALOGUE_COLUMNS = ("ra", "dec", "mag")
 
-    table = Table.read(catalogue if catalogue else detections)
-    keep, record = preselect(table, blue, red, cuts)
-    sel = table[keep]
-    sel["preselect_id"] = np.arange(len(sel))
-    sel.meta.update({"preselection": record, "source": os.path.basename(
+
+def read_catalogue(path):
+    """A user's catalogue of objects to consider (FITS or ECSV) with ``ra``, ``dec``
+    (deg) and ``mag`` (red band, AB); a missing or non-numeric column raises a
+    ValueError naming the file and the column."""
+    try:
+        table = Table.read(path)
+    except Exception as exc:  # astropy raises many kinds for a bad table
+        raise ValueError(f"{path}: cannot read the catalogue ({exc})") from exc
+    for name in CATALOGUE_COLUMNS:
+        if name not in table.colnames:
+            raise ValueError(f"{path}: the catalogue has no column {name!r} (needs "
+                             f"{', '.join(CATALOGUE_COLUMNS)}; has {', '.join(table.colnames)})")
+        if table[name].dtype.kind not in "iuf":
+            raise ValueError(f"{path}: catalogue column {name!r} must be numeric, got "
+                             f"{table[name].dtype}")
+    out = Table({k: np.asarray(table[k], dtype=float) for k in CATALOGUE_COLUMNS})
+    bad = ~(np.isfinite(out["ra"]) & np.isfinite(out["dec"]))
+    if bad.any():
+        raise ValueError(f"{path}: {int(bad.sum())} row(s) have no finite ra/dec (first: row "
+                         f"{int(np.flatnonzero(bad)[0])})")
+    return out
+
+
+def preselect_step(release_dir, tile, blue, red, detections, psf_blue, psf_red, cuts, out,
+                   catalogue=None):
+    """Potential lens galaxies of a tile (:mod:`chitah.preselect`): every detection
+    (or catalogue row) with its galaxy measurements, the first cut it failed (``cut``)
+    and ``selected``; ``ra, dec`` are the galaxy's centre (the detection's in
+    ``ra_det, dec_det``).  The cuts and the counts after each are in the table meta."""
+    from ..preselect import apply_cuts, check_cuts
+
+    cuts = check_cuts(cuts)
+    det = Table.read(detections)
+    table = read_catalogue(catalogue) if catalogue else det
+    zp = det.meta.get("zeropoint", {})
+    n = len(table)
+    mag = np.asarray(table["mag"], dtype=float)
+    with np.errstate(invalid="ignore"):
+        measure = np.flatnonzero((mag >= cuts["mag_min"]) & (mag <= cuts["mag_max"]))
+    cols = {k: np.full(n, np.nan) for k in ("colour_gal", "colour_point", "spread",
+                                            "spread_err", "snr_red")}
+    cols["composite"] = np.zeros(n, bool)
+    cols["red_point"] = np.zeros(n, bool)
+    masked = np.zeros(n, bool)
+    ra, dec = np.asarray(table["ra"], float).copy(), np.asarray(table["dec"], float).copy()
+    gx, gy = np.full(n, np.nan), np.full(n, np.nan)
+    with ExitStack() as st:
+        tb = st.enter_context(open_tile(release_dir, tile, blue))
+        tr = st.enter_context(open_tile(release_dir, tile, red))
+        if len(measure):
+            m = _measure_galaxies(tb, tr, ra[measure], dec[measure], psf_blue, psf_red,
+                                  zp.get(blue, 30.0) - zp.get(red, 30.0))
+            for k in cols:
+                cols[k][measure] = m[k]
+            masked[measure] = m["masked"]
+            ra[measure], dec[measure] = m["ra"], m["dec"]
+            gx[measure], gy[measure] = m["x"], m["y"]
+        fwhm_pix = max(m["fwhm"], 1.0) if len(measure) else 1.0
+    keep, failed, counts = apply_cuts(mag, masked, cols["colour_gal"], cols["spread"], gx, gy,
+                                      cuts, duplicate_radius=fwhm_pix)
+    table = table.copy()
+    table["number"] = np.arange(n)
+    table["ra_det"], table["dec_det"] = table["ra"], table["dec"]
+    table["ra"], table["dec"] = ra, dec
+    for k, v in cols.items():
+        table[k] = v
+    table["cut"] = failed
+    table["selected"] = keep
+    record = {"cuts": cuts, "counts": counts}
+    table.meta.update({"preselection": record, "tile": tile, "source": os.path.basename(
         catalogue or detections)})
-    write_table(sel, out)
+    write_table(table, out)
     return record
 
 
+def _measure_galaxies(tb, tr, ra, dec, psf_blue, psf_red, zp_diff, chunk=256):
+    """:func:`chitah.decompose.decompose` of objects at (ra, dec): galaxy centre (sky and
+    red-tile pixels), colour (AB), extendedness."""
+    from ..cutouts import make_cutouts, resample_psf
+    from ..decompose import decompose
+    from ..matching import match_psfs
+
+    scale = tr.pixel_scale
+    half = int(np.ceil(3.8 / scale))
+    pb, pr = read_image(psf_blue)[0], read_image(psf_red)[0]
+    pb, pr = pb / pb.sum(), pr / pr.sum()
+    out = {k: [] for k in ("x", "y", "ra", "dec", "colour_gal", "colour_point", "spread",
+                           "spread_err", "snr_red", "composite", "red_point", "masked")}
+    match = None
+    for s in range(0, len(ra), chunk):
+        c = make_cutouts(tb, tr, ra[s:s + chunk], dec[s:s + chunk], 2 * half + 1)
+        if match is None:
+            if not c["same_grid"]:
+                pb = resample_psf(pb, tb.pixel_scale, scale)
+            match = match_psfs(pb, pr)
+        d = decompose(c["blue"], c["red"], c["var_blue"], c["var_red"], pb, pr, match,
+                      radius=3.0 / scale, centre_radius=1.0 / scale, aperture=1.0 / scale)
+        x = c["x"] + d["x"] - half
+        y = c["y"] + d["y"] - half
+        r, dd = tr.wcs.wcs_pix2world(x, y, 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out["colour_gal"].append(-2.5 * np.log10(d["ratio_gal"]) + zp_diff)
+            out["colour_point"].append(-2.5 * np.log10(d["ratio_point"]) + zp_diff)
+        for k, v in (("x", x), ("y", y), ("ra", r), ("dec", dd), ("spread", d["spread"]),
+                     ("spread_err", d["spread_err"]), ("snr_red", d["snr_red"]),
+                     ("composite", d["composite"]), ("red_point", d["red_point"]),
+                     ("masked", d["masked"])):
+            out[k].append(np.asarray(v))
+    res = {k: np.concatenate(v) for k, v in out.items()}
+    res["fwhm"] = max(match.fwhm)
+    return res
+
+
 def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31, min_stars=5,
-             fallback_fwhm=None, user_psf=None):
+             fallback_fwhm=None, method="stack", user_psf=None):
     """The PSF of one tile and band: field stars, or a user's stamp or PSFEx model."""
     from ..psf import check_psf, normalize_psf
     from ..starpsf import build_psf, psfex_stamp
@@ -162,7 +269,7 @@ def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31
                 # positions from the detection band through the WCS, measurements of it
                 x, y = t.wcs.wcs_world2pix(det["ra"], det["dec"], 0)
                 det["x"], det["y"] = x, y
-            psf, info = build_psf(t, det, size=size, min_stars=min_stars,
+            psf, info = build_psf(t, det, size=size, min_stars=min_stars, method=method,
                                   fallback=fallback_fwhm)
         info.update({"tile": tile, "band": band, "pixel_scale": t.pixel_scale})
     write_image(out_fits, psf)
@@ -196,6 +303,8 @@ def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, si
     from .stack import write_stack
 
     sel = Table.read(preselected)
+    if "selected" in sel.colnames:
+        sel = sel[np.asarray(sel["selected"], dtype=bool)]
     with ExitStack() as st:
         tb = st.enter_context(open_tile(release_dir, tile, blue))
         tr = st.enter_context(open_tile(release_dir, tile, red))
@@ -208,14 +317,25 @@ def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, si
         n = len(sel)
         objects = np.zeros(n, dtype=[("id", "U48"), ("tile", "U32"), ("ra", "f8"), ("dec", "f8"),
                                      ("x", "f8"), ("y", "f8"), ("mag", "f8"), ("edge", "?"),
-                                     ("cd1_1", "f8"), ("cd1_2", "f8"), ("cd2_1", "f8"),
-                                     ("cd2_2", "f8")])
-        objects["id"] = [f"{tile}-{i:05d}" for i in range(n)]
+                                     ("edge_dist", "f8"), ("colour_gal", "f8"),
+                                     ("composite", "?"), ("red_point", "?"),
+                                     ("cd1_1", "f8"), ("cd1_2", "f8"),
+                                     ("cd2_1", "f8"), ("cd2_2", "f8")])
+        number = sel["number"] if "number" in sel.colnames else np.arange(n)
+        objects["id"] = [f"{tile}-{int(i):05d}" for i in number]
         objects["tile"] = tile
         objects["ra"], objects["dec"] = sel["ra"], sel["dec"]
         objects["x"], objects["y"] = c["x"], c["y"]
         objects["mag"] = sel["mag"]
         objects["edge"] = c["edge"]
+        ny, nx = tr.shape
+        objects["edge_dist"] = np.minimum.reduce([c["x"], c["y"], nx - 1 - c["x"],
+                                                  ny - 1 - c["y"]])
+        for k in ("colour_gal", "composite", "red_point"):
+            if k in sel.colnames:
+                objects[k] = sel[k]
+            elif k != "colour_gal":  # no decomposition (an older preselection): no gate
+                objects[k] = True
         cd = tr.wcs.pixel_scale_matrix
         objects["cd1_1"], objects["cd1_2"] = cd[0, 0], cd[0, 1]
         objects["cd2_1"], objects["cd2_2"] = cd[1, 0], cd[1, 1]

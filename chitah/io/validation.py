@@ -128,8 +128,7 @@ def _h1413(data, out):
 def _real_skies(data, out, settings):
     from ..cutouts import make_cutouts, resample_psf
     from ..detect import detect_tile
-    from ..preselect import star_locus
-    from ..starpsf import psfex_stamp
+    from ..starpsf import psfex_stamp, star_locus
     from .tiles import open_tile
 
     report = {}

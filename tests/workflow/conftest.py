@@ -14,7 +14,7 @@ SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 
 #: a tiny demo: 2 tiles of 600 pixels, a few injected lenses
 TINY_DEMO = {"n_tiles": 2, "size": 600, "n_quads": 3, "n_doubles": 3, "n_duds": 2,
-             "n_stars": 45, "n_galaxies": 20, "seed": 3}
+             "star_density": 80000.0, "seed": 3}
 
 
 def run_snakemake(workdir, config, *args, check=True, timeout=900):

@@ -2,6 +2,7 @@
 
 import json
 
+import astropy.units as u
 import h5py
 import numpy as np
 import pytest
@@ -17,8 +18,10 @@ pytestmark = pytest.mark.slow
 def test_demo_run_finds_the_injected_lenses(demo_run):
     wd, _, _ = demo_run
     cat = read_catalog(wd / "results/demo/candidates.h5")
-    n_pre = sum(len(Table.read(p)) for p in (wd / "results/demo/preselect").glob("*.ecsv"))
-    assert len(cat) == n_pre > 0  # a row for every preselected object
+    pre = [Table.read(p) for p in (wd / "results/demo/preselect").glob("*.ecsv")]
+    n_sel = sum(int(np.sum(t["selected"])) for t in pre)
+    # a row for every preselected object, each sky object once (tiles overlap)
+    assert len(cat) == n_sel - cat.meta["n_duplicates"] > 0
     for col in ("id", "kind", "case", "chi2", "is_lens", "theta_e", "status", "tile", "ra",
                 "dec"):
         assert col in cat.colnames
@@ -28,6 +31,40 @@ def test_demo_run_finds_the_injected_lenses(demo_run):
     assert s["injected_lenses"] == 2 * (TINY_DEMO["n_quads"] + TINY_DEMO["n_doubles"])
     assert s["recovered"] >= 0.5 * s["injected_lenses"]
     assert s["quad_candidates"] + s["double_candidates"] == int(np.sum(cat["is_lens"]))
+    # the funnel: detected -> each cut -> cut out -> classified -> candidates
+    f = s["funnel"]
+    assert f["detected"] == sum(len(t) for t in pre)
+    assert list(f.values()) == sorted(f.values(), reverse=True)
+    assert f["candidates"] == int(np.sum(cat["is_lens"]))
+    assert len(s["injected"]) == s["injected_lenses"] + 2 * TINY_DEMO["n_duds"]
+    assert sum(x["stage"] == "candidate" for x in s["injected"] if x["type"] != "dud") == \
+        s["recovered"]
+    assert (wd / "results/demo/funnel.png").stat().st_size > 10000
+
+
+def test_objects_in_tile_overlaps_are_classified_once(demo_run):
+    from astropy.coordinates import SkyCoord
+
+    wd, _, _ = demo_run
+    cat = read_catalog(wd / "results/demo/candidates.h5")
+    sc = SkyCoord(cat["ra"], cat["dec"], unit="deg")
+    i, j, d, _ = sc.search_around_sky(sc, 1.0 * u.arcsec)
+    other = (i != j) & (np.asarray(cat["tile"])[i] != np.asarray(cat["tile"])[j])
+    assert not other.any()
+    # the overlap held copies from both tiles, and the best-centred one was kept
+    assert cat.meta["n_duplicates"] > 0
+    pre = {t.meta["tile"]: t for t in (Table.read(p) for p in
+                                       (wd / "results/demo/preselect").glob("*.ecsv"))}
+    both = np.zeros(len(cat), bool)
+    for k, row in enumerate(cat):
+        other_tile = "demo01" if row["tile"] == "demo00" else "demo00"
+        t = pre[other_tile]
+        t = t[np.asarray(t["selected"], bool)]
+        d = SkyCoord(row["ra"], row["dec"], unit="deg").separation(
+            SkyCoord(t["ra"], t["dec"], unit="deg")).arcsec
+        both[k] = len(d) and d.min() < 1.0
+    assert both.any()
+    assert np.all(cat["edge_dist"][both] >= 21)  # held whole (43-pixel cutouts) by the kept tile
 
 
 def test_catalogue_provenance_and_cutouts(demo_run):
@@ -56,7 +93,7 @@ def test_catalogue_provenance_and_cutouts(demo_run):
                 found = True
     assert found, f"candidate {ids[0]} is in no cutout stack"
     psf = json.loads((wd / "results/demo/psf/demo00_z.json").read_text())
-    assert psf["method"] == "epsf" and psf["n_stars"] >= 5
+    assert psf["method"] == "stack" and psf["n_stars"] >= 5
     assert 0.55 < psf["fwhm_arcsec"] < 0.95
     match = json.loads((wd / "results/demo/match/demo00.json").read_text())
     assert match["convolved"] == "red"  # g is the wider band in the demo

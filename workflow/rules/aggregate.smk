@@ -33,6 +33,7 @@ rule summary:
     input:
         catalogue="results/{release}/candidates.h5",
         truth=get_truth,
+        preselected=get_release_preselected,
     output:
         summary=report(
             "results/{release}/summary.json",
@@ -43,6 +44,11 @@ rule summary:
             "results/{release}/candidates.ecsv",
             caption="../report/table.rst",
             category="Catalogue",
+        ),
+        funnel=report(
+            "results/{release}/funnel.png",
+            caption="../report/funnel.rst",
+            category="Summary",
         ),
     log:
         "logs/{release}/summary.log",

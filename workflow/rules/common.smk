@@ -138,8 +138,16 @@ def get_release_inputs(wildcards):
 
 
 def get_truth(wildcards):
-    path = os.path.join(get_release_dir(wildcards.release), "truth.ecsv")
-    return [path] if is_simulated(wildcards.release) else []
+    """The truth table of a simulated release (or the release's ``truth`` file)."""
+    if is_simulated(wildcards.release):
+        return [os.path.join(get_release_dir(wildcards.release), "truth.ecsv")]
+    path = get_release(wildcards.release).get("truth")
+    return [path] if path else []
+
+
+def get_release_preselected(wildcards):
+    return [f"results/{wildcards.release}/preselect/{t}.ecsv"
+            for t in get_tiles(wildcards.release)]
 
 
 def get_final_outputs():
@@ -191,3 +199,29 @@ def get_validation_data(wildcards):
     d = get_validation_dir(wildcards)
     return [os.path.join(d, "lensed_quasars", "castles.csv"),
             os.path.join(d, "lensed_quasars", "anguita2009_cosmos5921_0638.csv")]
+
+
+def print_run_summary():
+    """The end of a run on the console: per release, the funnel and where the results are."""
+    import json
+
+    for r in config["releases"]:
+        path = f"results/{r}/summary.json"
+        if not os.path.exists(path):
+            continue
+        with open(path) as fh:
+            s = json.load(fh)
+        f = s.get("funnel", {})
+        print(f"\nchitah: release {r!r}: {s.get('quad_candidates', 0)} quad and "
+              f"{s.get('double_candidates', 0)} double candidates of {s.get('n_objects', 0)} "
+              f"classified objects", file=sys.stderr)
+        if f:
+            steps = ("detected", "after magnitude", "after colour", "after extended",
+                     "in release catalogue", "candidates")
+            print("  funnel: " + " -> ".join(f"{k.replace('after ', '')} {f[k]}"
+                                             for k in steps if k in f), file=sys.stderr)
+        if "injected_lenses" in s:
+            print(f"  injected lenses found: {s['recovered']} of {s['injected_lenses']}; "
+                  f"false candidates: {s['false_candidates']}", file=sys.stderr)
+        print(f"  results: results/{r}/ (candidates.h5, candidates.csv, summary.json, "
+              f"funnel.png, figures/)", file=sys.stderr)

@@ -1,4 +1,5 @@
-# Detection on the red band (forced photometry in the blue) and the preselection cuts.
+# Detection on the red band (forced photometry in the blue) and the preselection cuts,
+# measured on each object's galaxy once its quasar light is taken out (needs the PSFs).
 
 
 rule detect:
@@ -29,11 +30,15 @@ rule detect:
 
 rule preselect:
     input:
+        unpack(get_band_files),
         detections="results/{release}/detect/{tile}.ecsv",
         catalogue=get_catalogue,
+        psf_blue=get_psf_blue,
+        psf_red=get_psf_red,
     output:
         "results/{release}/preselect/{tile}.ecsv",
     params:
+        release_dir=get_release_dir_param,
         bands=get_bands_param,
         cuts=config.get("preselect", {}),
     log:

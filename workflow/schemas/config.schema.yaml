@@ -18,6 +18,10 @@ properties:
           path:
             description: Folder of tiles {tile}_{band}.fits (optional noise and mask extensions or sibling files).
             type: string
+          truth:
+            description: "Optional truth table (ECSV/FITS with id, type, group, sep, expected_case, ra, dec) of injected objects: the summary then follows each to where it was lost."
+            type: [string, "null"]
+            default: null
           simulate:
             description: Simulate the demo release into path when the folder does not exist.
             type: boolean
@@ -54,13 +58,15 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      n_tiles: {type: integer, minimum: 1, maximum: 64, default: 4, description: Number of tiles.}
-      size: {type: integer, minimum: 200, maximum: 10000, default: 1500, description: Tile side (pixels).}
-      n_quads: {type: integer, minimum: 0, maximum: 200, default: 6, description: Injected quads per tile.}
-      n_doubles: {type: integer, minimum: 0, maximum: 200, default: 6, description: Injected doubles per tile.}
-      n_duds: {type: integer, minimum: 0, maximum: 200, default: 8, description: Injected duds per tile.}
-      n_stars: {type: integer, minimum: 0, maximum: 2000, default: 100, description: Stars per tile.}
-      n_galaxies: {type: integer, minimum: 0, maximum: 5000, default: 150, description: Field galaxies per tile.}
+      n_tiles: {type: integer, minimum: 1, maximum: 64, default: 4, description: "Number of tiles, on a near-square grid."}
+      size: {type: integer, minimum: 200, maximum: 10000, default: 1500, description: "Tile side (pixels)."}
+      overlap: {type: integer, minimum: 0, maximum: 2000, default: 100, description: "Pixels shared by neighbouring tiles (less than half the tile side)."}
+      n_quads: {type: integer, minimum: 0, maximum: 200, default: 6, description: "Injected quads per tile."}
+      n_doubles: {type: integer, minimum: 0, maximum: 200, default: 6, description: "Injected doubles per tile."}
+      n_duds: {type: integer, minimum: 0, maximum: 200, default: 8, description: "Injected non-lens look-alikes per tile."}
+      galaxy_density: {type: number, minimum: 0, maximum: 1000000, default: 90000.0, description: "Field galaxies per deg^2 (z 17-24.5; chitah.field)."}
+      star_density: {type: number, minimum: 0, maximum: 1000000, default: 5000.0, description: "Field stars per deg^2 (z 14-24)."}
+      saturation: {type: number, exclusiveMinimum: 0, default: 10000.0, description: "Saturation level (counts per pixel; saturated pixels are flagged in MASK)."}
       seed: {type: integer, minimum: 0, default: 1, description: Seed of every random draw of the demo.}
   detect:
     description: Source detection on the red band (chitah.detect.detect_tile).
@@ -73,17 +79,16 @@ properties:
       background: {type: boolean, default: false, description: Subtract a median sky per block (tiles not sky-subtracted).}
       block: {type: integer, minimum: 128, maximum: 8192, default: 1024, description: Block side for detection (pixels); memory scales with it, not with the tile.}
   preselect:
-    description: Cuts for potential lens galaxies (chitah.preselect.DEFAULT_CUTS).
+    description: "Cuts for potential lens galaxies (chitah.preselect): magnitude of the object, then colour and extendedness of its galaxy after a two-colour decomposition."
     type: object
     additionalProperties: false
     default: {}
     properties:
-      mag_min: {type: number, minimum: 0, maximum: 40, default: 16.0, description: Brightest red-band magnitude.}
-      mag_max: {type: number, minimum: 0, maximum: 40, default: 22.5, description: Faintest red-band magnitude.}
-      colour_min: {type: number, minimum: -5, maximum: 10, default: 0.8, description: Bluest blue-red colour (aperture magnitudes).}
-      colour_max: {type: number, minimum: -5, maximum: 10, default: 3.5, description: Reddest colour.}
-      size_min: {type: number, minimum: 0, maximum: 10, default: 1.15, description: FWHM over the stellar locus (extended sources).}
-      edge_min: {type: number, minimum: 0, maximum: 1000, default: 0.0, description: Minimum distance to the tile edge (pixels); edge objects are otherwise kept, padded and flagged.}
+      mag_min: {type: number, minimum: 0, maximum: 40, default: 16.0, description: "Brightest red-band magnitude of the whole object (galaxy and quasar)."}
+      mag_max: {type: number, minimum: 0, maximum: 40, default: 22.5, description: "Faintest red-band magnitude of the whole object."}
+      colour_min: {type: number, minimum: -5, maximum: 10, default: 0.8, description: "Bluest blue - red colour (AB) of the galaxy, measured with a composite's blue point sources removed."}
+      colour_max: {type: number, minimum: -5, maximum: 10, default: 3.5, description: "Reddest colour of the galaxy."}
+      spread_min: {type: number, minimum: -1, maximum: 1, default: 0.0015, description: "Least SPREAD_MODEL of the galaxy's red light (0 for point sources; extended galaxies above)."}
   psf:
     description: PSF from field stars (chitah.starpsf.build_psf).
     type: object
@@ -92,7 +97,8 @@ properties:
     properties:
       size: {type: integer, minimum: 11, maximum: 101, default: 31, description: PSF stamp side (odd, pixels).}
       min_stars: {type: integer, minimum: 1, maximum: 1000, default: 5, description: Fewer usable stars fails the tile (or uses the fallback).}
-      fallback_fwhm: {type: [number, "null"], minimum: 0.1, maximum: 10, default: null, description: FWHM (arcsec) of a Gaussian PSF used when a tile has too few stars; null fails instead.}
+      fallback_fwhm: {type: [number, "null"], minimum: 0.1, maximum: 10, default: null, description: "FWHM (arcsec) of a Gaussian PSF used when a tile has too few stars; null fails instead."}
+      method: {type: string, enum: [stack, epsf], default: stack, description: "stack: stars centred (photutils centroid_2dg), Fourier-shifted and median-stacked; epsf: photutils EPSFBuilder (needs some 20+ bright stars per tile to be accurate)."}
   cutouts:
     description: Cutouts of the preselected objects.
     type: object

@@ -1,4 +1,4 @@
-"""Preselect potential lens galaxies of a tile."""
+"""Preselect potential lens galaxies of a tile (measured on the galaxy, not the blend)."""
 
 import json
 import sys
@@ -9,6 +9,8 @@ from chitah.io.stages import preselect_step  # noqa: E402
 
 sm = snakemake  # noqa: F821
 blue, red = sm.params.bands
-record = preselect_step(sm.input.detections, blue, red, dict(sm.params.cuts), sm.output[0],
+record = preselect_step(sm.params.release_dir, sm.wildcards.tile, blue, red,
+                        sm.input.detections, sm.input.psf_blue, sm.input.psf_red,
+                        dict(sm.params.cuts), sm.output[0],
                         catalogue=sm.input.catalogue[0] if sm.input.catalogue else None)
 print(json.dumps(record, default=float), file=sys.stderr)

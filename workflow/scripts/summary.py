@@ -1,4 +1,4 @@
-"""Summary of a release (injected lenses recovered for the demo)."""
+"""Summary of a release: counts, the loss funnel, injected lenses' fates (simulations)."""
 
 import json
 import sys
@@ -9,5 +9,6 @@ from chitah.io.release import summarize_release  # noqa: E402
 
 sm = snakemake  # noqa: F821
 s = summarize_release(sm.input.catalogue, sm.output.summary, sm.output.table,
-                      truth=sm.input.truth[0] if sm.input.truth else None)
-print(json.dumps(s), file=sys.stderr)
+                      truth=sm.input.truth[0] if sm.input.truth else None,
+                      preselected=list(sm.input.preselected), funnel_png=sm.output.funnel)
+print(json.dumps({k: v for k, v in s.items() if k != "injected"}), file=sys.stderr)

@@ -1,0 +1,189 @@
+"""End to end on a simulated survey release: recall, the loss funnel, false candidates.
+
+Usage::
+
+    python benchmarks/bench_survey.py [--seed 202] [--tiles 6] [--size 2000]
+        [--baseline REV] [--keep DIR] [--cores 2]
+
+Simulates a CFHTLS-like release (:mod:`chitah.demo`: overlapping tiles, galaxies of both
+colours to z = 24.5, stars from z = 14 with saturated ones, a PSF varying over the
+release, injected lenses of every case and non-lens look-alikes) with a seed that is not
+the demo's, runs the workflow on it as a plain (non-simulated) release, and prints
+
+* the recall of injected quads and doubles per brightness and separation class, and how
+  many bright lenses reached the classifier;
+* the funnel: objects after each step, and where each injected object was lost;
+* false candidates (candidates farther than 1.5" from every injected lens) per tile and
+  per deg^2, split into those on the field population and those on injected look-alikes.
+
+With ``--baseline REV`` the same tiles also go through the workflow of git revision REV
+(checked out in a temporary worktree), side by side: the previous selection against the
+new one.  The seeds of this benchmark are not used to tune the method; quote the held-out
+seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def simulate(folder, seed, tiles, size):
+    from chitah.io.stages import make_demo_release
+
+    opts = {"n_tiles": tiles, "size": size, "seed": seed}
+    t0 = time.perf_counter()
+    make_demo_release(folder, opts)
+    return time.perf_counter() - t0
+
+
+def run_workflow(code_root, workdir, release, cores):
+    """Run the workflow of the checkout ``code_root`` on ``release``; wall seconds."""
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    cfg = {"releases": {"bench": {"path": str(release), "bands": {"blue": "g", "red": "z"}}}}
+    (workdir / "config.yaml").write_text(yaml.safe_dump(cfg))
+    env = {**os.environ, "PYTHONPATH": str(code_root), "PYTHONWARNINGS": "ignore"}
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "snakemake", "-s", str(Path(code_root) / "Snakefile"),
+                    "--configfile", str(workdir / "config.yaml"), "-d", str(workdir),
+                    "--cores", str(cores), "--quiet", "all"], check=True, env=env,
+                   cwd=code_root)
+    return time.perf_counter() - t0
+
+
+def cpu_seconds(workdir):
+    """Sum of the CPU time (s) of every job, from Snakemake's benchmark files."""
+    import csv
+
+    total = 0.0
+    for p in Path(workdir, "benchmarks").rglob("*.tsv"):
+        with open(p) as fh:
+            row = next(csv.DictReader(fh, delimiter="\t"))
+        v = row.get("cpu_time", "NA")
+        total += float(v) if v not in ("NA", "-", "") else float(row["s"])
+    return total
+
+
+def evaluate(workdir, truth_path):
+    """Recall, false candidates and the fates of the injected objects of one run."""
+    from astropy.table import Table, vstack
+
+    from chitah.funnel import lens_fates, release_funnel, score_release
+    from chitah.io.catalog import read_catalog
+    from chitah.io.release import release_area, unique_objects
+
+    wd = Path(workdir)
+    cat = read_catalog(wd / "results/bench/candidates.h5")
+    if "n_duplicates" not in cat.meta:  # a baseline without de-duplication: do it here
+        rows = np.asarray(cat.as_array())
+        cat = cat[unique_objects(rows)]
+    truth = Table.read(truth_path)
+    pre = [Table.read(p) for p in sorted((wd / "results/bench/preselect").glob("*.ecsv"))]
+    tiles = sorted(Path(truth_path).parent.glob("*_z.fits"))
+    area = release_area([str(p) for p in tiles])
+    if pre and "cut" in pre[0].colnames:
+        stacked = vstack([t[["ra", "dec", "ra_det", "dec_det", "cut"]] for t in pre],
+                         metadata_conflicts="silent")
+        funnel = release_funnel([t.meta["preselection"]["counts"] for t in pre], cat)
+    else:
+        stacked = Table(names=("ra", "dec", "ra_det", "dec_det", "cut"),
+                        dtype=("f8", "f8", "f8", "f8", "U9"))
+        funnel = {"detected": None, "cut out": int(sum(len(t) for t in pre)),
+                  "in release catalogue": len(cat),
+                  "candidates": int(np.sum(cat["is_lens"]))}
+    fates = lens_fates(truth, stacked, cat)
+    score = score_release(truth, cat, fates, area)
+    # false candidates on injected look-alikes versus on the field population
+    from astropy.coordinates import SkyCoord
+
+    cands = cat[np.asarray(cat["is_lens"], bool)]
+    on_dud = 0
+    if len(cands):
+        lens = np.isin(np.asarray(truth["type"]), ("quad", "double"))
+        sc = SkyCoord(cands["ra"], cands["dec"], unit="deg")
+        d_lens = sc.match_to_catalog_sky(SkyCoord(truth["ra"][lens], truth["dec"][lens],
+                                                  unit="deg"))[1].arcsec
+        d_dud = sc.match_to_catalog_sky(SkyCoord(truth["ra"][~lens], truth["dec"][~lens],
+                                                 unit="deg"))[1].arcsec
+        on_dud = int(np.sum((d_lens > 1.5) & (d_dud < 1.5)))
+    score["false_on_duds"] = on_dud
+    score["false_on_field"] = score["false_candidates"] - on_dud
+    score["n_duds"] = int(np.sum(np.asarray(truth["type"]) == "dud"))
+    return {"score": score, "funnel": funnel, "fates": fates, "n_tiles": len(tiles)}
+
+
+def report(name, res, wall, cpu):
+    s, f = res["score"], res["funnel"]
+    a = s["area_deg2"]
+    print(f"\n== {name}: {res['n_tiles']} tiles, {a:.4f} deg^2; {wall:.0f} s wall, "
+          f"{cpu / 3600:.3f} core-hours ({cpu / 3600 / a:.2f} core-hours per deg^2)")
+    print("recall (found / injected):")
+    for k, (n, m) in s["recall"].items():
+        if m:
+            print(f"  {k:22s} {n:3d} / {m:3d} = {n / m:.2f}")
+    br = s["bright_reached_classification"]
+    print(f"bright lenses that reached classification: {br[0]} / {br[1]}")
+    print("funnel: " + " -> ".join(f"{k} {v}" for k, v in f.items() if v is not None))
+    lost = {}
+    for x in res["fates"]:
+        lost.setdefault(x["type"], {}).setdefault(x["stage"], 0)
+        lost[x["type"]][x["stage"]] += 1
+    for kind, d in lost.items():
+        print(f"  injected {kind:6s}: " + ", ".join(f"{k} {v}" for k, v in d.items()))
+    print(f"false candidates: {s['false_candidates']} ({s['false_candidates'] / res['n_tiles']:.1f}"
+          f" per tile, {s['false_per_deg2']:.0f} per deg^2): {s['false_on_field']} on the "
+          f"field ({s['false_on_field'] / a:.0f} per deg^2), {s['false_on_duds']} on the "
+          f"{s['n_duds']} injected look-alikes")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, default=202)
+    ap.add_argument("--tiles", type=int, default=6)
+    ap.add_argument("--size", type=int, default=2000)
+    ap.add_argument("--cores", type=int, default=2)
+    ap.add_argument("--baseline", help="git revision to run side by side")
+    ap.add_argument("--keep", help="folder to work in (kept); default a temporary one")
+    ap.add_argument("--json", help="write the results here")
+    args = ap.parse_args()
+    base = Path(args.keep or tempfile.mkdtemp(prefix="chitah-survey-"))
+    release = base / f"release_s{args.seed}_{args.tiles}x{args.size}"
+    if not (release / "truth.ecsv").exists():
+        t = simulate(release, args.seed, args.tiles, args.size)
+        print(f"simulated {args.tiles} tiles of {args.size} px (seed {args.seed}) in {t:.0f} s")
+    out = {}
+    runs = [("new (this checkout)", ROOT, base / "run_new")]
+    if args.baseline:
+        wt = base / f"baseline_{args.baseline}"
+        if not wt.exists():
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt),
+                            args.baseline], check=True, capture_output=True)
+        runs.insert(0, (f"baseline ({args.baseline})", wt, base / "run_base"))
+    for name, code, wd in runs:
+        if not (wd / "results/bench/candidates.h5").exists():
+            wall = run_workflow(code, wd, release, args.cores)
+        else:
+            wall = float("nan")
+        res = evaluate(wd, release / "truth.ecsv")
+        cpu = cpu_seconds(wd)
+        report(name, res, wall, cpu)
+        out[name] = {"score": res["score"], "funnel": res["funnel"], "wall_s": wall,
+                     "cpu_s": cpu}
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1, default=float))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,146 @@
+"""Where objects, and injected lenses, are lost between detection and the candidate list.
+
+The funnel of a release counts the objects left after each step: detected, after each
+preselection cut (:data:`chitah.preselect.CUTS`), cut out (the preselected objects),
+classified (a fit ran: ``kind != "none"``), candidates (``is_lens``).  For a simulated
+release, :func:`lens_fates` follows every injected object to the step where it was lost.
+"""
+
+from __future__ import annotations
+
+import astropy.units as u
+import numpy as np
+from astropy.coordinates import SkyCoord
+
+from .preselect import CUTS
+
+__all__ = ["STAGES", "lens_fates", "release_funnel", "score_release"]
+
+#: Where an injected object can end, in the order of the pipeline.
+STAGES = ("not detected", *CUTS, "not classified", "rejected", "candidate")
+
+
+def release_funnel(preselect_counts, catalogue):
+    """Counts after each step of the whole release.
+
+    Parameters
+    ----------
+    preselect_counts : list of dict
+        The ``counts`` of every tile's preselection (``detected`` and one per cut).
+    catalogue : astropy.table.Table
+        The release catalogue (each sky object once).
+
+    Returns
+    -------
+    dict
+        ``detected``, one entry per cut, ``cut out``, ``classified``, ``candidates``
+        (and ``in release catalogue``: the cut-out objects less the copies in tile
+        overlaps).
+    """
+    out = {"detected": int(sum(c.get("detected", 0) for c in preselect_counts))}
+    for cut in CUTS:
+        out[f"after {cut}"] = int(sum(c.get(cut, 0) for c in preselect_counts))
+    out["cut out"] = out[f"after {CUTS[-1]}"]
+    out["in release catalogue"] = len(catalogue)
+    out["classified"] = int(np.sum(np.asarray(catalogue["kind"]) != "none")) if len(
+        catalogue) else 0
+    out["candidates"] = int(np.sum(catalogue["is_lens"])) if len(catalogue) else 0
+    return out
+
+
+def lens_fates(truth, preselected, catalogue, *, match=1.5):
+    """The step at which every injected object was lost (or ``candidate``).
+
+    Parameters
+    ----------
+    truth : astropy.table.Table
+        Injected objects: ``id``, ``type``, ``ra``, ``dec`` (of the lens light).
+    preselected : astropy.table.Table
+        Every tile's preselection table stacked (``ra_det``, ``dec_det``, ``ra``, ``dec``,
+        ``cut``, ``tile``, ``number``).
+    catalogue : astropy.table.Table
+        The release catalogue (``id``, ``ra``, ``dec``, ``kind``, ``is_lens``).
+    match : float
+        Arcsec: a detection (its own position or its galaxy's) or a candidate this close
+        to an injected object is that object.
+
+    Returns
+    -------
+    list of dict
+        Per injected object: ``id``, ``type``, ``stage`` (one of :data:`STAGES`),
+        ``kind`` (as classified, "" before), ``status``.
+    """
+    n = len(truth)
+    if n == 0:
+        return []
+    pos = SkyCoord(truth["ra"], truth["dec"], unit="deg")
+    stage = np.zeros(n, int)
+    kind = np.full(n, "", dtype="U8")
+    status = np.full(n, "", dtype="U24")
+    if len(preselected):
+        for ra, dec in (("ra_det", "dec_det"), ("ra", "dec")):
+            ok = np.isfinite(np.asarray(preselected[ra], float))
+            if not ok.any():
+                continue
+            p = preselected[ok]
+            cuts = np.ma.filled(np.ma.asarray(p["cut"]).astype(str), "")
+            sc = SkyCoord(p[ra], p[dec], unit="deg")
+            it, ip, _, _ = sc.search_around_sky(pos, match * u.arcsec)
+            for i, j in zip(it, ip, strict=True):
+                cut = str(cuts[j])
+                s = STAGES.index(cut) if cut in CUTS else STAGES.index("not classified")
+                stage[i] = max(stage[i], s)
+    if len(catalogue):
+        sc = SkyCoord(catalogue["ra"], catalogue["dec"], unit="deg")
+        lens = np.asarray(catalogue["is_lens"], bool)
+        it, ic, sep, _ = sc.search_around_sky(pos, match * u.arcsec)
+        for i in np.unique(it):
+            near, d = ic[it == i], np.full(len(catalogue), np.inf)
+            d[near] = sep[it == i].arcsec
+            hit = near[lens[near]]
+            j = hit[np.argmin(d[hit])] if hit.size else near[np.argmin(d[near])]
+            kind[i], status[i] = str(catalogue["kind"][j]), str(catalogue["status"][j])
+            stage[i] = STAGES.index("candidate") if lens[j] else max(
+                stage[i], STAGES.index("rejected"))
+    return [{"id": str(truth["id"][i]), "type": str(truth["type"][i]),
+             "stage": STAGES[stage[i]], "kind": str(kind[i]), "status": str(status[i])}
+            for i in range(n)]
+
+
+def score_release(truth, catalogue, fates, area_deg2, *, match=1.5):
+    """Recall by class and false candidates per deg^2.
+
+    Returns
+    -------
+    dict
+        ``recall``: {class: [found, injected]} for ``quad``/``double`` x
+        ``bright``/``faint`` x ``large``/``small``; ``false_candidates``; per deg^2;
+        ``reached_classification`` of the bright lenses.
+    """
+    out = {"recall": {}, "area_deg2": float(area_deg2)}
+    t = truth
+    found = np.array([f["stage"] == "candidate" for f in fates], bool)
+    reached = np.array([STAGES.index(f["stage"]) >= STAGES.index("not classified")
+                        for f in fates], bool)
+    lens = np.isin(np.asarray(t["type"]), ("quad", "double"))
+    for kind in ("quad", "double"):
+        for group in ("bright", "faint"):
+            for sep in ("large", "small"):
+                sel = lens & (np.asarray(t["type"]) == kind) & (np.asarray(t["group"]) == group) \
+                    & (np.asarray(t["sep"]) == sep)
+                out["recall"][f"{kind} {group} {sep}"] = [int(found[sel].sum()), int(sel.sum())]
+    bright = lens & (np.asarray(t["group"]) == "bright")
+    out["bright_reached_classification"] = [int(reached[bright].sum()), int(bright.sum())]
+    cands = catalogue[np.asarray(catalogue["is_lens"], bool)] if len(catalogue) else catalogue
+    false = 0
+    if len(cands):
+        sc = SkyCoord(cands["ra"], cands["dec"], unit="deg")
+        if lens.any():
+            d = sc.match_to_catalog_sky(SkyCoord(t["ra"][lens], t["dec"][lens],
+                                                 unit="deg"))[1].arcsec
+            false = int(np.sum(d > match))
+        else:
+            false = len(cands)
+    out["false_candidates"] = false
+    out["false_per_deg2"] = false / area_deg2 if area_deg2 > 0 else float("nan")
+    return out
