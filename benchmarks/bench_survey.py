@@ -80,7 +80,7 @@ def evaluate(workdir, truth_path):
     """Recall, false candidates and the fates of the injected objects of one run."""
     from astropy.table import Table, vstack
 
-    from chitah.funnel import lens_fates, release_funnel, score_release
+    from chitah.funnel import catalogue_positions, lens_fates, release_funnel, score_release
     from chitah.io.catalog import read_catalog
     from chitah.io.release import release_area, unique_objects
 
@@ -112,7 +112,7 @@ def evaluate(workdir, truth_path):
     on_dud = 0
     if len(cands):
         lens = np.isin(np.asarray(truth["type"]), ("quad", "double"))
-        sc = SkyCoord(cands["ra"], cands["dec"], unit="deg")
+        sc = catalogue_positions(cands)
         d_lens = sc.match_to_catalog_sky(SkyCoord(truth["ra"][lens], truth["dec"][lens],
                                                   unit="deg"))[1].arcsec
         d_dud = sc.match_to_catalog_sky(SkyCoord(truth["ra"][~lens], truth["dec"][~lens],

@@ -60,6 +60,7 @@ class Attempt:
     n_model_images: int = 0
     ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
     fifth_frac: float = np.nan  # brightest residual point source over the faintest image
+    colour_diff: float = np.nan  # largest blue - red colour difference between images (mag)
     fit: object = None
     flags: int = 0
     templates: bool = False
@@ -223,10 +224,16 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
             conf_alt = _configuration(alt, att.center, cx, cy, pixel_scale, settings)
             if conf_alt.kind[0] == "quad":
                 att.alts.append(_alternative(att, alt, conf_alt, flag, rest, settings))
-        if settings.quad_from_double and conf.kind[0] == "double" and np.all(ps.flux > 0):
+        if settings.other_kind and conf.kind[0] == "double" and np.all(ps.flux > 0):
             # the rule's faint B4 can be a real fourth image: the same sources as a quad
             att.alts.append(_alternative(att, ps, replace(conf, kind=np.array(["quad"])),
                                          FLAGS["quad_of_double"], rest, settings))
+        elif settings.other_kind and conf.kind[0] == "quad" and \
+                conf.b4_b1[0] < settings.double_ratio:
+            # faint B3/B4 and B1, B2 not on opposite sides (an inner image near the lens
+            # makes theta12 meaningless): the two brightest as a double
+            att.alts.append(_alternative(att, ps, replace(conf, kind=np.array(["double"])),
+                                         FLAGS["double_of_quad"], rest, settings))
     except ValueError:
         att.status = "bad_fit"
         return att
@@ -314,7 +321,8 @@ def _psf_of(psf, i):
 
 
 def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, ids=None,
-                   settings=None, matcher=None, stage="both", previous=None, hypotheses=None):
+                   settings=None, matcher=None, stage="both", previous=None, hypotheses=None,
+                   mag=None):
     """Classify a batch of objects.
 
     Parameters
@@ -341,11 +349,15 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     previous : ndarray, optional
         Rows of the "first" stage, for ``stage="retry"``.
     hypotheses : ndarray of bool, (N, 2), optional
-        Which colour hypotheses ("bluer", "redder") the preselection's decomposition
-        supports for each object (:mod:`chitah.decompose`: extended red light with blue
-        point sources; point-like red light beside bluer light).  With
+        Which colour hypotheses ("bluer": Cases 1/2, "redder": Cases 3/4) the
+        preselection's two-colour decomposition (:mod:`chitah.decompose`) allows for each
+        object: "bluer" where it found light of a second colour, "redder" where that
+        light is point-like (a red quasar's images, not an extended red galaxy).  With
         ``settings.two_colour`` only those are tried, and an object with neither gets
         ``status = "one_colour"``.  None: both for every object.
+    mag : ndarray, (N,), optional
+        Red-band AB magnitude of each object (galaxy and quasar light), for
+        ``settings.light_limit``.
 
     Returns
     -------
@@ -397,14 +409,15 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     if stage not in ("both", "first", "retry"):
         raise ValueError(f"stage must be 'both', 'first' or 'retry', got {stage!r}")
     allowed = _allowed(hypotheses, n, settings)
-    for i in range(n):
-        if prepared[i] is not None and not allowed[i].any():
+    for i in np.flatnonzero(~allowed.any(axis=1)):
+        if prepared[i] is not None:
             prepared[i] = None
             rows["status"][i] = "one_colour"
             rows["note"][i] = "the preselection found light of one colour only"
     todo = [i for i in range(n) if prepared[i] is not None]
     if stage == "retry":
-        return _retry_rows(prepared, previous, rows, pixel_scale, settings, t0, allowed)
+        return _light_check(_retry_rows(prepared, previous, rows, pixel_scale, settings, t0,
+                                        allowed), mag, settings)
     blue = [i for i in todo if allowed[i, 0]]
     for i, a in zip(blue, _hypothesis(prepared, blue, "bluer", pixel_scale, settings, t0),
                     strict=True):
@@ -422,6 +435,23 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         if first[i] is not None:
             _fill_row(rows[i], first[i], second[i], settings)
     rows["time_ms"] = t0 * 1e3
+    return _light_check(rows, mag, settings)
+
+
+def _light_check(rows, mag, settings):
+    """``status = "underluminous"`` for lenses too faint for their Einstein radius:
+    ``mag + 5 log10(theta_e / 1") > settings.light_limit`` (Faber-Jackson and the SIS:
+    theta_e ~ sigma^2 and L ~ sigma^4, so a lens's brightness bounds its theta_e)."""
+    if mag is None or not settings.light_limit > 0:
+        return rows
+    mag = np.asarray(mag, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        excess = mag + 5 * np.log10(rows["theta_e"]) - settings.light_limit
+    for i in np.flatnonzero(rows["is_lens"] & (excess > 0)):
+        rows["is_lens"][i] = False
+        rows["status"][i] = "underluminous"
+        rows["note"][i] = (f"red mag {mag[i]:.2f} is {excess[i]:.2f} mag too faint for "
+                           f"theta_e {rows['theta_e'][i]:.2f}\"")
     return rows
 
 
@@ -492,7 +522,35 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
         _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
     if settings.other_case:
         _try_other_case(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
+    if settings.max_colour_diff > 0:
+        _colour_check(attempts, prepared, todo, pixel_scale, settings)
     return attempts
+
+
+#: Significance (sigma) a colour difference between images must also have to veto.
+_COLOUR_SIGMA = 3.0
+
+
+def _colour_check(attempts, prepared, todo, pixel_scale, settings):
+    """``status = "colours_differ"`` for lenses whose images' colours differ by more
+    than ``settings.max_colour_diff`` mag at more than 3 sigma
+    (:func:`chitah.imagecolours.image_colours`)."""
+    from .imagecolours import colour_difference, image_colours
+
+    for k, a in enumerate(attempts):
+        if not a.is_lens(settings):
+            continue
+        mg, mz, mvg, mvz, bad, shifted, fwhm = prepared[todo[k]]
+        ny, nx = mg.shape
+        cx, cy = (nx - 1) / 2.0, (ny - 1) / 2.0
+        n = 4 if a.kind == "quad" else 2
+        colours, errors = image_colours(mg, mz, mvg, mvz, bad, shifted,
+                                        a.x[:n] / pixel_scale + cx, a.y[:n] / pixel_scale + cy,
+                                        a.center[0] / pixel_scale + cx,
+                                        a.center[1] / pixel_scale + cy, fwhm)
+        a.colour_diff, sigma = colour_difference(colours[:n], errors[:n])
+        if a.colour_diff > settings.max_colour_diff and sigma > _COLOUR_SIGMA:
+            a.status = "colours_differ"
 
 
 #: Attempt statuses the template pass may mend: the templates take up the lens residual
@@ -554,7 +612,9 @@ def _timed_lens_stage(attempts, settings, index, t0):
         a = attempts[k]
         upgrade = settings.quad_over_double and a.kind == "double" and b.kind == "quad" \
             and b.is_lens(settings)
-        if upgrade or b.score(settings) < a.score(settings):
+        # a double never replaces a quad lens (two images fit an SIE far more easily)
+        keep_quad = a.kind == "quad" and b.kind == "double" and a.is_lens(settings)
+        if upgrade or (b.score(settings) < a.score(settings) and not keep_quad):
             attempts[k] = b
     for a in attempts:
         if a is not None:
@@ -609,6 +669,7 @@ def _fill_row(row, first, second, settings):
     row["n_model_images"] = acc.n_model_images
     row["ext_frac"] = acc.ext_frac
     row["fifth_frac"] = acc.fifth_frac
+    row["colour_diff"] = acc.colour_diff
     row["is_lens"] = acc.is_lens(settings)
     row["flags"] |= acc.flags
     row["img_x"], row["img_y"], row["img_flux"] = acc.x, acc.y, acc.flux

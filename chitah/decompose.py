@@ -24,10 +24,11 @@ the hybrid kernel of :mod:`chitah.matching`):
    template at the peak: its colour is the ratio of the template's fluxes (or the
    colour at its centre, whichever is redder: quasar light left makes a galaxy bluer),
    its centre the peak.
-4. Point-like red light is a red quasar's images (or a red star): the galaxy is then the
-   bluest light.  Without red light the object is of one colour (a galaxy, a star, a
-   blue galaxy): its centre is the brightest ``f_z`` point near the detection and its
-   colour ``f_g / f_z`` there.
+4. Point-like red light is a red quasar's images (or a red star, or the images of a
+   compact lens too near its galaxy to tell apart): the galaxy is the more extended (in
+   z) of the bluest light and the red peak.  Without red light the object is of one
+   colour (a galaxy, a star, a blue galaxy): its centre is the brightest ``f_z`` point
+   near the detection and its colour ``f_g / f_z`` there.
 5. ``spread``: the extendedness of SExtractor's ``SPREAD_MODEL`` (Desai et al. 2012),
    ``G'Wx / P'Wx - G'WP / P'WP`` at the galaxy centre with the PSF ``P`` and ``G`` the PSF
    convolved with an exponential of scale FWHM / 16: 0 for a point source whatever its
@@ -54,8 +55,9 @@ __all__ = ["decompose", "spread_model"]
 #: farther: the images about a lens galaxy would enter) ...
 _RED_WINDOW = 1.2
 #: ... and is a galaxy when its SPREAD_MODEL there exceeds this and three times its error
-#: (a galaxy of r_eff 0.5-1" gives ~0.0013 in this window, red point sources <= 0).
-_RED_EXTENDED = 5e-4
+#: (on the survey benchmark's bright lenses a blue quasar's lens galaxy gives 1.6e-3 to
+#: 4.6e-3 in this window, a red quasar's images -2e-3 to 9e-4, a fold pair the most).
+_RED_EXTENDED = 1.2e-3
 
 
 def _corr(images, kernel):
@@ -161,7 +163,7 @@ def _refine(m, iy, ix):
 
 
 def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
-              centre_radius=5.0, min_snr=5.0, aperture=5.0):
+              centre_radius=5.0, galaxy_radius=10.0, min_snr=5.0, aperture=5.0):
     """Galaxy and blue point-source light of each stamp.
 
     Parameters
@@ -180,6 +182,9 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
         for (a lens's images lie within ~3" of its galaxy, a blended centroid ~1" off it).
     centre_radius : float
         Pixels from the centre within which a one-colour object's centre is looked for.
+    galaxy_radius : float
+        Pixels from the centre within which the galaxy is looked for (a blend's centroid
+        is pulled up to ~1.5" from its galaxy towards bright images).
     min_snr : float
         Significance of the red light left by the blue point's colour that makes an
         object a composite (and of the blue point sources removed from it).
@@ -192,7 +197,8 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
         ``x, y`` (galaxy centre, stamp pixels), ``ratio_gal`` and ``ratio_point`` (g/z
         flux ratios of the galaxy and of the bluest point), ``snr_red`` (of the red light
         left), ``composite`` (bool: extended red light with blue point sources),
-        ``red_point`` (bool: point-like red light beside bluer extended light),
+        ``two_colour`` (bool: light of a second colour found, extended or not: a
+        composite, or a red quasar's images beside its bluer galaxy),
         ``flux_gal`` (red band: the galaxy template's flux
         for a composite, else the flux within ``aperture``),
         ``spread``, ``spread_err`` (of the galaxy's PSF-matched red light), ``masked``
@@ -235,22 +241,34 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
                                                                                      None]
     red = fz - fg / rp
     snr = red / np.sqrt(v_fz + v_fg / rp**2)
-    ry, rx, snr_red = _peak(snr, inside)
+    # the galaxy of a composite lies within ``galaxy_radius`` of the detection (a blend's
+    # centroid is pulled towards its images, not farther): red light beyond is a neighbour
+    ry, rx, snr_red = _peak(snr, usable & (r <= galaxy_radius))
+    red_found = np.isfinite(ratio_point) & (snr_red >= min_snr)
     # the red light is a galaxy only if it is extended: point-like red light is a red
     # quasar's images (the galaxy is then the bluest light) or a red star
-    red_found = np.isfinite(ratio_point) & (snr_red >= min_snr)
     d_img, d_var = mz - mg / rp, vmz + vmg / rp**2
+    rxf, ryf = _refine(red, ry, rx)  # sub-pixel: a point source off-centre looks extended
     red_spread, red_err = spread_model(np.where(bad, np.nan, d_img),
-                                       np.where(bad, np.inf, d_var), psf, rx.astype(float),
-                                       ry.astype(float), window=_RED_WINDOW)
+                                       np.where(bad, np.inf, d_var), psf, rxf, ryf,
+                                       window=_RED_WINDOW)
     composite = red_found & (red_spread > np.maximum(_RED_EXTENDED, 3 * red_err))
-    # 4. one colour: the brightest red point near the detection, or the bluest light when
-    #    the red light is point-like
+    # 4. one colour: the brightest red point near the detection; point-like red light:
+    #    the galaxy is the more extended (in z) of the bluest light and the red peak (a red
+    #    quasar's galaxy is its bluest light; a compact blue-quasar lens's galaxy the red
+    #    peak, its images too near to tell apart)
     oy, ox, _ = _peak(fz, usable & (r <= centre_radius))
     red_point = red_found & ~composite
-    oy, ox = np.where(red_point, by, oy), np.where(red_point, bx, ox)
+    zz, zv = np.where(bad, np.nan, mz), np.where(bad, np.inf, vmz)
+    at_blue = spread_model(zz, zv, psf, bx.astype(float), by.astype(float),
+                           window=_RED_WINDOW)[0]
+    at_red = spread_model(zz, zv, psf, rxf, ryf, window=_RED_WINDOW)[0]
+    blue_galaxy = red_point & ~(at_red > at_blue)
+    oy = np.where(blue_galaxy, by, np.where(red_point, ry, oy))
+    ox = np.where(blue_galaxy, bx, np.where(red_point, rx, ox))
     iy, ix = np.where(composite, ry, oy), np.where(composite, rx, ox)
-    x, y = _refine(np.where(composite[:, None, None], red, fz), iy, ix)
+    x, y = _refine(np.where((composite | (red_point & ~blue_galaxy))[:, None, None], red, fz),
+                   iy, ix)
     # 5. the galaxy: its colour at its centre (a composite's: fitted with its blue point
     #    sources), its flux, the extendedness of its red-band light
     lg, lz = mg.copy(), mz.copy()
@@ -273,7 +291,8 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
                  np.clip(np.rint(x).astype(int), 0, nx - 1)]
     return {"x": x, "y": y, "ratio_gal": ratio_gal, "ratio_point": ratio_point,
             "snr_red": snr_red, "flux_gal": flux_gal, "composite": composite,
-            "red_point": red_point, "spread": spread, "spread_err": spread_err,
+            "two_colour": red_found, "red_point": red_point,
+            "spread": spread, "spread_err": spread_err,
             "masked": masked}
 
 

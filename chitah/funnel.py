@@ -14,7 +14,7 @@ from astropy.coordinates import SkyCoord
 
 from .preselect import CUTS
 
-__all__ = ["STAGES", "lens_fates", "release_funnel", "score_release"]
+__all__ = ["STAGES", "catalogue_positions", "lens_fates", "release_funnel", "score_release"]
 
 #: Where an injected object can end, in the order of the pipeline.
 STAGES = ("not detected", *CUTS, "not classified", "rejected", "candidate")
@@ -59,7 +59,8 @@ def lens_fates(truth, preselected, catalogue, *, match=1.5):
         Every tile's preselection table stacked (``ra_det``, ``dec_det``, ``ra``, ``dec``,
         ``cut``, ``tile``, ``number``).
     catalogue : astropy.table.Table
-        The release catalogue (``id``, ``ra``, ``dec``, ``kind``, ``is_lens``).
+        The release catalogue (``id``, ``ra``, ``dec``, ``kind``, ``is_lens``; the fitted
+        lens centre ``ra_lens``, ``dec_lens`` where present).
     match : float
         Arcsec: a detection (its own position or its galaxy's) or a candidate this close
         to an injected object is that object.
@@ -91,7 +92,7 @@ def lens_fates(truth, preselected, catalogue, *, match=1.5):
                 s = STAGES.index(cut) if cut in CUTS else STAGES.index("not classified")
                 stage[i] = max(stage[i], s)
     if len(catalogue):
-        sc = SkyCoord(catalogue["ra"], catalogue["dec"], unit="deg")
+        sc = catalogue_positions(catalogue)
         lens = np.asarray(catalogue["is_lens"], bool)
         it, ic, sep, _ = sc.search_around_sky(pos, match * u.arcsec)
         for i in np.unique(it):
@@ -105,6 +106,13 @@ def lens_fates(truth, preselected, catalogue, *, match=1.5):
     return [{"id": str(truth["id"][i]), "type": str(truth["type"][i]),
              "stage": STAGES[stage[i]], "kind": str(kind[i]), "status": str(status[i])}
             for i in range(n)]
+
+
+def catalogue_positions(catalogue):
+    """Sky positions of catalogue rows: the fitted lens centre where there is one."""
+    if "ra_lens" in catalogue.colnames:
+        return SkyCoord(catalogue["ra_lens"], catalogue["dec_lens"], unit="deg")
+    return SkyCoord(catalogue["ra"], catalogue["dec"], unit="deg")
 
 
 def score_release(truth, catalogue, fates, area_deg2, *, match=1.5):
@@ -134,7 +142,7 @@ def score_release(truth, catalogue, fates, area_deg2, *, match=1.5):
     cands = catalogue[np.asarray(catalogue["is_lens"], bool)] if len(catalogue) else catalogue
     false = 0
     if len(cands):
-        sc = SkyCoord(cands["ra"], cands["dec"], unit="deg")
+        sc = catalogue_positions(cands)
         if lens.any():
             d = sc.match_to_catalog_sky(SkyCoord(t["ra"][lens], t["dec"][lens],
                                                  unit="deg"))[1].arcsec

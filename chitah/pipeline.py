@@ -67,18 +67,25 @@ def _classify_chunk(path, start, stop, settings, stage="both", previous=None):
     rows = classify_batch(c["g"], c["z"], c["psf_g"], c["psf_z"], stack.pixel_scale,
                           var_g=c["var_g"], var_z=c["var_z"], ids=c["ids"], settings=settings,
                           matcher=matcher, stage=stage, previous=prev,
-                          hypotheses=_hypotheses(stack.objects[start:stop]))
+                          hypotheses=_hypotheses(stack.objects[start:stop]),
+                          mag=_column(stack.objects[start:stop], "mag"))
     return _with_passthrough(rows, stack.objects[start:stop],
                              _passthrough_dtype(stack.objects))
 
 
-def _hypotheses(objects):
-    """The colour hypotheses the preselection supports (columns ``composite`` and
-    ``red_point`` of the stack's objects), or None without them."""
+def _column(objects, name):
     names = objects.dtype.names or ()
-    if not {"composite", "red_point"} <= set(names):
+    return np.asarray(objects[name], float) if name in names else None
+
+
+def _hypotheses(objects):
+    """The colour hypotheses the preselection allows (columns ``two_colour`` and
+    ``red_point`` of the stack's objects; :func:`chitah.classify.classify_batch`), or
+    None without them."""
+    names = objects.dtype.names or ()
+    if not {"two_colour", "red_point"} <= set(names):
         return None
-    return np.column_stack([np.asarray(objects["composite"], bool),
+    return np.column_stack([np.asarray(objects["two_colour"], bool),
                             np.asarray(objects["red_point"], bool)])
 
 

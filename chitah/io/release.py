@@ -45,6 +45,7 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
             all_rows = np.concatenate([_common(rows[0].dtype, r) for r in rows])
         else:
             all_rows = read_rows(catalogues[0]) if catalogues else np.zeros(0)
+        all_rows = with_lens_positions(all_rows, _stack_pixel_scale(stacks))
         keep = unique_objects(all_rows)
         f.attrs["n_duplicates"] = int(all_rows.size - keep.sum())
         all_rows = all_rows[keep]
@@ -61,6 +62,37 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
         f.attrs["n_candidates"] = len(cands)
     os.replace(tmp, out)
     return len(cands)
+
+
+def _stack_pixel_scale(stacks):
+    for path in stacks:
+        with h5py.File(path, "r") as f:
+            if "pixel_scale" in f.attrs:
+                return float(f.attrs["pixel_scale"])
+    return np.nan
+
+
+def with_lens_positions(rows, pixel_scale):
+    """Rows with ``ra_lens, dec_lens`` (deg): the fitted lens-light centre on the sky
+    (the cutout centre ``ra, dec`` moved by ``light_x, light_y`` through the tile's CD
+    matrix), or the cutout centre where no centre was measured."""
+    names = rows.dtype.names or ()
+    need = {"ra", "dec", "light_x", "light_y", "cd1_1", "cd1_2", "cd2_1", "cd2_2"}
+    if "ra_lens" in names or not need <= set(names) or not rows.size:
+        return rows
+    dx = np.asarray(rows["light_x"], float) / pixel_scale
+    dy = np.asarray(rows["light_y"], float) / pixel_scale
+    ok = np.isfinite(dx) & np.isfinite(dy)
+    dx, dy = np.where(ok, dx, 0.0), np.where(ok, dy, 0.0)
+    dra_cos = rows["cd1_1"] * dx + rows["cd1_2"] * dy
+    ddec = rows["cd2_1"] * dx + rows["cd2_2"] * dy
+    dec = np.asarray(rows["dec"], float)
+    out = np.zeros(rows.shape, dtype=[*rows.dtype.descr, ("ra_lens", "f8"), ("dec_lens", "f8")])
+    for n in names:
+        out[n] = rows[n]
+    out["ra_lens"] = rows["ra"] + dra_cos / np.cos(np.deg2rad(dec))
+    out["dec_lens"] = dec + ddec
+    return out
 
 
 def unique_objects(rows, *, radius=1.0):

@@ -172,6 +172,7 @@ def preselect_step(release_dir, tile, blue, red, detections, psf_blue, psf_red, 
     cols = {k: np.full(n, np.nan) for k in ("colour_gal", "colour_point", "spread",
                                             "spread_err", "snr_red")}
     cols["composite"] = np.zeros(n, bool)
+    cols["two_colour"] = np.zeros(n, bool)
     cols["red_point"] = np.zeros(n, bool)
     masked = np.zeros(n, bool)
     ra, dec = np.asarray(table["ra"], float).copy(), np.asarray(table["dec"], float).copy()
@@ -217,7 +218,8 @@ def _measure_galaxies(tb, tr, ra, dec, psf_blue, psf_red, zp_diff, chunk=256):
     pb, pr = read_image(psf_blue)[0], read_image(psf_red)[0]
     pb, pr = pb / pb.sum(), pr / pr.sum()
     out = {k: [] for k in ("x", "y", "ra", "dec", "colour_gal", "colour_point", "spread",
-                           "spread_err", "snr_red", "composite", "red_point", "masked")}
+                           "spread_err", "snr_red", "composite", "two_colour", "red_point",
+                           "masked")}
     match = None
     for s in range(0, len(ra), chunk):
         c = make_cutouts(tb, tr, ra[s:s + chunk], dec[s:s + chunk], 2 * half + 1)
@@ -226,7 +228,8 @@ def _measure_galaxies(tb, tr, ra, dec, psf_blue, psf_red, zp_diff, chunk=256):
                 pb = resample_psf(pb, tb.pixel_scale, scale)
             match = match_psfs(pb, pr)
         d = decompose(c["blue"], c["red"], c["var_blue"], c["var_red"], pb, pr, match,
-                      radius=3.0 / scale, centre_radius=1.0 / scale, aperture=1.0 / scale)
+                      radius=3.0 / scale, centre_radius=1.0 / scale,
+                      galaxy_radius=2.0 / scale, aperture=1.0 / scale)
         x = c["x"] + d["x"] - half
         y = c["y"] + d["y"] - half
         r, dd = tr.wcs.wcs_pix2world(x, y, 0)
@@ -235,7 +238,8 @@ def _measure_galaxies(tb, tr, ra, dec, psf_blue, psf_red, zp_diff, chunk=256):
             out["colour_point"].append(-2.5 * np.log10(d["ratio_point"]) + zp_diff)
         for k, v in (("x", x), ("y", y), ("ra", r), ("dec", dd), ("spread", d["spread"]),
                      ("spread_err", d["spread_err"]), ("snr_red", d["snr_red"]),
-                     ("composite", d["composite"]), ("red_point", d["red_point"]),
+                     ("composite", d["composite"]), ("two_colour", d["two_colour"]),
+                     ("red_point", d["red_point"]),
                      ("masked", d["masked"])):
             out[k].append(np.asarray(v))
     res = {k: np.concatenate(v) for k, v in out.items()}
@@ -318,7 +322,8 @@ def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, si
         objects = np.zeros(n, dtype=[("id", "U48"), ("tile", "U32"), ("ra", "f8"), ("dec", "f8"),
                                      ("x", "f8"), ("y", "f8"), ("mag", "f8"), ("edge", "?"),
                                      ("edge_dist", "f8"), ("colour_gal", "f8"),
-                                     ("composite", "?"), ("red_point", "?"),
+                                     ("composite", "?"), ("two_colour", "?"),
+                                     ("red_point", "?"),
                                      ("cd1_1", "f8"), ("cd1_2", "f8"),
                                      ("cd2_1", "f8"), ("cd2_2", "f8")])
         number = sel["number"] if "number" in sel.colnames else np.arange(n)
@@ -331,10 +336,10 @@ def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, si
         ny, nx = tr.shape
         objects["edge_dist"] = np.minimum.reduce([c["x"], c["y"], nx - 1 - c["x"],
                                                   ny - 1 - c["y"]])
-        for k in ("colour_gal", "composite", "red_point"):
+        for k in ("colour_gal", "composite", "two_colour", "red_point"):
             if k in sel.colnames:
                 objects[k] = sel[k]
-            elif k != "colour_gal":  # no decomposition (an older preselection): no gate
+            elif k in ("two_colour", "red_point"):  # no decomposition: no gate
                 objects[k] = True
         cd = tr.wcs.pixel_scale_matrix
         objects["cd1_1"], objects["cd1_2"] = cd[0, 0], cd[0, 1]

@@ -54,3 +54,30 @@ def test_missing_band_and_config_typos(demo_tiles, tmp_path):
     assert res.returncode != 0 and "mag_maxx" in res.stdout + res.stderr
     res = run_snakemake(tmp_path, {"releases": {"one": {"path": "nowhere"}}}, "-n", check=False)
     assert res.returncode != 0 and "'nowhere' does not exist" in res.stdout + res.stderr
+
+
+def test_a_tile_without_stars_or_candidates(demo_tiles, tmp_path):
+    """A tile of sky noise only: too few stars for a PSF (the run names the tile and the
+    fallback), and with psf.fallback_fwhm an empty but valid stack and catalogue."""
+    from chitah.io.stack import CutoutStack
+
+    rel = copy_tiles(demo_tiles, tmp_path / "sky", ["demo00"])
+    rng = np.random.default_rng(0)
+    for b in "gz":
+        with fits.open(demo_tiles / f"demo01_{b}.fits") as h:
+            sigma = np.sqrt(np.median(h[1].data))
+            h[0].data = rng.normal(0, sigma, h[0].data.shape).astype(np.float32)
+            h.writeto(rel / f"blank_{b}.fits")
+    config = {"releases": {"sky": {"path": "sky"}}}
+    res = run_snakemake(tmp_path, config, "--cores", "2", "--keep-going", check=False)
+    assert res.returncode != 0
+    log = (tmp_path / "logs/sky/psf/blank_z.log").read_text()
+    assert "blank_z.fits: only 0 usable PSF stars" in log and "fallback_fwhm" in log
+    config["psf"] = {"fallback_fwhm": 0.8}
+    run_snakemake(tmp_path, config, "--cores", "2")
+    with CutoutStack(tmp_path / "results/sky/cutouts/blank.h5") as s:
+        assert s.n == 0
+    assert len(read_catalog(tmp_path / "results/sky/classify/blank.h5")) == 0
+    cat = read_catalog(tmp_path / "results/sky/candidates.h5")
+    assert len(cat) > 0 and set(cat["tile"]) == {"demo00"}
+    assert not list((tmp_path / "results").rglob("*.tmp"))

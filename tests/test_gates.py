@@ -1,0 +1,59 @@
+"""What the preselection tells the classifier: the colour hypotheses it allows, and the
+brightness that bounds a lens's Einstein radius (classify_batch ``hypotheses``, ``mag``)."""
+
+import numpy as np
+import pytest
+from synth import make_system
+
+from chitah.classify import classify_batch
+from chitah.settings import Settings
+
+
+@pytest.fixture(scope="module")
+def quad():
+    return make_system("quad", theta_e=1.3, qso_z=20.5, lens_z=19.2, seed=11)
+
+
+def _run(s, **kw):
+    return classify_batch(s.g[None], s.z[None], s.psf_g, s.psf_z, 0.186, var_g=s.var_g[None],
+                          var_z=s.var_z[None], settings=kw.pop("settings", Settings()), **kw)[0]
+
+
+def test_a_lens_is_found_with_its_colours_allowed(quad):
+    r = _run(quad, hypotheses=np.array([[True, True]]), mag=np.array([18.5]))
+    assert r["is_lens"] and r["kind"] == "quad" and r["status"] == "ok"
+
+
+def test_one_colour_objects_are_not_classified(quad):
+    r = _run(quad, hypotheses=np.array([[False, False]]))
+    assert r["status"] == "one_colour" and r["kind"] == "none" and not r["is_lens"]
+    assert "one colour" in r["note"]
+    # without the gate (the paper's method), the same object is classified
+    r = _run(quad, hypotheses=np.array([[False, False]]), settings=Settings(two_colour=False))
+    assert r["is_lens"]
+
+
+def test_only_the_allowed_hypotheses_are_tried(quad):
+    # "redder" only: the Case 1/2 attempt is not tried, the retry decides
+    r = _run(quad, hypotheses=np.array([[False, True]]))
+    assert r["status_1"] == "not_tried" and r["attempt"] == 2
+    # "bluer" only: no retry even for a non-lens first attempt
+    noise = make_system("none", positions=([], []), lens_z=19.5, seed=12)
+    r = _run(noise, hypotheses=np.array([[True, False]]))
+    assert r["kind_2"] == "none" and r["attempt"] == 1
+    with pytest.raises(ValueError, match=r"\(N, 2\) bool array"):
+        _run(quad, hypotheses=np.array([True, False]))
+
+
+def test_a_lens_too_faint_for_its_einstein_radius_is_vetoed_and_keeps_its_fit(quad):
+    bright = _run(quad, mag=np.array([18.5]))
+    te = bright["theta_e"]
+    # just above the limit: mag + 5 log10(theta_e) = light_limit + 0.1
+    faint_mag = Settings().light_limit + 0.1 - 5 * np.log10(te)
+    r = _run(quad, mag=np.array([faint_mag]))
+    assert not r["is_lens"] and r["status"] == "underluminous"
+    assert r["chi2"] == pytest.approx(bright["chi2"]) and r["theta_e"] == pytest.approx(te)
+    ok = _run(quad, mag=np.array([faint_mag - 0.2]))
+    assert ok["is_lens"]
+    off = _run(quad, mag=np.array([faint_mag]), settings=Settings(light_limit=0))
+    assert off["is_lens"]
