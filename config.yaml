@@ -9,11 +9,12 @@ releases:
     zeropoint: {g: 30.0, z: 30.0}
 
 demo:                              # the simulated release (chitah.demo.DemoConfig)
-  n_tiles: 4
+  n_tiles: 4                       # overlapping tiles (100 px) on a 2 x 2 grid
   size: 1500
-  n_quads: 6
+  n_quads: 6                       # injected per tile
   n_doubles: 6
-  n_duds: 8
+  n_duds: 8                        # non-lens look-alikes
+  star_density: 8000               # per deg^2 (z 14-24): enough PSF stars in 1500-px tiles
   seed: 1
 
 detect:

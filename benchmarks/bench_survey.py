@@ -42,7 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def simulate(folder, seed, tiles, size):
     from chitah.io.stages import make_demo_release
 
-    opts = {"n_tiles": tiles, "size": size, "seed": seed}
+    opts = {"n_tiles": tiles, "size": size, "seed": seed, "star_density": 5000.0}
     t0 = time.perf_counter()
     make_demo_release(folder, opts)
     return time.perf_counter() - t0

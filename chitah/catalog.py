@@ -22,7 +22,6 @@ FLAGS = {
     "other_case": 128,      # the accepted attempt used the other case of its hypothesis
     "quad_of_double": 256,  # a potential double by the Section 2.3 rule, fitted as a quad
     "refit_at_model": 512,  # point sources restarted at the model's image positions
-    "double_of_quad": 1024,  # a potential quad by the rule (theta12 only), fitted as a double
 }
 
 _F = "f8"
@@ -52,8 +51,6 @@ COLUMNS = [
                      "over the images' flux"),
     ("fifth_frac", _F, "quads: brightest residual point source about the lens over the "
                        "faintest image's flux"),
-    ("colour_diff", _F, "lenses: largest blue - red colour difference between images "
-                        "(mag; chitah.imagecolours)"),
     ("n_model_images", "i1", "images of the best model (image-plane refinement only)"),
     ("theta_e_circ", _F, "circularised Einstein radius sqrt(q) theta_e (arcsec)"),
     ("q", _F, "axis ratio of the mass (1 for the SIS)"),

@@ -60,7 +60,6 @@ class Attempt:
     n_model_images: int = 0
     ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
     fifth_frac: float = np.nan  # brightest residual point source over the faintest image
-    colour_diff: float = np.nan  # largest blue - red colour difference between images (mag)
     fit: object = None
     flags: int = 0
     templates: bool = False
@@ -224,16 +223,10 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
             conf_alt = _configuration(alt, att.center, cx, cy, pixel_scale, settings)
             if conf_alt.kind[0] == "quad":
                 att.alts.append(_alternative(att, alt, conf_alt, flag, rest, settings))
-        if settings.other_kind and conf.kind[0] == "double" and np.all(ps.flux > 0):
+        if settings.quad_from_double and conf.kind[0] == "double" and np.all(ps.flux > 0):
             # the rule's faint B4 can be a real fourth image: the same sources as a quad
             att.alts.append(_alternative(att, ps, replace(conf, kind=np.array(["quad"])),
                                          FLAGS["quad_of_double"], rest, settings))
-        elif settings.other_kind and conf.kind[0] == "quad" and \
-                conf.b4_b1[0] < settings.double_ratio:
-            # faint B3/B4 and B1, B2 not on opposite sides (an inner image near the lens
-            # makes theta12 meaningless): the two brightest as a double
-            att.alts.append(_alternative(att, ps, replace(conf, kind=np.array(["double"])),
-                                         FLAGS["double_of_quad"], rest, settings))
     except ValueError:
         att.status = "bad_fit"
         return att
@@ -522,35 +515,7 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
         _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
     if settings.other_case:
         _try_other_case(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
-    if settings.max_colour_diff > 0:
-        _colour_check(attempts, prepared, todo, pixel_scale, settings)
     return attempts
-
-
-#: Significance (sigma) a colour difference between images must also have to veto.
-_COLOUR_SIGMA = 3.0
-
-
-def _colour_check(attempts, prepared, todo, pixel_scale, settings):
-    """``status = "colours_differ"`` for lenses whose images' colours differ by more
-    than ``settings.max_colour_diff`` mag at more than 3 sigma
-    (:func:`chitah.imagecolours.image_colours`)."""
-    from .imagecolours import colour_difference, image_colours
-
-    for k, a in enumerate(attempts):
-        if not a.is_lens(settings):
-            continue
-        mg, mz, mvg, mvz, bad, shifted, fwhm = prepared[todo[k]]
-        ny, nx = mg.shape
-        cx, cy = (nx - 1) / 2.0, (ny - 1) / 2.0
-        n = 4 if a.kind == "quad" else 2
-        colours, errors = image_colours(mg, mz, mvg, mvz, bad, shifted,
-                                        a.x[:n] / pixel_scale + cx, a.y[:n] / pixel_scale + cy,
-                                        a.center[0] / pixel_scale + cx,
-                                        a.center[1] / pixel_scale + cy, fwhm)
-        a.colour_diff, sigma = colour_difference(colours[:n], errors[:n])
-        if a.colour_diff > settings.max_colour_diff and sigma > _COLOUR_SIGMA:
-            a.status = "colours_differ"
 
 
 #: Attempt statuses the template pass may mend: the templates take up the lens residual
@@ -612,9 +577,7 @@ def _timed_lens_stage(attempts, settings, index, t0):
         a = attempts[k]
         upgrade = settings.quad_over_double and a.kind == "double" and b.kind == "quad" \
             and b.is_lens(settings)
-        # a double never replaces a quad lens (two images fit an SIE far more easily)
-        keep_quad = a.kind == "quad" and b.kind == "double" and a.is_lens(settings)
-        if upgrade or (b.score(settings) < a.score(settings) and not keep_quad):
+        if upgrade or b.score(settings) < a.score(settings):
             attempts[k] = b
     for a in attempts:
         if a is not None:
@@ -669,7 +632,6 @@ def _fill_row(row, first, second, settings):
     row["n_model_images"] = acc.n_model_images
     row["ext_frac"] = acc.ext_frac
     row["fifth_frac"] = acc.fifth_frac
-    row["colour_diff"] = acc.colour_diff
     row["is_lens"] = acc.is_lens(settings)
     row["flags"] |= acc.flags
     row["img_x"], row["img_y"], row["img_flux"] = acc.x, acc.y, acc.flux

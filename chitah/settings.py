@@ -87,14 +87,11 @@ class Settings:
         distance of the other three (a neighbour, an edge artefact: no SIE quad of the
         study's mocks exceeds 2.6) is refitted as a nuisance, as an alternative for a
         potential quad.  0 disables it.  Beyond the paper.
-    other_kind : bool
+    quad_from_double : bool
         A potential double by the Section 2.3 rule whose four sources all have positive
-        flux is also fitted as a quad (SIE, image plane, flux term): the rule's faint B4
-        is often a real fourth image.  A potential quad whose B4/B1 is below
-        ``double_ratio`` (so that only the angle theta12 made it a quad: an inner image
-        near the lens centre makes that angle meaningless) is also fitted as a double of
-        B1 and B2.  With ``quad_over_double`` a quad lens wins, a double never replaces a
-        quad lens, else the lower chi2 / chi2_th.  Beyond the paper.
+        flux is also fitted as a quad (SIE, image plane, flux term); with
+        ``quad_over_double`` a quad lens wins, else the lower chi2 / chi2_th.  The rule's
+        faint B4 is often a real fourth image.  Beyond the paper.
     refit_below : float
         Quads with a finite image-plane chi2 below this are fitted once more from point
         sources restarted at the model's image positions (the rest of the fit
@@ -178,12 +175,6 @@ class Settings:
         quasar's images; extended red light is the lens galaxy of a bluer quasar); an
         object of one colour (no quasar to be lensed) gets ``status = "one_colour"``.
         Beyond the paper.
-    max_colour_diff : float
-        Lenses two of whose images differ in blue - red colour by more than this (mag)
-        at more than 3 sigma get ``status = "colours_differ"``: the images of one quasar
-        share its colour to a few tenths of a magnitude (chromatic microlensing,
-        differential dust), a star beside a galaxy and the galaxy's own centre do not
-        (:mod:`chitah.imagecolours`).  0 disables it.  Beyond the paper.
     light_limit : float
         Lenses whose red-band magnitude (of the whole object, when the cutout stack
         gives one) and Einstein radius have ``mag + 5 log10(theta_e / 1") >
@@ -235,7 +226,7 @@ class Settings:
     lens_templates: str = "best"
     centre_exclusion: float = 0.3
     outlier_ratio: float = 2.5
-    other_kind: bool = True
+    quad_from_double: bool = True
     refit_below: float = 8.0
     max_extended: float = 0.2
     max_fifth: float = 0.45
@@ -251,7 +242,6 @@ class Settings:
     max_peak_offset: float = 0.5
     smooth_peaks: bool = False
     use_variance: bool = True
-    max_colour_diff: float = 0.5
     two_colour: bool = True
     light_limit: float = 22.5
     retry: bool = True
@@ -273,7 +263,6 @@ class Settings:
             (self.max_fifth >= 0, "max_fifth must be >= 0 (0 disables it)"),
             (self.fifth_min_snr >= 0, "fifth_min_snr must be >= 0"),
             (self.light_limit >= 0, "light_limit must be >= 0 (0 disables it)"),
-            (self.max_colour_diff >= 0, "max_colour_diff must be >= 0 (0 disables it)"),
             (self.min_snr >= 0 and self.double_min_snr >= 0, "SNR limits must be >= 0"),
             (0 < self.q_min < 1, "q_min must be in (0, 1)"),
             (self.n_sources >= 2, "n_sources must be at least 2"),
@@ -304,13 +293,13 @@ class Settings:
         """
         return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
                    tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
-                   other_case=False, other_kind=False, refit_below=0.0,
+                   other_case=False, quad_from_double=False, refit_below=0.0,
                    max_extended=0.0, max_fifth=0.0,
                    flux_at_model=False, flux_pair_fwhm=0.0,
                    flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,
                    theta_e_min_fwhm=0.0, centroid_start="peak", max_peak_offset=0.0,
                    quad_over_double=False, double_model="sis", two_colour=False,
-                   light_limit=0.0, max_colour_diff=0.0,
+                   light_limit=0.0,
                    **changes)
 
     def to_dict(self):

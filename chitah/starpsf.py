@@ -1,8 +1,8 @@
 """PSFs from field stars (a Fourier-registered stack, or photutils ``EPSFBuilder``), or
 from a user's model.
 
-Star selection rule (documented, configurable): sources within ``fwhm_tol`` of the
-stellar locus (the median FWHM of the compact end of bright sources), round
+Star selection rule (documented, configurable): sources within ``conc_tol`` of the
+stellar locus in peak-to-flux ratio (:func:`concentration_locus`), round
 (ellipticity < ``max_ellipticity``), well measured (S/N > ``snr_min``), unsaturated
 (peak below ``saturation``), isolated (no other source within ``isolation`` arcsec) and
 away from the tile edge; the brightest ``max_stars`` of them are stacked.
@@ -18,7 +18,8 @@ from astropy.table import Table
 
 from .psf import gaussian_psf, psf_fwhm
 
-__all__ = ["METHODS", "PSFError", "build_psf", "psfex_stamp", "select_stars", "star_locus"]
+__all__ = ["METHODS", "PSFError", "build_psf", "concentration_locus", "psfex_stamp",
+           "select_stars", "star_locus"]
 
 
 class PSFError(ValueError):
@@ -49,23 +50,45 @@ def _nearest_neighbour(x, y):
     return d[:, 1]
 
 
-def select_stars(table, shape, pixel_scale, *, fwhm_tol=0.15, max_ellipticity=0.2,
+def concentration_locus(table, *, snr_min=30.0, top=0.1):
+    """Peak-to-flux ratio of the tile's stars: the median of the most concentrated
+    ``top`` fraction (at least five) of the well-measured sources.
+
+    Point sources share one ``peak / flux`` (the PSF's peak fraction) whatever their
+    brightness, galaxies have less; unlike a FWHM locus it does not need stars to
+    outnumber galaxies among the bright sources (a deep field's galaxies do).
+    """
+    snr = np.asarray(table["flux"]) / np.maximum(np.asarray(table["flux_err"]), 1e-300)
+    conc = np.asarray(table["peak"], float) / np.where(np.asarray(table["flux"]) > 0,
+                                                       np.asarray(table["flux"], float), np.nan)
+    sel = (snr > snr_min) & np.isfinite(conc) & (conc > 0)
+    if sel.sum() < 3:
+        return np.nan
+    c = np.sort(conc[sel])[::-1]
+    k = max(5, int(np.ceil(top * c.size)))
+    return float(np.median(c[:k]))
+
+
+def select_stars(table, shape, pixel_scale, *, conc_tol=0.15, max_ellipticity=0.2,
                  snr_min=50.0, saturation=np.inf, isolation=3.0, edge=20, max_stars=60):
     """Indices of the detections that are good PSF stars (see the module docstring)."""
     n = len(table)
     if n == 0:
         return np.zeros(0, dtype=int)
-    locus = star_locus(table)
-    f = np.asarray(table["fwhm"], dtype=float)
-    snr = np.asarray(table["flux"]) / np.maximum(np.asarray(table["flux_err"]), 1e-300)
+    locus = concentration_locus(table)
+    flux = np.asarray(table["flux"], dtype=float)
+    conc = np.asarray(table["peak"], float) / np.where(flux > 0, flux, np.nan)
+    snr = flux / np.maximum(np.asarray(table["flux_err"]), 1e-300)
     x, y = np.asarray(table["x"], dtype=float), np.asarray(table["y"], dtype=float)
     ny, nx = shape
-    ok = (np.abs(f / locus - 1) < fwhm_tol) & (np.asarray(table["ellipticity"]) < max_ellipticity)
+    with np.errstate(invalid="ignore"):
+        ok = (np.abs(conc / locus - 1) < conc_tol) & (np.asarray(table["ellipticity"])
+                                                       < max_ellipticity)
     ok &= (snr > snr_min) & (np.asarray(table["peak"]) < saturation)
     ok &= (x > edge) & (y > edge) & (x < nx - 1 - edge) & (y < ny - 1 - edge)
     ok &= _nearest_neighbour(x, y) * pixel_scale > isolation
     idx = np.flatnonzero(ok)
-    return idx[np.argsort(-np.asarray(table["flux"])[idx])][:max_stars]
+    return idx[np.argsort(-flux[idx])][:max_stars]
 
 
 #: How a PSF is built from its stars (:func:`build_psf`).

@@ -194,7 +194,7 @@ def test_a_quad_the_rule_calls_a_double_is_fitted_as_a_quad():
     d = np.hypot(np.subtract.outer(m["img_x"], r["img_x"]),
                  np.subtract.outer(m["img_y"], r["img_y"])).min(axis=1)
     assert np.sum(d < 0.05) >= 3 and np.all(d < 0.5), d  # the faint B4 sits on the lens
-    plain = classify_object(*args, 0.186, **var, settings=Settings(other_kind=False))
+    plain = classify_object(*args, 0.186, **var, settings=Settings(quad_from_double=False))
     assert plain["kind"] == "double"
 
 
@@ -208,8 +208,7 @@ def test_a_narrow_miss_is_refitted_from_the_model_images():
     args, var, m = _study_mock("mock_quad_refit_921")
     # the paper's centroid start (from the cutout centre the first fit is a lens: 3.5)
     peak = {"centroid_start": "peak"}
-    plain = classify_object(*args, 0.186, **var,
-                            settings=Settings(refit_below=0.0, other_kind=False, **peak))
+    plain = classify_object(*args, 0.186, **var, settings=Settings(refit_below=0.0, **peak))
     assert plain["kind"] == "quad" and 4 <= plain["chi2"] < 8 and not plain["is_lens"]
     r = classify_object(*args, 0.186, **var, settings=Settings(**peak))
     assert r["is_lens"] and r["kind"] == "quad" and r["flags"] & FLAGS["refit_at_model"]
@@ -240,8 +239,7 @@ def test_a_star_forming_ring_is_not_taken_for_a_quad():
     the quasar image about the lens."""
     args, var, _ = _study_mock("mock_ring_5073")
     plain = classify_object(*args, 0.186, **var,
-                            settings=Settings(max_extended=0.0, max_fifth=0.0,
-                                              max_colour_diff=0.0))
+                            settings=Settings(max_extended=0.0, max_fifth=0.0))
     assert plain["is_lens"] and plain["kind"] == "quad" and plain["ext_frac"] > 0.5
     r = classify_object(*args, 0.186, **var)
     assert Settings().max_extended == 0.2
@@ -289,8 +287,7 @@ def test_a_fifth_point_source_rejects_a_ring_of_knots():
     quasar image keeps another knot, 0.8 times as bright as the faintest "image".  A quad
     lens has four bright images, and no fifth away from its centre."""
     args, var, _ = _study_mock("mock_ring_5043")
-    off = classify_object(*args, 0.186, **var,
-                          settings=Settings(max_fifth=0.0, max_colour_diff=0.0))
+    off = classify_object(*args, 0.186, **var, settings=Settings(max_fifth=0.0))
     assert off["is_lens"] and off["kind"] == "quad" and off["ext_frac"] < 0.2
     assert off["fifth_frac"] > 0.6  # measured with the limit off too
     r = classify_object(*args, 0.186, **var)
@@ -299,8 +296,7 @@ def test_a_fifth_point_source_rejects_a_ring_of_knots():
     assert r["fifth_frac"] > 0.6  # of the template attempt, which kept the knot
     # the knot is a 5.6 sigma source; a limit above that lets the quad through again
     assert Settings().fifth_min_snr == 3.0
-    assert classify_object(*args, 0.186, **var, settings=Settings(
-        fifth_min_snr=8.0, max_colour_diff=0.0))["is_lens"]
+    assert classify_object(*args, 0.186, **var, settings=Settings(fifth_min_snr=8.0))["is_lens"]
     assert Settings.paper().max_fifth == 0
     with pytest.raises(ValueError, match="max_fifth"):
         Settings(max_fifth=-0.1)
