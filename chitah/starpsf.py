@@ -50,18 +50,24 @@ def _nearest_neighbour(x, y):
     return d[:, 1]
 
 
-def concentration_locus(table, *, snr_min=30.0, top=0.1):
+def concentration_locus(table, *, snr_min=30.0, top=0.1, max_ellipticity=0.2,
+                        saturation=np.inf):
     """Peak-to-flux ratio of the tile's stars: the median of the most concentrated
-    ``top`` fraction (at least five) of the well-measured sources.
+    ``top`` fraction (at least five) of the well-measured, round, unsaturated sources.
 
     Point sources share one ``peak / flux`` (the PSF's peak fraction) whatever their
     brightness, galaxies have less; unlike a FWHM locus it does not need stars to
-    outnumber galaxies among the bright sources (a deep field's galaxies do).
+    outnumber galaxies among the bright sources (a deep field's galaxies do).  Elongated
+    sources are left out: a saturated star's bleed trail is both sharp and elongated, and
+    in a small tile two of them set the locus above every real star.
     """
     snr = np.asarray(table["flux"]) / np.maximum(np.asarray(table["flux_err"]), 1e-300)
     conc = np.asarray(table["peak"], float) / np.where(np.asarray(table["flux"]) > 0,
                                                        np.asarray(table["flux"], float), np.nan)
-    sel = (snr > snr_min) & np.isfinite(conc) & (conc > 0)
+    with np.errstate(invalid="ignore"):
+        sel = (snr > snr_min) & np.isfinite(conc) & (conc > 0)
+        sel &= (np.asarray(table["ellipticity"], float) < max_ellipticity)
+        sel &= np.asarray(table["peak"], float) < saturation
     if sel.sum() < 3:
         return np.nan
     c = np.sort(conc[sel])[::-1]
@@ -75,7 +81,8 @@ def select_stars(table, shape, pixel_scale, *, conc_tol=0.15, max_ellipticity=0.
     n = len(table)
     if n == 0:
         return np.zeros(0, dtype=int)
-    locus = concentration_locus(table)
+    locus = concentration_locus(table, max_ellipticity=max_ellipticity,
+                                saturation=saturation)
     flux = np.asarray(table["flux"], dtype=float)
     conc = np.asarray(table["peak"], float) / np.where(flux > 0, flux, np.nan)
     snr = flux / np.maximum(np.asarray(table["flux_err"]), 1e-300)

@@ -13,7 +13,8 @@ from chitah.detect import detect_tile
 from chitah.io.tiles import Tile, TileError, find_tiles, open_tile
 from chitah.psf import gaussian_psf, psf_fwhm
 from chitah.render import point_sources
-from chitah.starpsf import PSFError, _nearest_neighbour, build_psf, psfex_stamp, select_stars
+from chitah.starpsf import (PSFError, _nearest_neighbour, build_psf, concentration_locus,
+                            psfex_stamp, select_stars)
 
 
 def _wcs(n, scale=0.2):
@@ -113,6 +114,27 @@ def test_star_isolation_by_nearest_neighbour():
                "flux_err": [10.0] * 3, "fwhm": [3.8] * 3, "ellipticity": [0.05] * 3,
                "peak": [100.0] * 3})
     assert list(select_stars(t, (500, 500), 0.186)) == [2]
+
+
+def test_star_locus_ignores_sharp_elongated_bleed_trails():
+    """Three saturated stars' bleed trails (sharper than any star, elongated) must not set
+    the concentration locus of a small tile and leave no star inside it."""
+    rng = np.random.default_rng(4)
+    n = 8
+    stars = {"x": rng.uniform(50, 450, n), "y": rng.uniform(50, 450, n),
+             "flux": rng.uniform(2e4, 1e5, n), "ellipticity": rng.uniform(0, 0.05, n)}
+    stars["peak"] = 0.045 * stars["flux"] * rng.normal(1, 0.03, n)
+    gal = {"x": rng.uniform(50, 450, 6), "y": rng.uniform(50, 450, 6),
+           "flux": rng.uniform(2e4, 1e5, 6), "ellipticity": rng.uniform(0, 0.3, 6)}
+    gal["peak"] = 0.015 * gal["flux"]
+    bleed = {"x": np.array([60.0, 400.0, 250.0]), "y": np.array([400.0, 60.0, 250.0]),
+             "flux": np.full(3, 9e4), "ellipticity": np.array([0.55, 0.7, 0.6])}
+    bleed["peak"] = 0.06 * bleed["flux"]
+    cols = {k: np.concatenate([stars[k], gal[k], bleed[k]]) for k in stars}
+    t = Table({**cols, "flux_err": np.full(17, 50.0), "fwhm": np.full(17, 3.8)})
+    assert abs(concentration_locus(t) / 0.045 - 1) < 0.05
+    picked = set(select_stars(t, (500, 500), 0.186, isolation=0.0).tolist())
+    assert picked == set(range(n))
 
 
 def test_edge_objects_are_padded_and_flagged(tmp_path):

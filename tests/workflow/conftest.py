@@ -12,9 +12,10 @@ import yaml
 ROOT = Path(__file__).resolve().parents[2]
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 
-#: a tiny demo: 2 tiles of 600 pixels, a few injected lenses
+#: a tiny demo: 2 tiles of 600 pixels, a few injected lenses; a crowded star field so that
+#: every 600-pixel tile has the PSF stars (>= 5 in g) that a real tile has
 TINY_DEMO = {"n_tiles": 2, "size": 600, "n_quads": 3, "n_doubles": 3, "n_duds": 2,
-             "star_density": 80000.0, "seed": 3}
+             "star_density": 150000.0, "seed": 3}
 
 
 def run_snakemake(workdir, config, *args, check=True, timeout=900):
