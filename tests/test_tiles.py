@@ -13,8 +13,14 @@ from chitah.detect import detect_tile
 from chitah.io.tiles import Tile, TileError, find_tiles, open_tile
 from chitah.psf import gaussian_psf, psf_fwhm
 from chitah.render import point_sources
-from chitah.starpsf import (PSFError, _nearest_neighbour, build_psf, concentration_locus,
-                            psfex_stamp, select_stars)
+from chitah.starpsf import (
+    PSFError,
+    _nearest_neighbour,
+    build_psf,
+    concentration_locus,
+    psfex_stamp,
+    select_stars,
+)
 
 
 def _wcs(n, scale=0.2):
