@@ -51,6 +51,8 @@ COLUMNS = [
                      "over the images' flux"),
     ("fifth_frac", _F, "quads: brightest residual point source about the lens over the "
                        "faintest image's flux"),
+    ("flux_excess", _F, "doubles: how much brighter the demagnified image is, relative to the "
+                        "other, than the model allows (mag)"),
     ("n_model_images", "i1", "images of the best model (image-plane refinement only)"),
     ("theta_e_circ", _F, "circularised Einstein radius sqrt(q) theta_e (arcsec)"),
     ("q", _F, "axis ratio of the mass (1 for the SIS)"),

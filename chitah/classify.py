@@ -60,6 +60,7 @@ class Attempt:
     n_model_images: int = 0
     ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
     fifth_frac: float = np.nan  # brightest residual point source over the faintest image
+    flux_excess: float = np.nan  # doubles: the demagnified image's excess over the model (mag)
     fit: object = None
     flags: int = 0
     templates: bool = False
@@ -632,6 +633,7 @@ def _fill_row(row, first, second, settings):
     row["n_model_images"] = acc.n_model_images
     row["ext_frac"] = acc.ext_frac
     row["fifth_frac"] = acc.fifth_frac
+    row["flux_excess"] = acc.flux_excess
     row["is_lens"] = acc.is_lens(settings)
     row["flags"] |= acc.flags
     row["img_x"], row["img_y"], row["img_flux"] = acc.x, acc.y, acc.flux

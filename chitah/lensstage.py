@@ -79,6 +79,8 @@ def lens_stage(attempts, settings, *, again=True):
                 a.status = "unresolved"
         if settings.image_plane:
             _refine(todo, fits, x, y, c, settings)
+        if kind == "double":
+            _flux_excess(todo)
         if kind == "quad" and again and settings.refit_below > 0:
             _refit_at_model(todo, settings)
 
@@ -115,6 +117,30 @@ def _extended(attempts, settings):
         snr_ok = not settings.use_variance or f5 / sigma > settings.fifth_min_snr
         if a.status == "ok" and 0 < settings.max_fifth < a.fifth_frac and snr_ok:
             a.status = "fifth_source"
+
+
+def _flux_excess(doubles):
+    """``flux_excess`` (mag) of the fitted potential doubles: how much brighter their
+    fainter-model image (smaller |mu|) is, relative to the other, than the model allows.
+
+    Recorded, not a veto.  Large values where that image is demagnified (|mu| < 1) mark a
+    galaxy's own centre read as the inner image (a lens cannot make its inner image
+    outshine the model by a factor of ~6; on the survey benchmark's field, seed 202, 3 of
+    the 6 false doubles have 2.6-3.7 mag, no injected double more than 1.7), but 5 of the
+    22 rendered CASTLES doubles the classifier recovers do too (HE0512-3329,
+    FBQ0951+2635, Q0957+561, PG1115+080, B2108+213: there the fit also takes galaxy
+    light for the inner image, or the real flux ratio is anomalous), so it ranks
+    candidates for inspection rather than removing them.
+    """
+    for a in doubles:
+        if a.fit is None or a.status != "ok":
+            continue
+        mu = np.abs(np.asarray(a.fit.magnification, float)[:2])
+        f = np.asarray(a.flux[:2], float)
+        if not (np.all(np.isfinite(mu)) and np.all(mu > 0) and np.all(f > 0)):
+            continue
+        i = int(np.argmin(mu))
+        a.flux_excess = float(2.5 * np.log10((f[i] / f[1 - i]) / (mu[i] / mu[1 - i])))
 
 
 def _case_check(attempts, settings):
@@ -202,8 +228,7 @@ def _refine(todo, fits, x, y, c, settings):
         a.chi2 = a.chi2_image = float(chi2[j])
         a.n_model_images = int(n_img[j])
         a.model_xy = (mx[j], my[j]) if np.isfinite(chi2[j]) else None
-        if settings.flux_sigma > 0 and np.isfinite(a.chi2) and (
-                settings.flux_kinds == "both" or a.kind == "quad"):
+        if settings.flux_sigma > 0 and np.isfinite(a.chi2) and a.kind == "quad":
             k = x.shape[1]
             flux = _model_fluxes(a.phot, mx[j], my[j]) \
                 if settings.flux_at_model and a.phot is not None else a.flux[:k]

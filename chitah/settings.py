@@ -62,9 +62,8 @@ class Settings:
         For the flux term, images closer than this many PSF FWHM (model positions) are
         one measurement: their summed flux is compared with their summed magnification.
         0 compares every image.  Beyond the paper.
-    flux_kinds : {"both", "quad"}
-        Which potential lenses get the flux term: the SIS flux ratio of a double is a
-        poor prediction for a real (elliptical, sheared) lens, so "quad" is advisable.
+    (The flux term is for quads only: an SIE's flux ratio of a double is too loose a
+    prediction, and real doubles break it; the catalogue's ``flux_excess`` records it.)
     gamma_max : float
         Largest external shear of ``sie_shear``.
     double_ratio, double_angle : float
@@ -217,7 +216,6 @@ class Settings:
     flux_sigma: float = 0.7
     flux_at_model: bool = True
     flux_pair_fwhm: float = 0.5
-    flux_kinds: str = "quad"
     gamma_max: float = 0.3
     double_ratio: float = 0.2
     double_angle: float = 120.0
@@ -267,7 +265,6 @@ class Settings:
             (0 < self.q_min < 1, "q_min must be in (0, 1)"),
             (self.n_sources >= 2, "n_sources must be at least 2"),
             (self.merge_fwhm >= 0, "merge_fwhm must be >= 0"),
-            (self.flux_kinds in ("both", "quad"), "flux_kinds must be 'both' or 'quad'"),
             (self.other_case_kinds in ("both", "quad"),
              "other_case_kinds must be 'both' or 'quad'"),
             (self.lens_templates in ("off", "best", "always"),

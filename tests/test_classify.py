@@ -233,6 +233,36 @@ def test_flux_term_compares_an_unresolved_pair_by_its_sum():
     assert _flux_chi2(split, mu, 0.7, x, y, 0.1) == _flux_chi2(split, mu, 0.7)  # too far
 
 
+def test_flux_excess_of_a_double_is_measured_against_its_model():
+    """An SIS double fitted to its exact images: with the model's fluxes the excess of the
+    demagnified image is 0, with the fluxes swapped (a bright blob at the inner image's
+    place, as a galaxy's own centre) it is the model's ratio twice over; it is recorded
+    and vetoes nothing."""
+    from chitah.classify import Attempt
+    from chitah.lensmodel import fit_sie_double_batch
+    from chitah.lensstage import _flux_excess
+
+    theta_e, beta = 1.2, 0.8  # inner image at 0.4", outer at 2.0": |mu| 0.5 and 2.5
+    x = np.array([[theta_e + beta, -(theta_e - beta)]])
+    fit = fit_sie_double_batch(x, np.zeros((1, 2)), np.zeros((1, 2)))[0]
+    mu = np.abs(fit.magnification)
+    np.testing.assert_allclose(mu, [2.5, 0.5], rtol=0.05)
+
+    def attempt(flux):
+        a = Attempt("blue", kind="double", x=x[0], y=np.zeros(2), flux=np.asarray(flux, float))
+        a.fit = fit
+        return a
+
+    good, flipped = attempt(3 * mu), attempt(3 * mu[::-1])
+    anomalous, bad = attempt(3 * mu * [1.0, 10**0.4]), attempt([1.0, -1.0])
+    _flux_excess([good, flipped, anomalous, bad])
+    assert abs(good.flux_excess) < 1e-9
+    assert flipped.flux_excess == pytest.approx(5 * np.log10(mu[0] / mu[1]), abs=1e-9)
+    assert anomalous.flux_excess == pytest.approx(1.0, abs=1e-9)
+    assert np.isnan(bad.flux_excess)  # no excess of a negative flux
+    assert all(a.status == "ok" for a in (good, flipped, anomalous, bad))
+
+
 def test_a_star_forming_ring_is_not_taken_for_a_quad():
     """Study mock dud05073, a ring with knots (Gaussian PSF, seed 1): without the extended
     flux limit its knots make a quad lens (chi2 2.1) with 65% of the images' flux left in
