@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import numbers
 from dataclasses import asdict, dataclass, fields, replace
+
+import numpy as np
 
 __all__ = ["Settings"]
 
@@ -250,6 +253,7 @@ class Settings:
     kernel_gauss_level: float = 0.01
 
     def __post_init__(self):
+        self._check_types()
         checks = [
             (self.chi2_quad > 0 and self.chi2_double > 0, "chi2 thresholds must be positive"),
             (self.sigma_image > 0 and self.sigma_center > 0, "sigmas must be positive"),
@@ -274,12 +278,37 @@ class Settings:
             (self.centroid_start in ("peak", "centre"),
              "centroid_start must be 'peak' or 'centre'"),
             (0 <= self.max_bad_fraction < 1, "max_bad_fraction must be in [0, 1)"),
+            (self.image_plane_below > 0, "image_plane_below must be positive"),
+            (self.flux_sigma >= 0, "flux_sigma must be >= 0 (0 leaves fluxes out)"),
+            (self.flux_pair_fwhm >= 0, "flux_pair_fwhm must be >= 0"),
+            (0 <= self.gamma_max < 1, "gamma_max must be in [0, 1)"),
+            (0 < self.double_ratio <= 1, "double_ratio must be in (0, 1]"),
+            (0 <= self.double_angle <= 180, "double_angle must be in [0, 180] deg"),
+            (self.centre_exclusion >= 0 and self.outlier_ratio >= 0,
+             "centre_exclusion and outlier_ratio must be >= 0 (0 disables them)"),
+            (self.refit_below >= 0, "refit_below must be >= 0 (0 disables it)"),
+            (0 <= self.other_case_above <= 1, "other_case_above must be in [0, 1]"),
+            (self.theta_e_min_fwhm >= 0, "theta_e_min_fwhm must be >= 0"),
             (0 < self.kernel_gauss_level < self.kernel_ratio_level < 1,
              "kernel levels must satisfy 0 < gauss_level < ratio_level < 1"),
         ]
         for ok, msg in checks:
             if not ok:
                 raise ValueError(f"Settings: {msg}")
+
+    def _check_types(self):
+        """Every field of the type its annotation names, the field named in the error
+        (a YAML ``"4"`` is not the number 4)."""
+        kinds = {"float": (numbers.Real, "a number"), "int": (numbers.Integral, "an integer"),
+                 "bool": (bool, "true or false"), "str": (str, "a string")}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            kind, what = kinds.get(str(f.type), (object, ""))
+            bad = not isinstance(v, kind) or (kind is not bool and isinstance(v, bool))
+            if bad:
+                raise ValueError(f"Settings: {f.name} must be {what}, got {v!r}")
+            if kind is numbers.Real and not np.isfinite(v):
+                raise ValueError(f"Settings: {f.name} must be finite, got {v!r}")
 
     @classmethod
     def paper(cls, **changes):

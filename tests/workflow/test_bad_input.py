@@ -52,6 +52,12 @@ def test_missing_band_and_config_typos(demo_tiles, tmp_path):
     res = run_snakemake(tmp_path, {"releases": {"one": {"path": "one"}},
                                    "preselect": {"mag_maxx": 22}}, "-n", check=False)
     assert res.returncode != 0 and "mag_maxx" in res.stdout + res.stderr
+    copy_tiles(demo_tiles, tmp_path / "two", ["demo00"])
+    for block, name in (({"chi2_quadd": 3}, "chi2_quadd"), ({"retry": "yes"}, "retry must be")):
+        res = run_snakemake(tmp_path, {"releases": {"two": {"path": "two"}}, "classify": block},
+                            "-n", check=False)  # at parse time, before any job
+        out = res.stdout + res.stderr
+        assert res.returncode != 0 and "config classify" in out and name in out, out[-2000:]
     res = run_snakemake(tmp_path, {"releases": {"one": {"path": "nowhere"}}}, "-n", check=False)
     assert res.returncode != 0 and "'nowhere' does not exist" in res.stdout + res.stderr
 
@@ -69,7 +75,8 @@ def test_a_tile_without_stars_or_candidates(demo_tiles, tmp_path):
             h[0].data = rng.normal(0, sigma, h[0].data.shape).astype(np.float32)
             h.writeto(rel / f"blank_{b}.fits")
     config = {"releases": {"sky": {"path": "sky"}}}
-    res = run_snakemake(tmp_path, config, "--cores", "2", "--keep-going", check=False)
+    res = run_snakemake(tmp_path, config, "--cores", "2", "results/sky/psf/blank_z.json",
+                        check=False)
     assert res.returncode != 0
     log = (tmp_path / "logs/sky/psf/blank_z.log").read_text()
     assert "blank_z.fits: only 0 usable PSF stars" in log and "fallback_fwhm" in log

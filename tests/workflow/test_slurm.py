@@ -1,5 +1,7 @@
-"""The workflow on a real (single-node, loopback) SLURM cluster (slow; needs root)."""
+"""The workflow on a real (single-node, loopback) SLURM cluster (slow; needs root, and
+CHITAH_SLURM_TEST=1: it installs system packages, so plain ``pytest`` never runs it)."""
 
+import os
 import subprocess
 import sys
 
@@ -16,6 +18,9 @@ pytestmark = [pytest.mark.slow, pytest.mark.slurm]
 
 @pytest.fixture(scope="module")
 def cluster():
+    if os.environ.get("CHITAH_SLURM_TEST") != "1":
+        pytest.skip("the real SLURM test installs slurm-wlm and munge with apt and starts "
+                    "their daemons: set CHITAH_SLURM_TEST=1 to run it (.ci/run does)")
     try:
         start()
     except ClusterUnavailable as exc:

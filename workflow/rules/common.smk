@@ -164,7 +164,16 @@ def get_final_outputs():
 
 
 def get_classify_settings():
-    return dict(config.get("classify", {}))
+    """The ``classify:`` block, checked when the workflow is parsed (a typo or a value out
+    of range fails before any job runs, naming the key)."""
+    from chitah.settings import Settings
+
+    block = dict(config.get("classify") or {})
+    try:
+        Settings.from_dict(block)
+    except (TypeError, ValueError) as err:
+        sys.exit(f"chitah workflow: config classify: {err}")
+    return block
 
 
 def get_release_dir_param(wildcards):

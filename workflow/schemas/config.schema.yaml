@@ -107,7 +107,7 @@ properties:
     properties:
       size: {type: integer, minimum: 11, maximum: 201, default: 43, description: Cutout side (odd, red-band pixels).}
   classify:
-    description: Settings of the classification (fields of chitah.settings.Settings; unknown ones are rejected when the rule runs).
+    description: Settings of the classification (fields of chitah.settings.Settings; unknown keys, wrong types and values out of range are rejected when the workflow is parsed, the key named).
     type: object
     default: {}
     properties:
