@@ -50,29 +50,40 @@ def _nearest_neighbour(x, y):
     return d[:, 1]
 
 
-def concentration_locus(table, *, snr_min=30.0, top=0.1, max_ellipticity=0.2,
-                        saturation=np.inf):
-    """Peak-to-flux ratio of the tile's stars: the median of the most concentrated
-    ``top`` fraction (at least five) of the well-measured, round, unsaturated sources.
+def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
+                        saturation=np.inf, tol=0.15):
+    """Peak-to-flux ratio of the tile's stars.
 
     Point sources share one ``peak / flux`` (the PSF's peak fraction) whatever their
     brightness, galaxies have less; unlike a FWHM locus it does not need stars to
-    outnumber galaxies among the bright sources (a deep field's galaxies do).  Elongated
-    sources are left out: a saturated star's bleed trail is both sharp and elongated, and
-    in a small tile two of them set the locus above every real star.
+    outnumber galaxies among the bright sources (a deep field's galaxies do).  Start at
+    the median of the most concentrated ``top`` fraction (at least five) of the round,
+    unsaturated sources with S/N > ``snr_min`` (30 when fewer than five have that), then
+    move to the median of the sources within ``tol`` of it, three times.  Elongated
+    sources are left out (a saturated star's bleed trail is both sharp and elongated: in a
+    small tile two of them set the locus above every star), and so are faint ones (noise
+    sharpens a faint star's peak by 10-20% at S/N 50, beyond the locus's width).
     """
-    snr = np.asarray(table["flux"]) / np.maximum(np.asarray(table["flux_err"]), 1e-300)
-    conc = np.asarray(table["peak"], float) / np.where(np.asarray(table["flux"]) > 0,
-                                                       np.asarray(table["flux"], float), np.nan)
+    flux = np.asarray(table["flux"], float)
+    snr = flux / np.maximum(np.asarray(table["flux_err"], float), 1e-300)
+    conc = np.asarray(table["peak"], float) / np.where(flux > 0, flux, np.nan)
     with np.errstate(invalid="ignore"):
-        sel = (snr > snr_min) & np.isfinite(conc) & (conc > 0)
-        sel &= (np.asarray(table["ellipticity"], float) < max_ellipticity)
-        sel &= np.asarray(table["peak"], float) < saturation
+        base = np.isfinite(conc) & (conc > 0)
+        base &= np.asarray(table["ellipticity"], float) < max_ellipticity
+        base &= np.asarray(table["peak"], float) < saturation
+    sel = base & (snr > snr_min)
+    if sel.sum() < 5:
+        sel = base & (snr > 30.0)
     if sel.sum() < 3:
         return np.nan
     c = np.sort(conc[sel])[::-1]
     k = max(5, int(np.ceil(top * c.size)))
-    return float(np.median(c[:k]))
+    locus = float(np.median(c[:k]))
+    for _ in range(3):
+        near = c[np.abs(c / locus - 1) < tol]
+        if near.size:
+            locus = float(np.median(near))
+    return locus
 
 
 def select_stars(table, shape, pixel_scale, *, conc_tol=0.15, max_ellipticity=0.2,
@@ -82,7 +93,7 @@ def select_stars(table, shape, pixel_scale, *, conc_tol=0.15, max_ellipticity=0.
     if n == 0:
         return np.zeros(0, dtype=int)
     locus = concentration_locus(table, max_ellipticity=max_ellipticity,
-                                saturation=saturation)
+                                saturation=saturation, tol=conc_tol)
     flux = np.asarray(table["flux"], dtype=float)
     conc = np.asarray(table["peak"], float) / np.where(flux > 0, flux, np.nan)
     snr = flux / np.maximum(np.asarray(table["flux_err"]), 1e-300)

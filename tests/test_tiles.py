@@ -123,8 +123,9 @@ def test_star_isolation_by_nearest_neighbour():
 
 
 def test_star_locus_ignores_sharp_elongated_bleed_trails():
-    """Three saturated stars' bleed trails (sharper than any star, elongated) must not set
-    the concentration locus of a small tile and leave no star inside it."""
+    """Three saturated stars' bleed trails (sharper than any star, elongated) and faint
+    stars with noise-sharpened peaks must not set the concentration locus of a small tile
+    and leave the bright stars outside it."""
     rng = np.random.default_rng(4)
     n = 8
     stars = {"x": rng.uniform(50, 450, n), "y": rng.uniform(50, 450, n),
@@ -136,8 +137,12 @@ def test_star_locus_ignores_sharp_elongated_bleed_trails():
     bleed = {"x": np.array([60.0, 400.0, 250.0]), "y": np.array([400.0, 60.0, 250.0]),
              "flux": np.full(3, 9e4), "ellipticity": np.array([0.55, 0.7, 0.6])}
     bleed["peak"] = 0.06 * bleed["flux"]
-    cols = {k: np.concatenate([stars[k], gal[k], bleed[k]]) for k in stars}
-    t = Table({**cols, "flux_err": np.full(17, 50.0), "fwhm": np.full(17, 3.8)})
+    # faint stars whose noise sharpened their peaks (S/N 40: +20%)
+    faint = {"x": rng.uniform(50, 450, 6), "y": rng.uniform(50, 450, 6),
+             "flux": np.full(6, 2000.0), "ellipticity": np.full(6, 0.05)}
+    faint["peak"] = 0.054 * faint["flux"]
+    cols = {k: np.concatenate([stars[k], gal[k], bleed[k], faint[k]]) for k in stars}
+    t = Table({**cols, "flux_err": np.full(23, 50.0), "fwhm": np.full(23, 3.8)})
     assert abs(concentration_locus(t) / 0.045 - 1) < 0.05
     picked = set(select_stars(t, (500, 500), 0.186, isolation=0.0).tolist())
     assert picked == set(range(n))
