@@ -128,7 +128,7 @@ def _flux_excess(doubles):
     outshine the model by a factor of ~6; on the survey benchmark's field, seed 202, 3 of
     the 6 false doubles have 2.6-3.7 mag, no injected double more than 1.7), but 5 of the
     22 rendered CASTLES doubles the classifier recovers do too (HE0512-3329,
-    FBQ0951+2635, Q0957+561, PG1115+080, B2108+213: there the fit also takes galaxy
+    FBQ0951+2635, Q0957+561, HE1104-1805, B2108+213: there the fit also takes galaxy
     light for the inner image, or the real flux ratio is anomalous), so it ranks
     candidates for inspection rather than removing them.
     """
