@@ -44,6 +44,15 @@ PartitionName=debug Nodes={host} Default=YES MaxTime=INFINITE State=UP
 PIDFILES = ("/run/slurmd.pid", "/run/slurmctld.pid", "/run/munge/munged.pid")
 
 
+def _with_sbin():
+    """Put the system folders (runuser, slurmctld, munged live there) on PATH: a CI shell
+    or ``env -i`` may leave them out."""
+    parts = os.environ.get("PATH", "").split(os.pathsep)
+    extra = [d for d in ("/usr/local/sbin", "/usr/sbin", "/sbin") if d not in parts]
+    if extra:
+        os.environ["PATH"] = os.pathsep.join(parts + extra)
+
+
 class ClusterUnavailable(RuntimeError):
     """No root, no apt, or the daemons would not start (the test then skips)."""
 
@@ -53,6 +62,7 @@ def _run(cmd, timeout=60):
 
 
 def install():
+    _with_sbin()
     if os.geteuid() != 0:
         raise ClusterUnavailable("needs root to install and start SLURM")
     if shutil.which("slurmctld") and shutil.which("munged"):
