@@ -50,6 +50,19 @@ def _nearest_neighbour(x, y):
     return d[:, 1]
 
 
+def _measures(table, max_ellipticity, saturation):
+    """``flux``, ``snr``, ``conc = peak / flux`` of every detection, and which are usable
+    as stars at all (finite concentration, round, unsaturated)."""
+    flux = np.asarray(table["flux"], float)
+    snr = flux / np.maximum(np.asarray(table["flux_err"], float), 1e-300)
+    conc = np.asarray(table["peak"], float) / np.where(flux > 0, flux, np.nan)
+    with np.errstate(invalid="ignore"):
+        usable = np.isfinite(conc) & (conc > 0)
+        usable &= np.asarray(table["ellipticity"], float) < max_ellipticity
+        usable &= np.asarray(table["peak"], float) < saturation
+    return flux, snr, conc, usable
+
+
 def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
                         saturation=np.inf, tol=0.15):
     """Peak-to-flux ratio of the tile's stars.
@@ -64,13 +77,7 @@ def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
     small tile two of them set the locus above every star), and so are faint ones (noise
     sharpens a faint star's peak by 10-20% at S/N 50, beyond the locus's width).
     """
-    flux = np.asarray(table["flux"], float)
-    snr = flux / np.maximum(np.asarray(table["flux_err"], float), 1e-300)
-    conc = np.asarray(table["peak"], float) / np.where(flux > 0, flux, np.nan)
-    with np.errstate(invalid="ignore"):
-        base = np.isfinite(conc) & (conc > 0)
-        base &= np.asarray(table["ellipticity"], float) < max_ellipticity
-        base &= np.asarray(table["peak"], float) < saturation
+    _, snr, conc, base = _measures(table, max_ellipticity, saturation)
     sel = base & (snr > snr_min)
     if sel.sum() < 5:
         sel = base & (snr > 30.0)
@@ -94,15 +101,11 @@ def select_stars(table, shape, pixel_scale, *, conc_tol=0.15, max_ellipticity=0.
         return np.zeros(0, dtype=int)
     locus = concentration_locus(table, max_ellipticity=max_ellipticity,
                                 saturation=saturation, tol=conc_tol)
-    flux = np.asarray(table["flux"], dtype=float)
-    conc = np.asarray(table["peak"], float) / np.where(flux > 0, flux, np.nan)
-    snr = flux / np.maximum(np.asarray(table["flux_err"]), 1e-300)
+    flux, snr, conc, usable = _measures(table, max_ellipticity, saturation)
     x, y = np.asarray(table["x"], dtype=float), np.asarray(table["y"], dtype=float)
     ny, nx = shape
     with np.errstate(invalid="ignore"):
-        ok = (np.abs(conc / locus - 1) < conc_tol) & (np.asarray(table["ellipticity"])
-                                                       < max_ellipticity)
-    ok &= (snr > snr_min) & (np.asarray(table["peak"]) < saturation)
+        ok = usable & (np.abs(conc / locus - 1) < conc_tol) & (snr > snr_min)
     ok &= (x > edge) & (y > edge) & (x < nx - 1 - edge) & (y < ny - 1 - edge)
     ok &= _nearest_neighbour(x, y) * pixel_scale > isolation
     idx = np.flatnonzero(ok)

@@ -163,9 +163,9 @@ def get_final_outputs():
     return out
 
 
-def get_classify_settings():
-    """The ``classify:`` block, checked when the workflow is parsed (a typo or a value out
-    of range fails before any job runs, naming the key)."""
+def _checked_classify_settings():
+    """The ``classify:`` block, checked once when the workflow is parsed (a typo or a value
+    out of range fails before any job runs, naming the key)."""
     from chitah.settings import Settings
 
     block = dict(config.get("classify") or {})
@@ -174,6 +174,13 @@ def get_classify_settings():
     except (TypeError, ValueError) as err:
         sys.exit(f"chitah workflow: config classify: {err}")
     return block
+
+
+CLASSIFY_SETTINGS = _checked_classify_settings()
+
+
+def get_classify_settings():
+    return dict(CLASSIFY_SETTINGS)
 
 
 def get_release_dir_param(wildcards):
