@@ -41,9 +41,13 @@ def _separation(g, z, psf_g, psf_z, case, var_g, var_z, settings):
     match, shifted, dil, fwhm = m.get(np.asarray(psf_g, float), np.asarray(psf_z, float))
     mg, mz, vg, vz, bad = _matched(np.asarray(g, float), np.asarray(z, float), var_g, var_z,
                                    match, dil)
-    hyp = "redder" if int(case) in (3, 4) else "bluer"
+    case = int(case)
+    hyp = "redder" if case in (3, 4) else "bluer"
+    # the row's own case, forced: an attempt accepted with the other case of its
+    # hypothesis (flag other_case) was separated with that case, not the one D1 picks
     sep = separate(mg, mz, hyp, var_g=vg, var_z=vz, mask=bad,
-                   smooth=shifted.stamp if settings.smooth_peaks else None)
+                   smooth=shifted.stamp if settings.smooth_peaks else None,
+                   case=case if case in (1, 2, 3, 4) else None)
     return np.where(bad, np.nan, sep.q), np.where(bad, np.nan, sep.l), shifted, fwhm
 
 

@@ -49,3 +49,17 @@ def test_figure_of_a_failed_object_and_sheets(tmp_path):
     for name in ("sheet.png", "chi2.png"):
         with Image.open(tmp_path / name) as im:
             assert im.format == "PNG" and im.size[0] > 200
+
+
+def test_figure_separates_with_the_rows_own_case():
+    # an attempt accepted with the other case of its hypothesis (flag other_case) was
+    # separated with that case: the figure must show that Q, not the one D1 picks
+    s = make_system("quad", theta_e=1.3, seed=4)
+    row = classify_object(s.g, s.z, s.psf_g, s.psf_z, 0.186)
+    assert row["case"] in (1, 2)
+    other = 3 - row["case"]
+    q_auto = separated_images(s.g, s.z, s.psf_g, s.psf_z, 0)[0]
+    q_own = separated_images(s.g, s.z, s.psf_g, s.psf_z, row["case"])[0]
+    q_other = separated_images(s.g, s.z, s.psf_g, s.psf_z, other)[0]
+    np.testing.assert_array_equal(q_own, q_auto)
+    assert np.nanmax(np.abs(q_other - q_own)) > 0.01 * np.nanmax(q_own)
