@@ -28,7 +28,6 @@ __all__ = [
     "cutout_step",
     "detect_step",
     "make_demo_release",
-    "match_step",
     "preselect_step",
     "psf_step",
     "sha256",
@@ -284,21 +283,6 @@ def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31
 def _is_psfex(path):
     with fits.open(path) as h:
         return any(isinstance(x, fits.BinTableHDU) and "PSF_MASK" in x.columns.names for x in h)
-
-
-def match_step(psf_blue, psf_red, out_fits, out_json):
-    """The PSF-matching kernel of a tile (Section 2.1 a) and which band it widens."""
-    from ..matching import match_psfs
-
-    pb = read_image(psf_blue)[0]
-    pr = read_image(psf_red)[0]
-    m = match_psfs(pb / pb.sum(), pr / pr.sum())
-    kernel = m.kernel if m.kernel is not None else np.pad([[1.0]], pb.shape[0] // 2)
-    write_image(out_fits, kernel)
-    info = {"fwhm_blue_pix": m.fwhm[0], "fwhm_red_pix": m.fwhm[1],
-            "convolved": ["blue", "red", "none"][m.narrow if m.narrow >= 0 else 2]}
-    write_json(info, out_json)
-    return info
 
 
 def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size, out):

@@ -11,6 +11,8 @@ from conftest import TINY_DEMO, copy_tiles, jobs_of, run_snakemake
 
 from chitah.io.catalog import read_catalog
 from chitah.io.stack import CutoutStack
+from chitah.io.tiles import read_image
+from chitah.matching import match_psfs
 
 pytestmark = pytest.mark.slow
 
@@ -95,8 +97,8 @@ def test_catalogue_provenance_and_cutouts(demo_run):
     psf = json.loads((wd / "results/demo/psf/demo00_z.json").read_text())
     assert psf["method"] == "stack" and psf["n_stars"] >= 5
     assert 0.55 < psf["fwhm_arcsec"] < 0.95
-    match = json.loads((wd / "results/demo/match/demo00.json").read_text())
-    assert match["convolved"] == "red"  # g is the wider band in the demo
+    pb, pz = (read_image(wd / f"results/demo/psf/demo00_{b}.fits")[0] for b in "gz")
+    assert match_psfs(pb / pb.sum(), pz / pz.sum()).narrow == 1  # g is the wider band: z widened
 
 
 def test_nothing_to_do_after_a_run(demo_run):

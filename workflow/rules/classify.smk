@@ -4,7 +4,6 @@
 rule classify:
     input:
         stack="results/{release}/cutouts/{tile}.h5",
-        kernel="results/{release}/match/{tile}.json",
     output:
         "results/{release}/first/{tile}.h5",
     params:

@@ -123,8 +123,7 @@ def get_release_qa(wildcards):
     blue, red = get_bands(r)
     out = []
     for t in get_tiles(r):
-        out += [f"results/{r}/match/{t}.json", f"results/{r}/psf/{t}_{blue}.json",
-                f"results/{r}/psf/{t}_{red}.json"]
+        out += [f"results/{r}/psf/{t}_{blue}.json", f"results/{r}/psf/{t}_{red}.json"]
     return out
 
 

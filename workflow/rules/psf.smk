@@ -1,4 +1,5 @@
-# The PSF of every tile and band (field stars, or a user's model) and the matching kernel.
+# The PSF of every tile and band (field stars, or a user's model).
+# The PSF-matching kernel (Section 2.1 a) is computed where it is used, in classification.
 
 
 rule psf:
@@ -25,24 +26,3 @@ rule psf:
     script:
         "../scripts/psf.py"
 
-
-rule match:
-    input:
-        unpack(get_tile_psfs),
-    output:
-        fits="results/{release}/match/{tile}.fits",
-        info="results/{release}/match/{tile}.json",
-    log:
-        "logs/{release}/match/{tile}.log",
-    benchmark:
-        "benchmarks/{release}/match/{tile}.tsv"
-    threads: 1
-    resources:
-        mem_mb=500,
-        runtime=5,
-    group:
-        "tile"
-    conda:
-        "../../envs/chitah.yaml"
-    script:
-        "../scripts/match.py"
