@@ -36,7 +36,8 @@ psf:
 cutouts:
   size: 43                         # pixels (8" at 0.186"/pixel)
 
-classify:                          # chitah.settings.Settings fields
+classify:                          # chitah.settings.Settings fields, by stage, in
+  preset: default                  # workflow/schemas/classify.schema.yaml; paper: as published
   chi2_quad: 4.0
   chi2_double: 1.0
 

@@ -254,47 +254,16 @@ class Settings:
 
     def __post_init__(self):
         self._check_types()
-        checks = [
-            (self.chi2_quad > 0 and self.chi2_double > 0, "chi2 thresholds must be positive"),
-            (self.sigma_image > 0 and self.sigma_center > 0, "sigmas must be positive"),
-            (self.chi2_kind in ("paper", "tensor"), "chi2_kind must be 'paper' or 'tensor'"),
-            (self.quad_model in ("sie", "sie_shear"), "quad_model must be 'sie' or 'sie_shear'"),
-            (self.double_model in ("sis", "sie"), "double_model must be 'sis' or 'sie'"),
-            (self.double_e_sigma > 0, "double_e_sigma must be positive"),
-            (self.max_extended >= 0, "max_extended must be >= 0 (0 disables it)"),
-            (self.max_fifth >= 0, "max_fifth must be >= 0 (0 disables it)"),
-            (self.fifth_min_snr >= 0, "fifth_min_snr must be >= 0"),
-            (self.light_limit >= 0, "light_limit must be >= 0 (0 disables it)"),
-            (self.min_snr >= 0 and self.double_min_snr >= 0, "SNR limits must be >= 0"),
-            (0 < self.q_min < 1, "q_min must be in (0, 1)"),
-            (self.n_sources >= 2, "n_sources must be at least 2"),
-            (self.merge_fwhm >= 0, "merge_fwhm must be >= 0"),
-            (self.other_case_kinds in ("both", "quad"),
-             "other_case_kinds must be 'both' or 'quad'"),
-            (self.lens_templates in ("off", "best", "always"),
-             "lens_templates must be 'off', 'best' or 'always'"),
-            (self.centroid_radius > 0, "centroid_radius must be positive"),
-            (self.max_peak_offset >= 0, "max_peak_offset must be >= 0 (0 disables it)"),
-            (self.centroid_start in ("peak", "centre"),
-             "centroid_start must be 'peak' or 'centre'"),
-            (0 <= self.max_bad_fraction < 1, "max_bad_fraction must be in [0, 1)"),
-            (self.image_plane_below > 0, "image_plane_below must be positive"),
-            (self.flux_sigma >= 0, "flux_sigma must be >= 0 (0 leaves fluxes out)"),
-            (self.flux_pair_fwhm >= 0, "flux_pair_fwhm must be >= 0"),
-            (0 <= self.gamma_max < 1, "gamma_max must be in [0, 1)"),
-            (0 < self.double_ratio <= 1, "double_ratio must be in (0, 1]"),
-            (0 <= self.double_angle <= 180, "double_angle must be in [0, 180] deg"),
-            (self.centre_exclusion >= 0 and self.outlier_ratio >= 0,
-             "centre_exclusion and outlier_ratio must be >= 0 (0 disables them)"),
-            (self.refit_below >= 0, "refit_below must be >= 0 (0 disables it)"),
-            (0 <= self.other_case_above <= 1, "other_case_above must be in [0, 1]"),
-            (self.theta_e_min_fwhm >= 0, "theta_e_min_fwhm must be >= 0"),
-            (0 < self.kernel_gauss_level < self.kernel_ratio_level < 1,
-             "kernel levels must satisfy 0 < gauss_level < ratio_level < 1"),
-        ]
-        for ok, msg in checks:
-            if not ok:
-                raise ValueError(f"Settings: {msg}")
+        for name, choices in CHOICES.items():
+            if getattr(self, name) not in choices:
+                raise ValueError(f"Settings: {name} must be one of {list(choices)}, "
+                                 f"got {getattr(self, name)!r}")
+        for name, bounds in RANGES.items():
+            v = getattr(self, name)
+            if not _in_range(v, bounds):
+                raise ValueError(f"Settings: {name} must be {_range_text(bounds)}, got {v!r}")
+        if not self.kernel_gauss_level < self.kernel_ratio_level:
+            raise ValueError("Settings: kernel_gauss_level must be below kernel_ratio_level")
 
     def _check_types(self):
         """Every field of the type its annotation names, the field named in the error
@@ -333,13 +302,21 @@ class Settings:
 
     @classmethod
     def from_dict(cls, d):
-        """Build from a mapping; unknown keys raise ``ValueError`` naming them."""
+        """Build from a mapping; unknown keys raise ``ValueError`` naming them.
+
+        The key ``preset`` (``"default"`` or ``"paper"``) picks the values the others
+        change: ``{"preset": "paper", "chi2_quad": 3}`` is ``Settings.paper(chi2_quad=3)``.
+        """
+        d = dict(d)
+        preset = d.pop("preset", "default")
+        if preset not in PRESETS:
+            raise ValueError(f"Settings: preset must be one of {list(PRESETS)}, got {preset!r}")
         names = {f.name for f in fields(cls)}
         unknown = set(d) - names
         if unknown:
             msg = f"Settings: unknown key(s) {sorted(unknown)}; known: {sorted(names)}"
             raise ValueError(msg)
-        return cls(**d)
+        return cls.paper(**d) if preset == "paper" else cls(**d)
 
     def with_(self, **changes):
         """A copy with some values changed."""
@@ -349,3 +326,132 @@ class Settings:
         """Short SHA-256 of the settings (recorded with every catalogue)."""
         text = json.dumps(self.to_dict(), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+#: Names accepted by :meth:`Settings.from_dict`'s ``preset`` key.
+PRESETS = ("default", "paper")
+
+#: Allowed values of the fields that take a name.
+CHOICES = {
+    "chi2_kind": ("paper", "tensor"),
+    "quad_model": ("sie", "sie_shear"),
+    "double_model": ("sis", "sie"),
+    "lens_templates": ("off", "best", "always"),
+    "other_case_kinds": ("both", "quad"),
+    "centroid_start": ("centre", "peak"),
+}
+
+_POS, _NONNEG, _UNIT_OPEN = (0, None, False, True), (0, None, True, True), (0, 1, False, False)
+
+#: The range of every number: ``(low, high, low included, high included)``, None for no
+#: bound.  A limit of 0 that "disables" a check is inside its range.
+RANGES = {
+    "chi2_quad": _POS, "chi2_double": _POS, "sigma_image": _POS, "sigma_center": _POS,
+    "double_e_sigma": _POS, "q_min": _UNIT_OPEN, "image_plane_below": _POS,
+    "flux_sigma": _NONNEG, "flux_pair_fwhm": _NONNEG, "gamma_max": (0, 1, True, False),
+    "double_ratio": (0, 1, False, True), "double_angle": (0, 180, True, True),
+    "n_sources": (2, None, True, True), "merge_fwhm": _NONNEG, "centre_exclusion": _NONNEG,
+    "outlier_ratio": _NONNEG, "refit_below": _NONNEG, "max_extended": _NONNEG,
+    "max_fifth": _NONNEG, "fifth_min_snr": _NONNEG, "other_case_above": (0, 1, True, True),
+    "min_snr": _NONNEG, "double_min_snr": _NONNEG, "theta_e_min_fwhm": _NONNEG,
+    "centroid_radius": _POS, "max_peak_offset": _NONNEG, "light_limit": _NONNEG,
+    "max_bad_fraction": (0, 1, True, False), "kernel_ratio_level": _UNIT_OPEN,
+    "kernel_gauss_level": _UNIT_OPEN,
+}
+
+#: The stage of the method each field belongs to, in the order they run.
+GROUPS = {
+    "input": ("max_bad_fraction",),
+    "PSF matching (Section 2.1)": ("kernel_ratio_level", "kernel_gauss_level"),
+    "colour separation (Section 2.2)": (
+        "smooth_peaks", "two_colour", "centroid_radius", "centroid_start", "other_case",
+        "other_case_kinds", "other_case_above"),
+    "point sources and the quad/double rule (Section 2.3)": (
+        "n_sources", "use_variance", "merge_fwhm", "lens_templates", "centre_exclusion",
+        "outlier_ratio", "double_ratio", "double_angle", "quad_from_double"),
+    "lens model (Section 2.4)": (
+        "sigma_image", "sigma_center", "chi2_kind", "quad_model", "double_model",
+        "double_e_sigma", "q_min", "gamma_max", "image_plane", "image_plane_below",
+        "tensor_restart", "refit_below", "flux_sigma", "flux_at_model", "flux_pair_fwhm"),
+    "checks beyond the paper": (
+        "max_extended", "max_fifth", "fifth_min_snr", "min_snr", "double_min_snr",
+        "theta_e_min_fwhm", "max_peak_offset", "light_limit"),
+    "decision (Section 4) and the Case 3/4 retry": (
+        "chi2_quad", "chi2_double", "retry", "quad_over_double", "retry_all"),
+}
+
+
+def _in_range(v, bounds):
+    lo, hi, lo_in, hi_in = bounds
+    return ((lo is None or v > lo or (lo_in and v == lo))
+            and (hi is None or v < hi or (hi_in and v == hi)))
+
+
+def _range_text(bounds):
+    lo, hi, lo_in, hi_in = bounds
+    if hi is None:
+        return f"{'>=' if lo_in else '>'} {lo}"
+    return f"in {'[' if lo_in else '('}{lo}, {hi}{']' if hi_in else ')'}"
+
+
+def _field_docs():
+    """Each field's description, from the Attributes section of :class:`Settings`."""
+    import re
+
+    doc = Settings.__doc__.split("Attributes\n    ----------\n", 1)[1]
+    out, names = {}, []
+    for line in doc.splitlines():
+        m = re.match(r"^    ([a-z_0-9, ]+) : ", line)
+        if m:
+            names = [n.strip() for n in m.group(1).split(",")]
+            for n in names:
+                out[n] = ""
+        elif line.startswith("        ") and names:
+            for n in names:
+                out[n] = (out[n] + " " + line.strip()).strip()
+        elif line.strip():
+            names = []
+    return out
+
+
+def config_schema():
+    """The JSON schema of a workflow's ``classify:`` block, made from :class:`Settings`.
+
+    Every field with its type, range or choices, stage and description (default and
+    paper values in the text: a schema default would be written into the config and
+    override ``preset``), ``preset``, and no other key.
+    """
+    docs, default, paper = _field_docs(), Settings(), Settings.paper()
+    kinds = {"float": "number", "int": "integer", "bool": "boolean", "str": "string"}
+    types = {f.name: kinds[str(f.type)] for f in fields(Settings)}
+    props = {"preset": {"enum": list(PRESETS), "description": (
+        "The values the other keys change: default (the recommended method) or paper "
+        "(Chan et al. 2015 as published).")}}
+    for group, names in GROUPS.items():
+        for name in names:
+            p = {"type": types[name]}
+            if name in CHOICES:
+                p["enum"] = list(CHOICES[name])
+            if name in RANGES:
+                lo, hi, lo_in, hi_in = RANGES[name]
+                p["minimum" if lo_in else "exclusiveMinimum"] = lo
+                if hi is not None:
+                    p["maximum" if hi_in else "exclusiveMaximum"] = hi
+            first = docs[name].split(". ")[0].rstrip(".")
+            p["description"] = (f"[{group}] {first}. Default {getattr(default, name)!r}, "
+                                f"paper {getattr(paper, name)!r}.")
+            props[name] = p
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "description": (
+        "Settings of the classification (chitah.settings.Settings; generated by "
+        "`python -m chitah.settings`, do not edit)."), "type": "object",
+        "additionalProperties": False, "properties": props}
+
+
+if __name__ == "__main__":  # write the workflow's schema of the classify: block
+    import sys
+
+    import yaml
+
+    print("# Generated from chitah.settings.Settings by `python -m chitah.settings`: do not "
+          "edit.\n# The classify: block of config.yaml (config.schema.yaml refers to it).")
+    yaml.safe_dump(config_schema(), sys.stdout, sort_keys=False, width=100)

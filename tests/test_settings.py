@@ -1,11 +1,13 @@
 """Settings: every field typed and checked with its name in the error; presets; round trip."""
 
 from dataclasses import fields
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
-from chitah.settings import Settings
+from chitah.settings import CHOICES, GROUPS, RANGES, Settings, config_schema
 
 _WRONG = {"float": "4", "int": 4.5, "bool": 1, "str": 3}
 
@@ -51,3 +53,66 @@ def test_paper_preset_turns_the_extensions_off_and_takes_changes():
     assert Settings.paper(chi2_quad=3.0).chi2_quad == 3.0
     assert Settings.paper().digest() != Settings().digest()
     assert Settings().with_(chi2_quad=2.0).digest() != Settings().digest()
+
+
+def test_the_preset_key_picks_the_values_the_others_change():
+    assert Settings.from_dict({"preset": "paper", "chi2_quad": 3.0}) == \
+        Settings.paper(chi2_quad=3.0)
+    assert Settings.from_dict({"preset": "default"}) == Settings()
+    with pytest.raises(ValueError, match="preset must be one of"):
+        Settings.from_dict({"preset": "papr"})
+
+
+def test_every_field_has_one_stage_and_every_number_and_name_a_range():
+    grouped = [n for names in GROUPS.values() for n in names]
+    assert sorted(grouped) == sorted(f.name for f in fields(Settings))  # each once
+    for f in fields(Settings):
+        if str(f.type) in ("float", "int"):
+            assert f.name in RANGES, f.name
+        if str(f.type) == "str":
+            assert f.name in CHOICES, f.name
+
+
+def _edges():
+    """(field, value, accepted) at and just beyond every finite bound of RANGES."""
+    out = []
+    for name, (lo, hi, lo_in, hi_in) in RANGES.items():
+        if name.startswith("kernel_"):
+            continue  # tied to each other; below
+        integer = name == "n_sources"
+        step = 1 if integer else 1e-6
+        out += [(name, lo, lo_in), (name, lo - step, False)]
+        if hi is not None:
+            out += [(name, hi, hi_in), (name, hi + step, False)]
+    return out
+
+
+@pytest.mark.parametrize(("name", "value", "accepted"), _edges(),
+                         ids=lambda v: str(v))
+def test_settings_and_the_workflow_schema_agree_at_every_bound(name, value, accepted):
+    jsonschema = pytest.importorskip("jsonschema")
+    valid = jsonschema.Draft202012Validator(config_schema()).is_valid({name: value})
+    assert valid == accepted
+    if accepted:
+        assert getattr(Settings(**{name: value}), name) == value
+    else:
+        with pytest.raises(ValueError, match=rf"Settings: {name} must be"):
+            Settings(**{name: value})
+
+
+def test_the_schema_rejects_unknown_keys_and_names_and_accepts_both_presets():
+    jsonschema = pytest.importorskip("jsonschema")
+    v = jsonschema.Draft202012Validator(config_schema())
+    assert v.is_valid(Settings().to_dict()) and v.is_valid(Settings.paper().to_dict())
+    assert v.is_valid({"preset": "paper"})
+    for bad in ({"chi2_quadd": 3.0}, {"quad_model": "nfw"}, {"retry": "yes"},
+                {"preset": "papr"}):
+        assert not v.is_valid(bad), bad
+    with pytest.raises(ValueError, match="kernel_gauss_level must be below"):
+        Settings(kernel_gauss_level=0.2, kernel_ratio_level=0.1)
+
+
+def test_the_workflow_schema_file_is_the_generated_one():
+    path = Path(__file__).resolve().parents[1] / "workflow/schemas/classify.schema.yaml"
+    assert yaml.safe_load(path.read_text()) == config_schema(), \
+        "regenerate it: python -m chitah.settings > workflow/schemas/classify.schema.yaml"

@@ -53,11 +53,14 @@ def test_missing_band_and_config_typos(demo_tiles, tmp_path):
                                    "preselect": {"mag_maxx": 22}}, "-n", check=False)
     assert res.returncode != 0 and "mag_maxx" in res.stdout + res.stderr
     copy_tiles(demo_tiles, tmp_path / "two", ["demo00"])
-    for block, name in (({"chi2_quadd": 3}, "chi2_quadd"), ({"retry": "yes"}, "retry must be")):
+    # at parse time, before any job: the schema made from chitah.settings, then Settings
+    for block, name in (({"chi2_quadd": 3}, "chi2_quadd"), ({"retry": "yes"}, "'retry'"),
+                        ({"preset": "papr"}, "papr"),
+                        ({"kernel_gauss_level": 0.5}, "kernel_gauss_level must be below")):
         res = run_snakemake(tmp_path, {"releases": {"two": {"path": "two"}}, "classify": block},
-                            "-n", check=False)  # at parse time, before any job
+                            "-n", check=False)
         out = res.stdout + res.stderr
-        assert res.returncode != 0 and "config classify" in out and name in out, out[-2000:]
+        assert res.returncode != 0 and name in out, out[-2000:]
     res = run_snakemake(tmp_path, {"releases": {"one": {"path": "nowhere"}}}, "-n", check=False)
     assert res.returncode != 0 and "'nowhere' does not exist" in res.stdout + res.stderr
 

@@ -169,10 +169,11 @@ def _checked_classify_settings():
 
     block = dict(config.get("classify") or {})
     try:
-        Settings.from_dict(block)
+        settings = Settings.from_dict(block)
     except (TypeError, ValueError) as err:
         sys.exit(f"chitah workflow: config classify: {err}")
-    return block
+    # every value, resolved: a change of a default reruns the classification too
+    return settings.to_dict()
 
 
 CLASSIFY_SETTINGS = _checked_classify_settings()

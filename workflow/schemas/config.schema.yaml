@@ -107,12 +107,9 @@ properties:
     properties:
       size: {type: integer, minimum: 11, maximum: 201, default: 43, description: Cutout side (odd, red-band pixels).}
   classify:
-    description: Settings of the classification (fields of chitah.settings.Settings; unknown keys, wrong types and values out of range are rejected when the workflow is parsed, the key named).
-    type: object
+    description: "Settings of the classification (chitah.settings.Settings), with `preset: default|paper`; every key, its stage, type, range and meaning in classify.schema.yaml. Unknown keys, wrong types and values out of range are rejected when the workflow is parsed, the key named."
     default: {}
-    properties:
-      chi2_quad: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 4.0, description: chi^2 threshold of potential quads.}
-      chi2_double: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 1.0, description: chi^2 threshold of potential doubles.}
+    $ref: classify.schema.yaml
   validation:
     description: The validation target (snakemake validate).
     type: object
