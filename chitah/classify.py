@@ -12,77 +12,26 @@ The result of every object is a row of :data:`chitah.catalog.COLUMNS`.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
-from scipy.ndimage import binary_dilation
 
+from .attempt import Attempt, QuasarImage
 from .catalog import FLAGS, empty_rows
 from .centroid import lens_centroid
 from .configuration import classify_configuration
 from .lensstage import lens_stage
-from .matching import PSFMatch, convolve_stack, match_psfs
+from .matching import PSFMatcher, matched_images
 from .pointsources import (
-    ShiftedPSF,
     fit_point_sources,
     lens_templates,
     refit_off_centre,
     refit_with_nuisance,
 )
-from .psf import check_psf
 from .separation import separate
 from .settings import Settings
 
 __all__ = ["Attempt", "classify_batch", "classify_object", "decide"]
-
-
-@dataclass
-class Attempt:
-    """One colour hypothesis for one object."""
-
-    hypothesis: str
-    status: str = "ok"
-    case: int = 0
-    kind: str = "none"
-    x: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # arcsec
-    y: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
-    flux: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
-    snr: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
-    center: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  # arcsec
-    b4_b1: float = np.nan
-    theta12: float = np.nan
-    alpha: float = np.nan
-    beta: float = np.nan
-    chi2: float = np.nan
-    chi2_source: float = np.nan
-    chi2_image: float = np.nan
-    chi2_flux: float = np.nan
-    n_model_images: int = 0
-    ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
-    fifth_frac: float = np.nan  # brightest residual point source over the faintest image
-    flux_excess: float = np.nan  # doubles: the demagnified image's excess over the model (mag)
-    fit: object = None
-    flags: int = 0
-    templates: bool = False
-    fwhm: float = np.nan  # arcsec, of the matched PSF
-    ambiguity: float = 0.0  # of the Table 1 case (chitah.separation.Separation)
-    peak_z: tuple = (np.nan, np.nan)  # (x, y) of the brightest z pixel (pixels)
-    alts: list = field(default_factory=list)  # alternative Attempts of a potential quad
-    phot: object = None  # (PointSources, Q, weights, PSF, cx, cy, scale) for photometry
-    model_xy: object = None  # (x, y) of the image-plane model's images (arcsec)
-
-    def is_lens(self, settings):
-        if self.status != "ok" or not np.isfinite(self.chi2):
-            return False
-        th = settings.chi2_quad if self.kind == "quad" else settings.chi2_double
-        return bool(self.chi2 < th)
-
-    def score(self, settings):
-        """chi2 over its threshold (inf when the attempt failed): lower is more lens-like."""
-        if self.status != "ok" or not np.isfinite(self.chi2):
-            return np.inf
-        th = settings.chi2_quad if self.kind == "quad" else settings.chi2_double
-        return self.chi2 / th
 
 
 def decide(first, second, settings):
@@ -101,65 +50,6 @@ def decide(first, second, settings):
     if second.is_lens(settings):
         return 1
     return 1 if second.score(settings) < first.score(settings) else 0
-
-
-class _Matcher:
-    """PSF matching with one kernel (and one point-source model) per distinct PSF pair."""
-
-    def __init__(self, settings):
-        self.settings = settings
-        self.cache = {}
-
-    def get(self, psf_g, psf_z):
-        key = (hash(psf_g.tobytes()), psf_g.shape, hash(psf_z.tobytes()), psf_z.shape)
-        if key not in self.cache:
-            m = match_psfs(check_psf(psf_g, "psf of the blue band"),
-                           check_psf(psf_z, "psf of the red band"),
-                           ratio_level=self.settings.kernel_ratio_level,
-                           gauss_level=self.settings.kernel_gauss_level)
-            psf = m.psf
-            if psf.shape[0] != psf.shape[1]:
-                n = max(psf.shape)
-                sq = np.zeros((n, n))
-                oy, ox = (n - psf.shape[0]) // 2, (n - psf.shape[1]) // 2
-                sq[oy:oy + psf.shape[0], ox:ox + psf.shape[1]] = psf
-                psf = sq
-            self.cache[key] = (m, ShiftedPSF(psf), _dilation_radius(m), max(m.fwhm))
-        return self.cache[key]
-
-
-def _dilation_radius(match: PSFMatch):
-    """Pixels around a masked pixel contaminated by the matching convolution."""
-    if match.kernel is None:
-        return 0
-    k = np.abs(match.kernel)
-    yy, xx = np.indices(k.shape)
-    c = k.shape[0] // 2
-    big = k > 0.02 * k.max()
-    return int(np.ceil(np.max(np.hypot(yy[big] - c, xx[big] - c))))
-
-
-def _matched(g, z, var_g, var_z, match, dilate):
-    """PSF-matched images, variances and the mask of unusable pixels."""
-    bad = ~(np.isfinite(g) & np.isfinite(z))
-    if var_g is not None:
-        bad |= ~(np.isfinite(var_g) & (var_g > 0) & np.isfinite(var_z) & (var_z > 0))
-    g = np.where(bad, 0.0, g)
-    z = np.where(bad, 0.0, z)
-    vg = None if var_g is None else np.where(bad, 0.0, var_g)
-    vz = None if var_z is None else np.where(bad, 0.0, var_z)
-    if match.kernel is not None:
-        k2 = match.kernel**2
-        if match.narrow == 0:
-            g = convolve_stack(g, match.kernel)
-            vg = None if vg is None else convolve_stack(vg, k2)
-        else:
-            z = convolve_stack(z, match.kernel)
-            vz = None if vz is None else convolve_stack(vz, k2)
-        if bad.any() and dilate > 0:
-            yy, xx = np.ogrid[-dilate:dilate + 1, -dilate:dilate + 1]
-            bad = binary_dilation(bad, structure=xx**2 + yy**2 <= dilate**2)
-    return g, z, vg, vz, bad
 
 
 def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, settings,
@@ -215,7 +105,7 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         return att
     try:
         conf = _configuration(ps, att.center, cx, cy, pixel_scale, settings)
-        rest = (q, w, shifted, cx, cy, pixel_scale)
+        base = QuasarImage(ps, q, w, shifted, cx, cy, pixel_scale)
         for alt, flag in refits:
             # a source is refitted as a nuisance only for a potential quad (the inner image
             # of a double can lie near the centre), as an alternative kept if it fits better
@@ -223,25 +113,25 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
                 continue
             conf_alt = _configuration(alt, att.center, cx, cy, pixel_scale, settings)
             if conf_alt.kind[0] == "quad":
-                att.alts.append(_alternative(att, alt, conf_alt, flag, rest, settings))
+                att.alts.append(_alternative(att, alt, conf_alt, flag, base, settings))
         if settings.quad_from_double and conf.kind[0] == "double" and np.all(ps.flux > 0):
             # the rule's faint B4 can be a real fourth image: the same sources as a quad
             att.alts.append(_alternative(att, ps, replace(conf, kind=np.array(["quad"])),
-                                         FLAGS["quad_of_double"], rest, settings))
+                                         FLAGS["quad_of_double"], base, settings))
     except ValueError:
         att.status = "bad_fit"
         return att
     _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings)
-    att.phot = (ps, q, w, shifted, cx, cy, pixel_scale)
+    att.phot = base
     return att
 
 
-def _alternative(att, ps, conf, flag, rest, settings):
+def _alternative(att, ps, conf, flag, base, settings):
     """A copy of ``att`` with the sources ``ps`` in configuration ``conf``, flagged
-    ``flag``; ``rest`` is ``(Q, weights, PSF, cx, cy, scale)`` for its photometry."""
+    ``flag``; ``base`` is the attempt's :class:`QuasarImage`, given ``ps``."""
     b = replace(att, flags=att.flags | flag, alts=[])
-    _set_configuration(b, ps, conf, rest[3], rest[4], rest[5], settings)
-    b.phot = (ps, *rest)
+    _set_configuration(b, ps, conf, base.cx, base.cy, base.scale, settings)
+    b.phot = replace(base, sources=ps)
     return b
 
 
@@ -370,7 +260,7 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     if not (np.isfinite(pixel_scale) and pixel_scale > 0):
         msg = f"pixel_scale must be a positive number of arcsec, got {pixel_scale!r}"
         raise ValueError(msg)
-    matcher = matcher or _Matcher(settings)
+    matcher = matcher or PSFMatcher(settings)
     rows = empty_rows(n)
     rows["id"] = [str(i) for i in range(n)] if ids is None else [str(i) for i in ids]
     first, second = [None] * n, [None] * n
@@ -389,7 +279,7 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         rows["fwhm_blue"][i], rows["fwhm_red"][i] = match.fwhm
         vg = None if var_g is None else var_g[i]
         vz = None if var_z is None else var_z[i]
-        mg, mz, mvg, mvz, bad = _matched(g[i], z[i], vg, vz, match, dilate)
+        mg, mz, mvg, mvz, bad = matched_images(g[i], z[i], vg, vz, match, dilate)
         status, note = _object_status(g[i], z[i], bad, settings, pixel_scale)
         if bad.any():
             rows["flags"][i] |= FLAGS["masked"]

@@ -18,9 +18,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.signal import fftconvolve
 
-from .classify import _matched, _Matcher
 from .lensmodel.critical import caustics, critical_curve
 from .lensmodel.solve import lens_map
+from .matching import PSFMatcher, matched_images
 from .pointsources import fifth_source, point_model
 from .separation import separate
 from .settings import Settings
@@ -37,9 +37,9 @@ def _separation(g, z, psf_g, psf_z, case, var_g, var_z, settings):
     """``(Q, L, PSF, FWHM)``: the separated images, the matched PSF (ShiftedPSF) and its
     FWHM (pixels)."""
     settings = settings or Settings()
-    m = _Matcher(settings)
+    m = PSFMatcher(settings)
     match, shifted, dil, fwhm = m.get(np.asarray(psf_g, float), np.asarray(psf_z, float))
-    mg, mz, vg, vz, bad = _matched(np.asarray(g, float), np.asarray(z, float), var_g, var_z,
+    mg, mz, vg, vz, bad = matched_images(np.asarray(g, float), np.asarray(z, float), var_g, var_z,
                                    match, dil)
     case = int(case)
     hyp = "redder" if case in (3, 4) else "bluer"

@@ -3,41 +3,29 @@
 SIEs for the potential quads and SISs for the potential doubles of a batch, fitted at
 once; the image-plane refinement with its restart from the full-tensor fit; the flux term
 (fluxes measured at the model's image positions, unresolved pairs compared by their sum).
-Works on :class:`chitah.classify.Attempt` objects in place.
+Works on :class:`chitah.attempt.Attempt` objects in place.
 """
 
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 
 import numpy as np
 
 from .catalog import FLAGS
 from .lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
 from .lensmodel.imageplane import refine_image_plane
-from .pointsources import (
-    extended_fraction,
-    fifth_source,
-    fit_point_sources,
-    forced_fluxes,
-    point_model,
-)
+from .pointsources import extended_fraction, fifth_source, fit_point_sources, forced_fluxes
 
 __all__ = ["lens_stage"]
 
 
-def _points_only(phot):
-    """The quasar image minus everything of its fit but the point sources (templates, a
-    nuisance source)."""
-    ps, q, _, shifted = phot[:4]
-    return q - (ps.model - point_model(shifted, ps.x, ps.y, ps.flux, q.shape))
-
-
-def _model_fluxes(phot, mx, my):
+def _model_fluxes(quasar, mx, my):
     """Fluxes of point sources at the model image positions ``mx, my`` (arcsec), on
-    :func:`_points_only`."""
-    _, _, w, shifted, cx, cy, scale = phot
-    return forced_fluxes(_points_only(phot), shifted, mx / scale + cx, my / scale + cy, w)
+    :meth:`QuasarImage.points_only`."""
+    x, y = quasar.to_pixels(mx, my)
+    return forced_fluxes(quasar.points_only(), quasar.psf, x, y, quasar.weights)
 
 
 def lens_stage(attempts, settings, *, again=True):
@@ -88,9 +76,9 @@ def lens_stage(attempts, settings, *, again=True):
 def _in_pixels(a, k):
     """The first ``k`` image positions, the lens centre and the FWHM of attempt ``a`` in
     the pixels of its cutout: ``(x, y, x0, y0, fwhm)``."""
-    cx, cy, scale = a.phot[4:7]
-    return (a.x[:k] / scale + cx, a.y[:k] / scale + cy, a.center[0] / scale + cx,
-            a.center[1] / scale + cy, a.fwhm / scale)
+    x, y = a.phot.to_pixels(a.x[:k], a.y[:k])
+    x0, y0 = a.phot.to_pixels(*a.center)
+    return x, y, float(x0), float(y0), a.fwhm / a.phot.scale
 
 
 def _extended(attempts, settings):
@@ -101,8 +89,8 @@ def _extended(attempts, settings):
     for a in attempts:
         if a is None or a.status != "ok" or a.kind != "quad" or a.phot is None:
             continue
-        ps, q, w, psf = a.phot[:4]
-        res = q - ps.model
+        w, psf = a.phot.weights, a.phot.psf
+        res = a.phot.q - a.phot.sources.model
         x, y, x0, y0, fwhm = _in_pixels(a, 4)
         a.ext_frac = extended_fraction(res, w, x, y, a.flux[:4], x0, y0, fwhm,
                                        n_sigma=2.0 if settings.use_variance else 0.0)
@@ -174,14 +162,14 @@ def _refit_at_model(todo, settings):
             and a.model_xy is not None and a.chi2 < settings.refit_below]
     again = []
     for a in near:
-        _, _, w, shifted, cx, cy, scale = a.phot
-        data = _points_only(a.phot)
+        data = a.phot.points_only()
         mx, my = a.model_xy
         try:
-            new = fit_point_sources(data, shifted, mx.size, weights=w,
-                                    init=(mx / scale + cx, my / scale + cy))
+            new = fit_point_sources(data, a.phot.psf, mx.size, weights=a.phot.weights,
+                                    init=a.phot.to_pixels(mx, my))
         except ValueError:
             continue
+        cx, cy, scale = a.phot.cx, a.phot.cy, a.phot.scale
         b = copy.copy(a)
         o = np.argsort(-new.flux, kind="stable")  # B1 first, as the configuration
         b.x, b.y = (new.x[o] - cx) * scale, (new.y[o] - cy) * scale
@@ -189,7 +177,7 @@ def _refit_at_model(todo, settings):
         b.snr = new.snr[o]
         b.fit, b.model_xy, b.chi2 = None, None, np.nan
         b.chi2_source = b.chi2_image = b.chi2_flux = np.nan
-        b.phot = (new, data, w, shifted, cx, cy, scale)
+        b.phot = replace(a.phot, sources=new, q=data)
         b.flags = a.flags | FLAGS["refit_at_model"]
         again.append((a, b))
     if not again:
@@ -197,7 +185,7 @@ def _refit_at_model(todo, settings):
     lens_stage([b for _, b in again], settings, again=False)
     for a, b in again:
         if b.status == "ok" and np.isfinite(b.chi2) and b.chi2 < a.chi2:
-            a.__dict__.update(b.__dict__)
+            a.take(b)
 
 
 def _refine(todo, fits, x, y, c, settings):

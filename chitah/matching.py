@@ -13,11 +13,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 from scipy.signal import fftconvolve
 
+from .pointsources import ShiftedPSF
 from .psf import check_psf, psf_fwhm
 
-__all__ = ["PSFMatch", "convolve_stack", "match_psfs", "matching_kernel"]
+__all__ = ["PSFMatch", "PSFMatcher", "convolve_stack", "dilation_radius", "match_psfs",
+           "matched_images", "matching_kernel"]
 
 #: |FT{PSF_narrow}| (relative to its maximum) above which the ratio is used as is.
 RATIO_LEVEL = 0.1
@@ -149,3 +152,72 @@ def convolve_stack(images, kernel):
     axes = (-2, -1)
     k = kernel.reshape((1,) * (clean.ndim - 2) + kernel.shape)
     return fftconvolve(clean, k, mode="same", axes=axes)
+
+
+class PSFMatcher:
+    """PSF matching with one kernel (and one point-source model) per distinct PSF pair.
+
+    Parameters
+    ----------
+    settings : chitah.settings.Settings
+        Its ``kernel_ratio_level`` and ``kernel_gauss_level`` build the kernels.
+    """
+
+    def __init__(self, settings):
+        self.settings = settings
+        self.cache = {}
+
+    def get(self, psf_g, psf_z):
+        """``(match, psf, dilate, fwhm)`` of a PSF pair: the :class:`PSFMatch`, the matched
+        PSF as a :class:`chitah.pointsources.ShiftedPSF`, the mask dilation
+        (:func:`dilation_radius`, pixels) and the matched FWHM (pixels); computed once
+        per distinct pair."""
+        key = (hash(psf_g.tobytes()), psf_g.shape, hash(psf_z.tobytes()), psf_z.shape)
+        if key not in self.cache:
+            m = match_psfs(check_psf(psf_g, "psf of the blue band"),
+                           check_psf(psf_z, "psf of the red band"),
+                           ratio_level=self.settings.kernel_ratio_level,
+                           gauss_level=self.settings.kernel_gauss_level)
+            psf = m.psf
+            if psf.shape[0] != psf.shape[1]:
+                n = max(psf.shape)
+                sq = np.zeros((n, n))
+                oy, ox = (n - psf.shape[0]) // 2, (n - psf.shape[1]) // 2
+                sq[oy:oy + psf.shape[0], ox:ox + psf.shape[1]] = psf
+                psf = sq
+            self.cache[key] = (m, ShiftedPSF(psf), dilation_radius(m), max(m.fwhm))
+        return self.cache[key]
+
+
+def dilation_radius(match: PSFMatch):
+    """Pixels around a masked pixel contaminated by the matching convolution."""
+    if match.kernel is None:
+        return 0
+    k = np.abs(match.kernel)
+    yy, xx = np.indices(k.shape)
+    c = k.shape[0] // 2
+    big = k > 0.02 * k.max()
+    return int(np.ceil(np.max(np.hypot(yy[big] - c, xx[big] - c))))
+
+
+def matched_images(g, z, var_g, var_z, match, dilate):
+    """PSF-matched images, variances and the mask of unusable pixels."""
+    bad = ~(np.isfinite(g) & np.isfinite(z))
+    if var_g is not None:
+        bad |= ~(np.isfinite(var_g) & (var_g > 0) & np.isfinite(var_z) & (var_z > 0))
+    g = np.where(bad, 0.0, g)
+    z = np.where(bad, 0.0, z)
+    vg = None if var_g is None else np.where(bad, 0.0, var_g)
+    vz = None if var_z is None else np.where(bad, 0.0, var_z)
+    if match.kernel is not None:
+        k2 = match.kernel**2
+        if match.narrow == 0:
+            g = convolve_stack(g, match.kernel)
+            vg = None if vg is None else convolve_stack(vg, k2)
+        else:
+            z = convolve_stack(z, match.kernel)
+            vz = None if vz is None else convolve_stack(vz, k2)
+        if bad.any() and dilate > 0:
+            yy, xx = np.ogrid[-dilate:dilate + 1, -dilate:dilate + 1]
+            bad = binary_dilation(bad, structure=xx**2 + yy**2 <= dilate**2)
+    return g, z, vg, vz, bad

@@ -11,9 +11,10 @@ import numpy as np
 
 from . import __version__
 from .catalog import COLUMNS, empty_rows
-from .classify import _Matcher, classify_batch
+from .classify import classify_batch
 from .io.catalog import CatalogWriter, read_rows
 from .io.stack import CutoutStack
+from .matching import PSFMatcher
 from .progress import Progress
 from .settings import Settings
 
@@ -55,7 +56,7 @@ def _classify_chunk(path, start, stop, settings, stage="both", previous=None):
     """Worker: classify objects start:stop of the stack at ``path``."""
     state = _WORKER.get(path)
     if state is None:
-        state = _WORKER[path] = (CutoutStack(path), _Matcher(settings))
+        state = _WORKER[path] = (CutoutStack(path), PSFMatcher(settings))
     stack, matcher = state
     c = stack.chunk(start, stop)
     prev = None

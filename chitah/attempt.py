@@ -1,0 +1,110 @@
+"""The records handed from the image stage to the lens stage of the classification.
+
+:class:`QuasarImage` is what the lens stage measures on (the separated quasar image, its
+weights and PSF, the point sources fitted to it, and the cutout's frame); :class:`Attempt`
+is one colour hypothesis of one object, filled in by both stages.  Positions in an
+Attempt are arcsec from the cutout's centre pixel (x = +column, y = +row); in a
+QuasarImage they are pixels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from .pointsources import PointSources, ShiftedPSF, point_model
+
+__all__ = ["Attempt", "QuasarImage"]
+
+
+@dataclass(frozen=True)
+class QuasarImage:
+    """The quasar image ``Q`` of an attempt and the point sources fitted to it.
+
+    Attributes
+    ----------
+    sources : PointSources
+        The fit (positions in pixels; its ``model`` also holds any lens-residual templates
+        and nuisance sources).
+    q, weights : ndarray, (ny, nx)
+        ``Q`` (NaN where masked) and its inverse variances (0 = masked).
+    psf : ShiftedPSF
+        The matched PSF.
+    cx, cy : float
+        Pixel of the cutout's centre (the origin of the arcsec frame).
+    scale : float
+        Arcsec per pixel.
+    """
+
+    sources: PointSources
+    q: np.ndarray
+    weights: np.ndarray
+    psf: ShiftedPSF
+    cx: float
+    cy: float
+    scale: float
+
+    def to_pixels(self, x, y):
+        """Arcsec (cutout frame) to pixels."""
+        return np.asarray(x) / self.scale + self.cx, np.asarray(y) / self.scale + self.cy
+
+    def points_only(self):
+        """``Q`` less everything of the fit but the point sources (templates, nuisance
+        sources)."""
+        ps = self.sources
+        return self.q - (ps.model - point_model(self.psf, ps.x, ps.y, ps.flux, self.q.shape))
+
+
+@dataclass
+class Attempt:
+    """One colour hypothesis for one object."""
+
+    hypothesis: str
+    status: str = "ok"
+    case: int = 0
+    kind: str = "none"
+    x: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # arcsec
+    y: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    flux: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    snr: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    center: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  # arcsec
+    b4_b1: float = np.nan
+    theta12: float = np.nan
+    alpha: float = np.nan
+    beta: float = np.nan
+    chi2: float = np.nan
+    chi2_source: float = np.nan
+    chi2_image: float = np.nan
+    chi2_flux: float = np.nan
+    n_model_images: int = 0
+    ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
+    fifth_frac: float = np.nan  # brightest residual point source over the faintest image
+    flux_excess: float = np.nan  # doubles: the demagnified image's excess over the model (mag)
+    fit: object = None
+    flags: int = 0
+    templates: bool = False
+    fwhm: float = np.nan  # arcsec, of the matched PSF
+    ambiguity: float = 0.0  # of the Table 1 case (chitah.separation.Separation)
+    peak_z: tuple = (np.nan, np.nan)  # (x, y) of the brightest z pixel (pixels)
+    alts: list = field(default_factory=list)  # alternative Attempts of a potential quad
+    phot: QuasarImage | None = None  # the quasar image and its point sources
+    model_xy: object = None  # (x, y) of the image-plane model's images (arcsec)
+
+    def take(self, other):
+        """Become ``other`` in place (for the lists that hold this attempt)."""
+        for f in fields(self):
+            setattr(self, f.name, getattr(other, f.name))
+
+    def is_lens(self, settings):
+        if self.status != "ok" or not np.isfinite(self.chi2):
+            return False
+        th = settings.chi2_quad if self.kind == "quad" else settings.chi2_double
+        return bool(self.chi2 < th)
+
+    def score(self, settings):
+        """chi2 over its threshold (inf when the attempt failed): lower is more lens-like."""
+        if self.status != "ok" or not np.isfinite(self.chi2):
+            return np.inf
+        th = settings.chi2_quad if self.kind == "quad" else settings.chi2_double
+        return self.chi2 / th
