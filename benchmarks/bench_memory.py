@@ -23,7 +23,7 @@ from pathlib import Path
 
 STEP = r"""
 import json, resource, sys, tracemalloc
-from chitah.io.stages import cutout_step, detect_step, psf_step, preselect_step
+from chitah.steps.tile import cutout_step, detect_step, psf_step, preselect_step
 d, step = sys.argv[1], sys.argv[2]
 rel, res = f"{d}/release", f"{d}/out"
 tracemalloc.start()
@@ -51,7 +51,7 @@ def main():
         d = Path(tempfile.mkdtemp(prefix=f"chitah-mem{size}-"))
         (d / "out").mkdir()
         subprocess.run([sys.executable, "-c",
-                        "import sys; from chitah.io.stages import make_demo_release; "
+                        "import sys; from chitah.steps.tile import make_demo_release; "
                         "make_demo_release(sys.argv[1], {'n_tiles': 1, 'size': int(sys.argv[2]),"
                         " 'seed': 2})", str(d / "release"), str(size)], check=True)
         for step in ("detect", "psf", "cutouts"):

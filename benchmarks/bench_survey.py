@@ -40,7 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def simulate(folder, seed, tiles, size):
-    from chitah.io.stages import make_demo_release
+    from chitah.steps.tile import make_demo_release
 
     opts = {"n_tiles": tiles, "size": size, "seed": seed, "star_density": 5000.0}
     t0 = time.perf_counter()
@@ -82,7 +82,7 @@ def evaluate(workdir, truth_path):
 
     from chitah.funnel import catalogue_positions, lens_fates, release_funnel, score_release
     from chitah.io.catalog import read_catalog
-    from chitah.io.release import release_area, unique_objects
+    from chitah.steps.release import release_area, unique_objects
 
     wd = Path(workdir)
     cat = read_catalog(wd / "results/bench/candidates.h5")

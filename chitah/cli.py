@@ -31,7 +31,7 @@ def _settings_from(args):
 
 
 def _cmd_classify(args):
-    from .pipeline import classify_stack
+    from .steps.classify import classify_stack
 
     summary = classify_stack(args.stack, args.output, settings=_settings_from(args),
                              jobs=args.jobs, chunk_size=args.chunk_size,
@@ -116,7 +116,7 @@ def _cmd_show(args):
     from pathlib import Path
 
     from .figures import candidate_figure
-    from .io.release import load_candidate
+    from .steps.release import load_candidate
 
     many = len(args.id) > 1
     if many and args.output:
@@ -141,7 +141,7 @@ def _cmd_show(args):
 
 
 def _cmd_validate(args):
-    from .io.validation import run_validation
+    from .steps.validation import run_validation
 
     cut = None
     if args.cosmos_blue or args.cosmos_red:

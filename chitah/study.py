@@ -19,11 +19,11 @@ from astropy.table import Table
 from .evaluate import evaluate
 from .io.catalog import read_catalog
 from .io.stack import write_stack
-from .pipeline import classify_stack
 from .plots import roc_figure, tpr_theta_e_figure
 from .progress import Progress
 from .settings import Settings
 from .simulate import PopulationConfig, SurveyConfig, simulate, truth_table
+from .steps.classify import classify_stack
 
 __all__ = ["code_digest", "run_study", "write_mocks"]
 

@@ -1,5 +1,5 @@
 """The loss funnel and the fates of injected objects (chitah.funnel), and the release-level
-de-duplication and area (chitah.io.release)."""
+de-duplication and area (chitah.steps.release)."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from astropy.table import Table
 from astropy.wcs import WCS
 
 from chitah.funnel import STAGES, lens_fates, release_funnel, score_release
-from chitah.io.release import release_area, unique_objects
+from chitah.steps.release import release_area, unique_objects
 
 ARCSEC = 1 / 3600.0
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from astropy.table import Table
 
-from chitah.io.stages import read_catalogue
+from chitah.io.files import read_catalogue
 from chitah.preselect import CUTS, apply_cuts, check_cuts
 
 

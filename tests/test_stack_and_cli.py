@@ -117,8 +117,8 @@ def test_unreadable_and_truncated_files(tmp_path, stack):
 def test_release_gallery_draws_every_candidate_once_in_parallel(stack, tmp_path):
     from PIL import Image
 
-    from chitah.io.release import aggregate_release, gallery
-    from chitah.pipeline import classify_stack
+    from chitah.steps.classify import classify_stack
+    from chitah.steps.release import aggregate_release, gallery
 
     cat = tmp_path / "t0.h5"
     classify_stack(stack, cat)

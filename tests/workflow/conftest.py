@@ -46,7 +46,7 @@ def jobs_of(dry_run_output):
 @pytest.fixture(scope="session")
 def demo_tiles(tmp_path_factory):
     """Three small simulated tiles (g, z) in a folder, made once."""
-    from chitah.io.stages import make_demo_release
+    from chitah.steps.tile import make_demo_release
 
     d = tmp_path_factory.mktemp("tiles")
     make_demo_release(d, {**TINY_DEMO, "n_tiles": 3})

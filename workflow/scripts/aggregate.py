@@ -4,7 +4,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
-from chitah.io.release import aggregate_release  # noqa: E402
+from chitah.steps.release import aggregate_release  # noqa: E402
 
 sm = snakemake  # noqa: F821
 n = aggregate_release(list(sm.input.catalogues), list(sm.input.stacks), sm.output[0],

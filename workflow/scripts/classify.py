@@ -4,8 +4,8 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
-from chitah.pipeline import classify_stack  # noqa: E402
 from chitah.settings import Settings  # noqa: E402
+from chitah.steps.classify import classify_stack  # noqa: E402
 
 sm = snakemake  # noqa: F821
 s = classify_stack(sm.input.stack, sm.output[0], settings=Settings.from_dict(sm.params.settings),

@@ -5,7 +5,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
-from chitah.io.release import compare_releases  # noqa: E402
+from chitah.steps.release import compare_releases  # noqa: E402
 
 sm = snakemake  # noqa: F821
 print(json.dumps(compare_releases(sm.input.old, sm.input.new, sm.output[0]), default=str),

@@ -4,7 +4,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
-from chitah.io.release import export_candidates  # noqa: E402
+from chitah.steps.release import export_candidates  # noqa: E402
 
 sm = snakemake  # noqa: F821
 print(export_candidates(sm.input[0], sm.output.csv, sm.output.regions), "candidates",

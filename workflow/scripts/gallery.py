@@ -4,8 +4,8 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
-from chitah.io.release import gallery  # noqa: E402
 from chitah.settings import Settings  # noqa: E402
+from chitah.steps.release import gallery  # noqa: E402
 
 sm = snakemake  # noqa: F821
 n = gallery(sm.input[0], sm.output.figures, {"quad": sm.output.quads,

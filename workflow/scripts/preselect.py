@@ -5,7 +5,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
-from chitah.io.stages import preselect_step  # noqa: E402
+from chitah.steps.tile import preselect_step  # noqa: E402
 
 sm = snakemake  # noqa: F821
 blue, red = sm.params.bands

@@ -5,7 +5,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
-from chitah.io.release import summarize_release  # noqa: E402
+from chitah.steps.release import summarize_release  # noqa: E402
 
 sm = snakemake  # noqa: F821
 s = summarize_release(sm.input.catalogue, sm.output.summary, sm.output.table,

@@ -6,8 +6,8 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
-from chitah.io.validation import run_validation  # noqa: E402
 from chitah.settings import Settings  # noqa: E402
+from chitah.steps.validation import run_validation  # noqa: E402
 
 sm = snakemake  # noqa: F821
 r = run_validation(sm.params.data, os.path.dirname(sm.output.record),

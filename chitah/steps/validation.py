@@ -21,11 +21,11 @@ from astropy.table import Table
 
 from ..classify import classify_batch, classify_object
 from ..figures import candidate_figure
+from ..io.files import write_json, write_table
+from ..io.lenses import read_known_lenses
+from ..io.tiles import read_image, read_wcs
 from ..settings import Settings
 from ..validate import fit_real_quad, known_lens_table, render_cosmos5921, render_known_lens
-from .lenses import read_known_lenses
-from .stages import write_json, write_table
-from .tiles import read_image, read_wcs
 
 __all__ = ["run_validation"]
 
@@ -128,8 +128,8 @@ def _h1413(data, out):
 def _real_skies(data, out, settings):
     from ..cutouts import make_cutouts, resample_psf
     from ..detect import detect_tile
+    from ..io.tiles import open_tile
     from ..starpsf import psfex_stamp, star_locus
-    from .tiles import open_tile
 
     report = {}
     # HSC: a grizy cube with its PSFs; g and z (indices 0 and 3)

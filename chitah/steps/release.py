@@ -14,9 +14,9 @@ from astropy.table import Table
 
 from .. import __version__
 from ..catalog import to_storage
-from .catalog import read_catalog, read_rows
-from .stack import CutoutStack
-from .stages import sha256, write_json, write_table
+from ..io.catalog import read_catalog, read_rows
+from ..io.files import sha256, write_json, write_table
+from ..io.stack import CutoutStack
 
 __all__ = ["aggregate_release", "compare_releases", "export_candidates", "gallery",
            "load_candidate", "summarize_release"]
@@ -140,7 +140,7 @@ def release_area(paths, *, step=5.0):
     grid of ``step``-arcsec points."""
     from astropy.wcs.utils import proj_plane_pixel_scales
 
-    from .tiles import read_wcs
+    from ..io.tiles import read_wcs
 
     if not paths:
         return 0.0

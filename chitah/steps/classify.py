@@ -9,14 +9,14 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from . import __version__
-from .catalog import COLUMNS, empty_rows
-from .classify import classify_batch
-from .io.catalog import CatalogWriter, read_rows
-from .io.stack import CutoutStack
-from .matching import PSFMatcher
-from .progress import Progress
-from .settings import Settings
+from .. import __version__
+from ..catalog import COLUMNS, empty_rows
+from ..classify import classify_batch
+from ..io.catalog import CatalogWriter, read_rows
+from ..io.stack import CutoutStack
+from ..matching import PSFMatcher
+from ..progress import Progress
+from ..settings import Settings
 
 __all__ = ["classify_stack"]
 

@@ -1,14 +1,13 @@
-"""File-level steps of the survey workflow (what ``workflow/scripts`` call).
+"""The per-tile steps of the survey workflow (what ``workflow/scripts`` call): a demo
+release, detection, the PSF, preselection and cutouts.
 
 Each function reads its inputs, calls the library, and writes its outputs atomically
-(to ``*.tmp``, then renamed), so that an interrupted step never leaves a file that looks
+(:mod:`chitah.io.files`), so that an interrupted step never leaves a file that looks
 complete.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 from contextlib import ExitStack
 from pathlib import Path
@@ -18,63 +17,14 @@ from astropy.io import fits
 from astropy.table import Table
 
 from .. import __version__
-from .tiles import open_tile, read_image
+from ..io.files import read_catalogue, write_image, write_json, write_table
+from ..io.tiles import open_tile, read_image
 
 # Each step imports the library modules it needs itself: a workflow job runs one step in
 # a fresh interpreter, and photutils, reproject (dask) and scipy.signal cost ~1.5 s of
 # start-up together, paid by every job of every tile (benchmarks/bench_workflow.py).
 
-__all__ = [
-    "cutout_step",
-    "detect_step",
-    "make_demo_release",
-    "preselect_step",
-    "psf_step",
-    "sha256",
-    "write_table",
-]
-
-
-def _tmp(path):
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path.with_name(path.name + ".tmp")
-
-
-def write_table(table, path):
-    """Write an astropy Table as ECSV (or FITS by extension) atomically."""
-    tmp = _tmp(path)
-    fmt = "fits" if str(path).endswith(".fits") else "ascii.ecsv"
-    table.write(tmp, format=fmt, overwrite=True)
-    os.replace(tmp, path)
-
-
-def write_json(obj, path):
-    tmp = _tmp(path)
-    with open(tmp, "w") as fh:
-        json.dump(obj, fh, indent=1, default=float)
-    os.replace(tmp, path)
-
-
-def write_image(path, data, header=None, extra=None):
-    """A FITS image (primary HDU) with optional extensions ``{name: array}``, atomically."""
-    tmp = _tmp(path)
-    hdus = [fits.PrimaryHDU(np.asarray(data, dtype=np.float32), header=header)]
-    for name, arr in (extra or {}).items():
-        arr = np.asarray(arr)
-        arr = arr if arr.dtype.kind in "iub" else arr.astype(np.float32)
-        hdus.append(fits.ImageHDU(arr.astype(np.uint8) if arr.dtype.kind == "b" else arr,
-                                  header=header, name=name))
-    fits.HDUList(hdus).writeto(tmp, overwrite=True)
-    os.replace(tmp, path)
-
-
-def sha256(path, chunk=1 << 20):
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while b := fh.read(chunk):
-            h.update(b)
-    return h.hexdigest()
+__all__ = ["cutout_step", "detect_step", "make_demo_release", "preselect_step", "psf_step"]
 
 
 def make_demo_release(out_dir, options):
@@ -123,33 +73,6 @@ def detect_step(release_dir, tile, blue, red, out, *, zeropoint=None, **options)
                            "shape": list(tr.shape), "zeropoint": zp})
     write_table(table, out)
     return len(table)
-
-
-#: Columns an external catalogue must have (red-band magnitude ``mag``, AB).
-CATALOGUE_COLUMNS = ("ra", "dec", "mag")
-
-
-def read_catalogue(path):
-    """A user's catalogue of objects to consider (FITS or ECSV) with ``ra``, ``dec``
-    (deg) and ``mag`` (red band, AB); a missing or non-numeric column raises a
-    ValueError naming the file and the column."""
-    try:
-        table = Table.read(path)
-    except Exception as exc:  # astropy raises many kinds for a bad table
-        raise ValueError(f"{path}: cannot read the catalogue ({exc})") from exc
-    for name in CATALOGUE_COLUMNS:
-        if name not in table.colnames:
-            raise ValueError(f"{path}: the catalogue has no column {name!r} (needs "
-                             f"{', '.join(CATALOGUE_COLUMNS)}; has {', '.join(table.colnames)})")
-        if table[name].dtype.kind not in "iuf":
-            raise ValueError(f"{path}: catalogue column {name!r} must be numeric, got "
-                             f"{table[name].dtype}")
-    out = Table({k: np.asarray(table[k], dtype=float) for k in CATALOGUE_COLUMNS})
-    bad = ~(np.isfinite(out["ra"]) & np.isfinite(out["dec"]))
-    if bad.any():
-        raise ValueError(f"{path}: {int(bad.sum())} row(s) have no finite ra/dec (first: row "
-                         f"{int(np.flatnonzero(bad)[0])})")
-    return out
 
 
 def preselect_step(release_dir, tile, blue, red, detections, psf_blue, psf_red, cuts, out,
@@ -288,7 +211,7 @@ def _is_psfex(path):
 def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size, out):
     """The cutout stack (Contract 1) of a tile's preselected objects."""
     from ..cutouts import make_cutouts, resample_psf
-    from .stack import write_stack
+    from ..io.stack import write_stack
 
     sel = Table.read(preselected)
     if "selected" in sel.colnames:
