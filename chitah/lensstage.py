@@ -14,9 +14,10 @@ from dataclasses import replace
 import numpy as np
 
 from .catalog import FLAGS
+from .checks import run_checks
 from .lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
 from .lensmodel.imageplane import refine_image_plane
-from .pointsources import extended_fraction, fifth_source, fit_point_sources, forced_fluxes
+from .pointsources import fit_point_sources, forced_fluxes
 
 __all__ = ["lens_stage"]
 
@@ -35,8 +36,7 @@ def lens_stage(attempts, settings, *, again=True):
     are fitted once more from point sources restarted at their model's image positions
     (:func:`_refit_at_model`).
     """
-    _extended(attempts, settings)
-    _case_check(attempts, settings)
+    run_checks(attempts, settings, "before_fit")
     for kind in ("quad", "double"):
         todo = [a for a in attempts if a is not None and a.status == "ok" and a.kind == kind]
         if not todo:
@@ -63,91 +63,11 @@ def lens_stage(attempts, settings, *, again=True):
             a.chi2 = a.chi2_source = a.fit.chi2
             if not a.fit.converged:
                 a.flags |= FLAGS["lens_unconverged"]
-            if a.fit.theta_e < settings.theta_e_min_fwhm * a.fwhm:
-                a.status = "unresolved"
+        run_checks(todo, settings, "after_fit")
         if settings.image_plane:
             _refine(todo, fits, x, y, c, settings)
-        if kind == "double":
-            _flux_excess(todo)
         if kind == "quad" and again and settings.refit_below > 0:
             _refit_at_model(todo, settings)
-
-
-def _in_pixels(a, k):
-    """The first ``k`` image positions, the lens centre and the FWHM of attempt ``a`` in
-    the pixels of its cutout: ``(x, y, x0, y0, fwhm)``."""
-    x, y = a.phot.to_pixels(a.x[:k], a.y[:k])
-    x0, y0 = a.phot.to_pixels(*a.center)
-    return x, y, float(x0), float(y0), a.fwhm / a.phot.scale
-
-
-def _extended(attempts, settings):
-    """``ext_frac`` and ``fifth_frac`` of the potential quads; ``status = "extended"``
-    above ``settings.max_extended`` (:func:`chitah.pointsources.extended_fraction`),
-    ``"fifth_source"`` above ``settings.max_fifth`` (and ``settings.fifth_min_snr``;
-    :func:`chitah.pointsources.fifth_source`)."""
-    for a in attempts:
-        if a is None or a.status != "ok" or a.kind != "quad" or a.phot is None:
-            continue
-        w, psf = a.phot.weights, a.phot.psf
-        res = a.phot.q - a.phot.sources.model
-        x, y, x0, y0, fwhm = _in_pixels(a, 4)
-        a.ext_frac = extended_fraction(res, w, x, y, a.flux[:4], x0, y0, fwhm,
-                                       n_sigma=2.0 if settings.use_variance else 0.0)
-        if settings.max_extended > 0 and a.ext_frac > settings.max_extended:
-            a.status = "extended"
-        faintest = np.min(a.flux[:4])
-        if not faintest > 0:
-            continue
-        f5, sigma, _ = fifth_source(res, w, psf, x, y, x0, y0, fwhm)
-        a.fifth_frac = f5 / faintest
-        # uniform weights give no noise: then the fraction alone decides
-        snr_ok = not settings.use_variance or f5 / sigma > settings.fifth_min_snr
-        if a.status == "ok" and 0 < settings.max_fifth < a.fifth_frac and snr_ok:
-            a.status = "fifth_source"
-
-
-def _flux_excess(doubles):
-    """``flux_excess`` (mag) of the fitted potential doubles: how much brighter their
-    fainter-model image (smaller |mu|) is, relative to the other, than the model allows.
-
-    Recorded, not a veto.  Large values where that image is demagnified (|mu| < 1) mark a
-    galaxy's own centre read as the inner image (a lens cannot make its inner image
-    outshine the model by a factor of ~6; on the survey benchmark's field, seed 202, 3 of
-    the 6 false doubles have 2.6-3.7 mag, no injected double more than 1.7), but 5 of the
-    22 rendered CASTLES doubles the classifier recovers do too (HE0512-3329,
-    FBQ0951+2635, Q0957+561, HE1104-1805, B2108+213: there the fit also takes galaxy
-    light for the inner image, or the real flux ratio is anomalous), so it ranks
-    candidates for inspection rather than removing them.
-    """
-    for a in doubles:
-        if a.fit is None or a.status != "ok":
-            continue
-        mu = np.abs(np.asarray(a.fit.magnification, float)[:2])
-        f = np.asarray(a.flux[:2], float)
-        if not (np.all(np.isfinite(mu)) and np.all(mu > 0) and np.all(f > 0)):
-            continue
-        i = int(np.argmin(mu))
-        a.flux_excess = float(2.5 * np.log10((f[i] / f[1 - i]) / (mu[i] / mu[1 - i])))
-
-
-def _case_check(attempts, settings):
-    """``status = "case_conflict"`` for potential lenses of cases 2 and 4 (the quasar
-    brighter in z than the lens) whose brightest z pixel is farther than
-    ``settings.max_peak_offset`` FWHM from every image, or nearer than that to the lens
-    centre: by the case's own premise (Table 1) that pixel is a quasar image's, and no
-    bright image of a lens sits on its centre."""
-    if settings.max_peak_offset <= 0:
-        return
-    for a in attempts:
-        if a is None or a.status != "ok" or a.case not in (2, 4) or a.phot is None \
-                or a.kind not in ("quad", "double"):
-            continue
-        x, y, x0, y0, fwhm = _in_pixels(a, 4 if a.kind == "quad" else 2)
-        px, py = a.peak_z
-        near = settings.max_peak_offset * fwhm
-        if not np.nanmin(np.hypot(x - px, y - py)) <= near or np.hypot(x0 - px, y0 - py) < near:
-            a.status = "case_conflict"
 
 
 def _refit_at_model(todo, settings):

@@ -238,9 +238,9 @@ def test_flux_excess_of_a_double_is_measured_against_its_model():
     demagnified image is 0, with the fluxes swapped (a bright blob at the inner image's
     place, as a galaxy's own centre) it is the model's ratio twice over; it is recorded
     and vetoes nothing."""
+    from chitah.checks import FluxExcess
     from chitah.classify import Attempt
     from chitah.lensmodel import fit_sie_double_batch
-    from chitah.lensstage import _flux_excess
 
     theta_e, beta = 1.2, 0.8  # inner image at 0.4", outer at 2.0": |mu| 0.5 and 2.5
     x = np.array([[theta_e + beta, -(theta_e - beta)]])
@@ -255,7 +255,9 @@ def test_flux_excess_of_a_double_is_measured_against_its_model():
 
     good, flipped = attempt(3 * mu), attempt(3 * mu[::-1])
     anomalous, bad = attempt(3 * mu * [1.0, 10**0.4]), attempt([1.0, -1.0])
-    _flux_excess([good, flipped, anomalous, bad])
+    for a in (good, flipped, anomalous, bad):
+        FluxExcess().measure(a, Settings())
+    assert not FluxExcess().enabled(Settings())
     assert abs(good.flux_excess) < 1e-9
     assert flipped.flux_excess == pytest.approx(5 * np.log10(mu[0] / mu[1]), abs=1e-9)
     assert anomalous.flux_excess == pytest.approx(1.0, abs=1e-9)

@@ -1,0 +1,202 @@
+"""The checks beyond the paper that can reject a potential lens, with one interface.
+
+A check is one class, as every mass profile of lenstronomy is: the ``status`` it gives
+an attempt it rejects, the :class:`~chitah.settings.Settings` fields it reads (the first
+is its limit: 0, the paper's value, switches the rejection off), the catalogue
+``column`` it owns, the ``kinds`` of attempt it applies to, and when it runs
+(``"before_fit"``: on the point sources, before the lens model; ``"after_fit"``: on the
+source-plane fit).  ``measure`` records the column (also with the rejection off, where
+``measured_when_off``, so that the catalogue can be re-cut afterwards) and returns what
+``rejects`` needs.  An attempt rejected by one check is still measured by the others,
+so every column means the same whatever came before it.
+
+:func:`run_checks` applies the checks of one stage to a batch of attempts in place.
+The checks of the image stage (``faint_images``) and of the decision (``underluminous``,
+``one_colour``) act on other records and stay in :mod:`chitah.classify`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .pointsources import extended_fraction, fifth_source
+
+__all__ = ["CHECKS", "CaseConflict", "Check", "ExtendedLight", "FifthSource", "FluxExcess",
+           "Unresolved", "run_checks"]
+
+
+def in_pixels(a, k):
+    """The first ``k`` image positions, the lens centre and the FWHM of attempt ``a`` in
+    the pixels of its cutout: ``(x, y, x0, y0, fwhm)``."""
+    x, y = a.phot.to_pixels(a.x[:k], a.y[:k])
+    x0, y0 = a.phot.to_pixels(*a.center)
+    return x, y, float(x0), float(y0), a.fwhm / a.phot.scale
+
+
+def _k(a):
+    return 4 if a.kind == "quad" else 2
+
+
+class Check:
+    """The interface (and the defaults) of a check."""
+
+    status: str | None = None
+    settings: tuple = ()
+    column: str | None = None
+    kinds: tuple = ("quad", "double")
+    when: str = "before_fit"
+    measured_when_off: bool = False
+
+    def enabled(self, settings):
+        """Whether it may reject: its limit (the first setting) is positive."""
+        return getattr(settings, self.settings[0]) > 0
+
+    def applies(self, a):
+        """Whether the attempt is one this check looks at."""
+        return a.kind in self.kinds and a.phot is not None
+
+    def measure(self, a, settings):
+        """Record the column on ``a``; return what :meth:`rejects` needs."""
+        return None
+
+    def rejects(self, a, value, settings):
+        """True if ``a`` is not a lens by this check."""
+        return False
+
+
+class ExtendedLight(Check):
+    """Quads whose quasar image keeps more extended flux about the lens than
+    ``max_extended`` of the images' flux (after the point sources, less 2 sigma of its
+    noise; :func:`chitah.pointsources.extended_fraction`): star-forming rings, spiral
+    arms and colour gradients, not a quasar's point-like images."""
+
+    status, settings, column, kinds = "extended", ("max_extended",), "ext_frac", ("quad",)
+    measured_when_off = True
+
+    def measure(self, a, settings):
+        res = a.phot.q - a.phot.sources.model
+        x, y, x0, y0, fwhm = in_pixels(a, 4)
+        a.ext_frac = extended_fraction(res, a.phot.weights, x, y, a.flux[:4], x0, y0, fwhm,
+                                       n_sigma=2.0 if settings.use_variance else 0.0)
+
+    def rejects(self, a, value, settings):
+        return a.ext_frac > settings.max_extended
+
+
+class FifthSource(Check):
+    """Quads whose quasar image keeps, after the four point sources, a point source
+    brighter than ``max_fifth`` of the faintest image (about the lens, more than 1 FWHM
+    from its centre and every image; :func:`chitah.pointsources.fifth_source`) and of at
+    least ``fifth_min_snr`` sigma: a quad lens has four bright images, a ring or an arm
+    any number of knots."""
+
+    status, settings, column = "fifth_source", ("max_fifth", "fifth_min_snr"), "fifth_frac"
+    kinds, measured_when_off = ("quad",), True
+
+    def measure(self, a, settings):
+        faintest = np.min(a.flux[:4])
+        if not faintest > 0:
+            return None
+        res = a.phot.q - a.phot.sources.model
+        x, y, x0, y0, fwhm = in_pixels(a, 4)
+        f5, sigma, _ = fifth_source(res, a.phot.weights, a.phot.psf, x, y, x0, y0, fwhm)
+        a.fifth_frac = f5 / faintest
+        return f5 / sigma
+
+    def rejects(self, a, snr, settings):
+        if snr is None:
+            return False
+        # uniform weights give no noise: then the fraction alone decides
+        snr_ok = not settings.use_variance or snr > settings.fifth_min_snr
+        return bool(settings.max_fifth < a.fifth_frac and snr_ok)
+
+
+class CaseConflict(Check):
+    """Potential lenses of cases 2 and 4 (the quasar brighter in z than the lens) whose
+    brightest z pixel is farther than ``max_peak_offset`` FWHM from every image, or
+    nearer than that to the lens centre: by the case's own premise (Table 1) that pixel
+    is a quasar image's, and no bright image of a lens sits on its centre."""
+
+    status, settings = "case_conflict", ("max_peak_offset",)
+
+    def applies(self, a):
+        return super().applies(a) and a.case in (2, 4)
+
+    def rejects(self, a, value, settings):
+        x, y, x0, y0, fwhm = in_pixels(a, _k(a))
+        px, py = a.peak_z
+        near = settings.max_peak_offset * fwhm
+        return bool(not np.nanmin(np.hypot(x - px, y - py)) <= near
+                    or np.hypot(x0 - px, y0 - py) < near)
+
+
+class Unresolved(Check):
+    """Fits with an Einstein radius below ``theta_e_min_fwhm`` PSF FWHM: not a resolved
+    lens (compact pairs on a galaxy's core)."""
+
+    status, settings, when = "unresolved", ("theta_e_min_fwhm",), "after_fit"
+
+    def applies(self, a):
+        return a.kind in self.kinds and a.fit is not None
+
+    def rejects(self, a, value, settings):
+        return bool(a.fit.theta_e < settings.theta_e_min_fwhm * a.fwhm)
+
+
+class FluxExcess(Check):
+    """Doubles: how much brighter the image of smaller |mu| is, relative to the other,
+    than the fitted model allows (mag).  Recorded, not a veto.
+
+    Large values where that image is demagnified (|mu| < 1) mark a galaxy's own centre
+    read as the inner image, but 5 of the 22 rendered CASTLES doubles the classifier
+    recovers have 3.0-8.5 mag too (HE0512-3329, FBQ0951+2635, Q0957+561, HE1104-1805,
+    B2108+213: the fit takes galaxy light for the inner image, or the real flux ratio is
+    anomalous), so it ranks candidates for inspection rather than removing them.
+    """
+
+    column, kinds, when, measured_when_off = "flux_excess", ("double",), "after_fit", True
+
+    def enabled(self, settings):
+        return False
+
+    def applies(self, a):
+        return a.kind in self.kinds and a.fit is not None
+
+    def measure(self, a, settings):
+        mu = np.abs(np.asarray(a.fit.magnification, float)[:2])
+        f = np.asarray(a.flux[:2], float)
+        if not (np.all(np.isfinite(mu)) and np.all(mu > 0) and np.all(f > 0)):
+            return None
+        i = int(np.argmin(mu))
+        a.flux_excess = float(2.5 * np.log10((f[i] / f[1 - i]) / (mu[i] / mu[1 - i])))
+
+
+#: The checks of each stage, in the order they run.
+CHECKS = {
+    "before_fit": (ExtendedLight(), FifthSource(), CaseConflict()),
+    "after_fit": (Unresolved(), FluxExcess()),
+}
+
+
+def run_checks(attempts, settings, when, checks=None):
+    """Apply the checks of stage ``when`` to the attempts that are "ok", in place.
+
+    Parameters
+    ----------
+    attempts : list of chitah.attempt.Attempt or None
+    settings : chitah.settings.Settings
+    when : {"before_fit", "after_fit"}
+    checks : sequence of Check, optional
+        Instead of ``CHECKS[when]``.
+    """
+    eligible = [a for a in attempts if a is not None and a.status == "ok"]
+    for check in CHECKS[when] if checks is None else checks:
+        on = check.enabled(settings)
+        if not (on or check.measured_when_off):
+            continue
+        for a in eligible:
+            if not check.applies(a):
+                continue
+            value = check.measure(a, settings)
+            if on and a.status == "ok" and check.rejects(a, value, settings):
+                a.status = check.status

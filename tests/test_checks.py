@@ -1,0 +1,87 @@
+"""The checks beyond the paper (chitah.checks): one interface, run in place."""
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from chitah.attempt import Attempt, QuasarImage
+from chitah.checks import CHECKS, CaseConflict, Check, Unresolved, run_checks
+from chitah.settings import GROUPS, Settings
+
+ALL = [c for stage in CHECKS.values() for c in stage]
+
+
+def test_every_check_reads_its_own_settings_and_the_paper_turns_it_off():
+    beyond = set(GROUPS["checks beyond the paper"])
+    names = {f for c in ALL for f in c.settings}
+    assert names <= beyond
+    statuses = [c.status for c in ALL if c.status]
+    assert len(statuses) == len(set(statuses))
+    for c in ALL:
+        assert not c.enabled(Settings.paper()), c
+
+
+def _attempt(kind="double", case=1, x=(1.0, -0.4), peak=None):
+    a = Attempt("bluer", kind=kind, case=case)
+    a.x, a.y = np.array(x, float), np.zeros(len(x))
+    a.center, a.fwhm = np.zeros(2), 0.8
+    a.phot = QuasarImage(None, None, None, None, cx=20.0, cy=20.0, scale=0.2)
+    a.peak_z = peak if peak is not None else (20.0 + x[0] / 0.2, 20.0)
+    return a
+
+
+class _RejectAll(Check):
+    status, settings = "first", ("max_fifth",)
+
+    def applies(self, a):
+        return True
+
+    def rejects(self, a, value, settings):
+        return True
+
+
+class _Measure(Check):
+    settings, measured_when_off = ("max_extended",), True
+
+    def __init__(self):
+        self.seen = []
+
+    def applies(self, a):
+        return True
+
+    def measure(self, a, settings):
+        self.seen.append(a)
+
+    def rejects(self, a, value, settings):
+        raise AssertionError("a rejected attempt is not rejected again")
+
+
+def test_a_rejected_attempt_keeps_its_first_status_and_is_still_measured():
+    a, b, failed = _attempt(), _attempt(), _attempt()
+    failed.status = "bad_fit"
+    m = _Measure()
+    run_checks([a, None, b, failed], Settings(), "before_fit", checks=[_RejectAll(), m])
+    assert a.status == b.status == "first" and failed.status == "bad_fit"
+    assert m.seen == [a, b]  # not the one that was not "ok" to begin with
+
+
+def test_case_conflict_the_brightest_z_pixel_must_be_an_image_not_the_centre():
+    s = Settings(max_peak_offset=0.5)
+    on_image = _attempt(case=2)
+    on_centre = _attempt(case=2, peak=(20.0, 20.0))
+    far = _attempt(case=4, peak=(20.0, 35.0))
+    case1 = _attempt(case=1, peak=(20.0, 20.0))  # its brightest z pixel is the lens's
+    run_checks([on_image, on_centre, far, case1], s, "before_fit", checks=[CaseConflict()])
+    assert [a.status for a in (on_image, on_centre, far, case1)] == \
+        ["ok", "case_conflict", "case_conflict", "ok"]
+    off = _attempt(case=2, peak=(20.0, 20.0))
+    run_checks([off], s.with_(max_peak_offset=0.0), "before_fit", checks=[CaseConflict()])
+    assert off.status == "ok"
+
+
+def test_unresolved_compares_the_einstein_radius_with_the_psf():
+    small, large = _attempt(), _attempt()
+    small.fit, large.fit = SimpleNamespace(theta_e=0.3), SimpleNamespace(theta_e=0.5)
+    run_checks([small, large], Settings(theta_e_min_fwhm=0.5), "after_fit",
+               checks=[Unresolved()])
+    assert small.status == "unresolved" and large.status == "ok"  # 0.5 x 0.8" = 0.4"
