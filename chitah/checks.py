@@ -4,15 +4,16 @@ A check is one class, as every mass profile of lenstronomy is: the ``status`` it
 an attempt it rejects, the :class:`~chitah.settings.Settings` fields it reads (the first
 is its limit: 0, the paper's value, switches the rejection off), the catalogue
 ``column`` it owns, the ``kinds`` of attempt it applies to, and when it runs
-(``"before_fit"``: on the point sources, before the lens model; ``"after_fit"``: on the
+(``"configured"``: on the image configuration, as the image stage ends;
+``"before_fit"``: on the point sources, before the lens model; ``"after_fit"``: on the
 source-plane fit).  ``measure`` records the column (also with the rejection off, where
 ``measured_when_off``, so that the catalogue can be re-cut afterwards) and returns what
-``rejects`` needs.  An attempt rejected by one check is still measured by the others,
-so every column means the same whatever came before it.
+``rejects`` needs.  An attempt rejected by one check is still measured by the others of
+its stage, so every column means the same whatever came before it.
 
 :func:`run_checks` applies the checks of one stage to a batch of attempts in place.
-The checks of the image stage (``faint_images``) and of the decision (``underluminous``,
-``one_colour``) act on other records and stay in :mod:`chitah.classify`.
+The checks of the decision (``underluminous``, ``one_colour``) act on catalogue rows
+and cutout-stack columns, not on attempts, and stay in :mod:`chitah.classify`.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ import numpy as np
 
 from .pointsources import extended_fraction, fifth_source
 
-__all__ = ["CHECKS", "CaseConflict", "Check", "ExtendedLight", "FifthSource", "FluxExcess",
-           "Unresolved", "run_checks"]
+__all__ = ["CHECKS", "CaseConflict", "Check", "ExtendedLight", "FaintImages", "FifthSource",
+           "FluxExcess", "Unresolved", "run_checks"]
 
 
 def in_pixels(a, k):
@@ -111,6 +112,30 @@ class FifthSource(Check):
         return bool(settings.max_fifth < a.fifth_frac and snr_ok)
 
 
+class FaintImages(Check):
+    """Potential lenses with an image that enters the lens model (all four of a quad,
+    B1 and B2 of a double) below ``min_snr`` sigma, or for doubles ``double_min_snr``
+    (a 5 sigma detection is the usual limit; a star beside a galaxy often leaves a
+    "second image" of 2-4 sigma in the quasar image).  Runs on the configuration, before
+    the lens stage."""
+
+    status, settings, when = "faint_images", ("min_snr", "double_min_snr"), "configured"
+
+    def _least(self, a, settings):
+        return settings.min_snr if a.kind == "quad" else max(settings.min_snr,
+                                                             settings.double_min_snr)
+
+    def enabled(self, settings):
+        return settings.min_snr > 0 or settings.double_min_snr > 0
+
+    def applies(self, a):
+        return a.kind in self.kinds
+
+    def rejects(self, a, value, settings):
+        least = self._least(a, settings)
+        return bool(least > 0 and np.any(a.snr[:_k(a)] < least))
+
+
 class CaseConflict(Check):
     """Potential lenses of cases 2 and 4 (the quasar brighter in z than the lens) whose
     brightest z pixel is farther than ``max_peak_offset`` FWHM from every image, or
@@ -173,6 +198,7 @@ class FluxExcess(Check):
 
 #: The checks of each stage, in the order they run.
 CHECKS = {
+    "configured": (FaintImages(),),
     "before_fit": (ExtendedLight(), FifthSource(), CaseConflict()),
     "after_fit": (Unresolved(), FluxExcess()),
 }
@@ -185,7 +211,7 @@ def run_checks(attempts, settings, when, checks=None):
     ----------
     attempts : list of chitah.attempt.Attempt or None
     settings : chitah.settings.Settings
-    when : {"before_fit", "after_fit"}
+    when : {"configured", "before_fit", "after_fit"}
     checks : sequence of Check, optional
         Instead of ``CHECKS[when]``.
     """

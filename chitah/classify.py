@@ -19,6 +19,7 @@ import numpy as np
 from .attempt import Attempt, QuasarImage
 from .catalog import FLAGS, empty_rows
 from .centroid import lens_centroid
+from .checks import run_checks
 from .configuration import classify_configuration
 from .lensstage import lens_stage
 from .matching import PSFMatcher, matched_images
@@ -153,11 +154,7 @@ def _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings):
     order = conf.order[0]
     att.x, att.y, att.flux, att.snr = att.x[order], att.y[order], att.flux[order], \
         att.snr[order]
-    k = 4 if att.kind == "quad" else 2
-    least = settings.min_snr if att.kind == "quad" else max(settings.min_snr,
-                                                            settings.double_min_snr)
-    if least > 0 and np.any(att.snr[:k] < least):
-        att.status = "faint_images"
+    run_checks([att], settings, "configured")
 
 
 def _set_sources(att, ps, cx, cy, pixel_scale):

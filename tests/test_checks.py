@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from chitah.attempt import Attempt, QuasarImage
-from chitah.checks import CHECKS, CaseConflict, Check, Unresolved, run_checks
+from chitah.checks import CHECKS, CaseConflict, Check, FaintImages, Unresolved, run_checks
 from chitah.settings import GROUPS, Settings
 
 ALL = [c for stage in CHECKS.values() for c in stage]
@@ -85,3 +85,21 @@ def test_unresolved_compares_the_einstein_radius_with_the_psf():
     run_checks([small, large], Settings(theta_e_min_fwhm=0.5), "after_fit",
                checks=[Unresolved()])
     assert small.status == "unresolved" and large.status == "ok"  # 0.5 x 0.8" = 0.4"
+
+
+def test_faint_images_every_image_in_the_model_must_be_detected():
+    s = Settings(min_snr=3.0, double_min_snr=5.0)
+    double, faint_double = _attempt(), _attempt()
+    double.snr, faint_double.snr = np.array([20.0, 6.0]), np.array([20.0, 4.0])
+    quad = _attempt(kind="quad", x=(1.0, -1.0, 0.1, 0.2))
+    quad.snr = np.array([20.0, 9.0, 4.0, 3.5])  # 4 sigma: enough for a quad's images
+    faint_quad = _attempt(kind="quad", x=(1.0, -1.0, 0.1, 0.2))
+    faint_quad.snr = np.array([20.0, 9.0, 4.0, 2.0])
+    run_checks([double, faint_double, quad, faint_quad], s, "configured",
+               checks=[FaintImages()])
+    assert [a.status for a in (double, faint_double, quad, faint_quad)] == \
+        ["ok", "faint_images", "ok", "faint_images"]
+    off = _attempt()
+    off.snr = np.array([20.0, 1.0])
+    run_checks([off], Settings.paper(), "configured", checks=[FaintImages()])
+    assert off.status == "ok"
