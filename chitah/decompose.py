@@ -43,8 +43,8 @@ preselection turns them into magnitudes with the zero points.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import fftconvolve
 
+from .fftconv import fftconvolve
 from .matching import PSFMatch, convolve_stack
 from .pointsources import ShiftedPSF, fit_point_sources
 from .psf import psf_fwhm

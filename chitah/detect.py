@@ -15,7 +15,8 @@ from astropy.table import Table, vstack
 from astropy.utils.exceptions import AstropyUserWarning
 from photutils.aperture import CircularAperture, aperture_photometry
 from photutils.segmentation import SourceCatalog, detect_sources
-from scipy.signal import fftconvolve
+
+from .fftconv import fftconvolve
 
 __all__ = ["detect_tile"]
 

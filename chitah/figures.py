@@ -16,8 +16,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from scipy.signal import fftconvolve
 
+from .fftconv import fftconvolve
 from .lensmodel.critical import caustics, critical_curve
 from .lensmodel.solve import lens_map
 from .matching import PSFMatcher, matched_images

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import binary_dilation
-from scipy.signal import fftconvolve
 
+from .fftconv import fftconvolve
 from .pointsources import ShiftedPSF
 from .psf import check_psf, psf_fwhm
 

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import fft as sfft
-from scipy.signal import fftconvolve
+
+from .fftconv import fftconvolve
 
 __all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "extended_fraction", "fifth_source",
            "fit_point_sources", "forced_fluxes", "lens_templates", "point_model",

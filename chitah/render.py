@@ -7,9 +7,9 @@ units per pixel with positions in pixels (x = column, y = row).
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import fftconvolve
 from scipy.special import gamma, gammaincinv
 
+from .fftconv import fftconvolve
 from .pointsources import ShiftedPSF, _basis
 
 __all__ = ["add_noise", "mag_to_flux", "point_sources", "ring", "sersic", "sersic_b"]

@@ -28,7 +28,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import fftconvolve
+
+from .fftconv import fftconvolve
 
 __all__ = ["HYPOTHESES", "Separation", "separate"]
 

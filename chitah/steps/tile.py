@@ -21,7 +21,7 @@ from ..io.files import read_catalogue, write_image, write_json, write_table
 from ..io.tiles import open_tile, read_image
 
 # Each step imports the library modules it needs itself: a workflow job runs one step in
-# a fresh interpreter, and photutils, reproject (dask) and scipy.signal cost ~1.5 s of
+# a fresh interpreter, and photutils and reproject (dask) cost ~1.5 s of
 # start-up together, paid by every job of every tile (benchmarks/bench_workflow.py).
 
 __all__ = ["cutout_step", "detect_step", "make_demo_release", "preselect_step", "psf_step"]
