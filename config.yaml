@@ -8,7 +8,7 @@ releases:
     bands: {blue: g, red: z}
     zeropoint: {g: 30.0, z: 30.0}
 
-demo:                              # the simulated release (chitah.demo.DemoConfig)
+demo:                              # the simulated release (chitah.sim.demo.DemoConfig)
   n_tiles: 4                       # overlapping tiles (100 px) on a 2 x 2 grid
   size: 1500
   n_quads: 6                       # injected per tile
@@ -21,7 +21,7 @@ detect:
   nsigma: 3.0
   npixels: 8
 
-preselect:                         # potential lens galaxies (chitah.preselect)
+preselect:                         # potential lens galaxies (chitah.survey.preselect)
   mag_min: 16.0
   mag_max: 22.5
   colour_min: 0.8
@@ -36,7 +36,7 @@ psf:
 cutouts:
   size: 43                         # pixels (8" at 0.186"/pixel)
 
-classify:                          # chitah.settings.Settings fields, by stage, in
+classify:                          # chitah.method.settings.Settings fields, by stage, in
   preset: default                  # workflow/schemas/classify.schema.yaml; paper: as published
   chi2_quad: 4.0
   chi2_double: 1.0

@@ -1,4 +1,4 @@
-"""Cost and effect of every check beyond the paper (:mod:`chitah.checks`), in one run.
+"""Cost and effect of every check beyond the paper (:mod:`chitah.method.checks`), in one run.
 
 Usage::
 
@@ -23,8 +23,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_classify import build
 
-from chitah.checks import CHECKS
-from chitah.classify import classify_batch
+from chitah.method.checks import CHECKS
+from chitah.method.classify import classify_batch
 
 
 def _timed(check, spent):

@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from synth import make_system
 
 from chitah.io.stack import write_stack
-from chitah.settings import Settings
+from chitah.method.settings import Settings
 from chitah.steps.classify import classify_stack
 
 

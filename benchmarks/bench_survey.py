@@ -5,7 +5,7 @@ Usage::
     python benchmarks/bench_survey.py [--seed 202] [--tiles 6] [--size 2000]
         [--baseline REV] [--keep DIR] [--cores 2]
 
-Simulates a CFHTLS-like release (:mod:`chitah.demo`: overlapping tiles, galaxies of both
+Simulates a CFHTLS-like release (:mod:`chitah.sim.demo`: overlapping tiles, galaxies of both
 colours to z = 24.5, stars from z = 14 with saturated ones, a PSF varying over the
 release, injected lenses of every case and non-lens look-alikes) with a seed that is not
 the demo's, runs the workflow on it as a plain (non-simulated) release, and prints
@@ -80,9 +80,9 @@ def evaluate(workdir, truth_path):
     """Recall, false candidates and the fates of the injected objects of one run."""
     from astropy.table import Table, vstack
 
-    from chitah.funnel import catalogue_positions, lens_fates, release_funnel, score_release
     from chitah.io.catalog import read_catalog
     from chitah.steps.release import release_area, unique_objects
+    from chitah.survey.funnel import catalogue_positions, lens_fates, release_funnel, score_release
 
     wd = Path(workdir)
     cat = read_catalog(wd / "results/bench/candidates.h5")

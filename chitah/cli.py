@@ -12,7 +12,7 @@ __all__ = ["build_parser", "main"]
 
 
 def _settings_from(args):
-    from .settings import Settings
+    from .method.settings import Settings
 
     base = {}
     preset = getattr(args, "preset", None)
@@ -43,8 +43,8 @@ def _cmd_classify(args):
 
 
 def _cmd_simulate(args):
-    from .simulate import PopulationConfig, SurveyConfig
-    from .study import write_mocks
+    from .evaluation.study import write_mocks
+    from .sim.simulate import PopulationConfig, SurveyConfig
 
     cfg = {}
     if args.config:
@@ -69,10 +69,10 @@ def _cmd_evaluate(args):
 
     from astropy.table import Table
 
-    from .evaluate import evaluate
+    from .evaluation.evaluate import evaluate
+    from .evaluation.plots import roc_figure, tpr_theta_e_figure
+    from .evaluation.study import _write_tables
     from .io.catalog import read_catalog
-    from .plots import roc_figure, tpr_theta_e_figure
-    from .study import _write_tables
 
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
@@ -100,7 +100,7 @@ def _print_headline(result):
 
 
 def _cmd_study(args):
-    from .study import run_study
+    from .evaluation.study import run_study
 
     for psf in args.psf:
         result = run_study(args.output, psf=psf, n_quads=args.n_quads, n_doubles=args.n_doubles,
@@ -115,7 +115,7 @@ def _cmd_study(args):
 def _cmd_show(args):
     from pathlib import Path
 
-    from .figures import candidate_figure
+    from .evaluation.figures import candidate_figure
     from .steps.release import load_candidate
 
     many = len(args.id) > 1
@@ -188,7 +188,8 @@ def _add_settings_options(p):
     p.add_argument("--no-retry", action="store_true",
                    help="do not retry failed objects as Cases 3/4 (quasar redder)")
     p.add_argument("--settings", metavar="JSON",
-                   help="a JSON file of chitah.settings.Settings values (options override it)")
+                   help="a JSON file of chitah.method.settings.Settings values (options "
+                        "override it)")
     p.add_argument("--preset", choices=["default", "paper"], default="default",
                    help="'paper': the method exactly as published (the reference); the "
                         "settings file and options apply on top")
@@ -253,7 +254,7 @@ def build_parser():
     p.add_argument("--truth", help="truth table to write (ECSV; default <output>_truth.ecsv)")
     p.add_argument("--psf", choices=["gaussian", "moffat"], default="gaussian")
     p.add_argument("--config", help="JSON with 'survey' and 'population' sections "
-                                    "(chitah.simulate.SurveyConfig / PopulationConfig fields)")
+                                    "(chitah.sim.simulate.SurveyConfig / PopulationConfig fields)")
     _add_mock_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_simulate)

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from chitah.lensmodel.solve import solve_lens_equation
-from chitah.psf import gaussian_psf, moffat_alpha_from_fwhm, moffat_psf
-from chitah.render import mag_to_flux, point_sources, sersic
+from chitah.method.psf import gaussian_psf, moffat_alpha_from_fwhm, moffat_psf
+from chitah.sim.render import mag_to_flux, point_sources, sersic
 
 SCALE = 0.186
 N = 43

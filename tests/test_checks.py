@@ -1,12 +1,12 @@
-"""The checks beyond the paper (chitah.checks): one interface, run in place."""
+"""The checks beyond the paper (chitah.method.checks): one interface, run in place."""
 
 from types import SimpleNamespace
 
 import numpy as np
 
-from chitah.attempt import Attempt, QuasarImage
-from chitah.checks import CHECKS, CaseConflict, Check, FaintImages, Unresolved, run_checks
-from chitah.settings import GROUPS, Settings
+from chitah.method.attempt import Attempt, QuasarImage
+from chitah.method.checks import CHECKS, CaseConflict, Check, FaintImages, Unresolved, run_checks
+from chitah.method.settings import GROUPS, Settings
 
 ALL = [c for stage in CHECKS.values() for c in stage]
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from synth import QSO_RED_GZ, make_system
 
-from chitah.classify import classify_batch, classify_object
-from chitah.settings import Settings
+from chitah.method.classify import classify_batch, classify_object
+from chitah.method.settings import Settings
 
 DATA = Path(__file__).parent / "data"
 
@@ -151,7 +151,7 @@ FOLDS = [
 def test_tensor_restart_recovers_fold_quads_the_paper_fit_loses(x, y, c):
     from chitah.lensmodel import fit_sie_batch
     from chitah.lensmodel.imageplane import refine_image_plane
-    from chitah.lensstage import _tensor_restart
+    from chitah.method.lensstage import _tensor_restart
 
     x, y, c = np.array([x]), np.array([y]), np.array([c])
     fit = fit_sie_batch(x, y, c)
@@ -219,7 +219,7 @@ def test_a_narrow_miss_is_refitted_from_the_model_images():
 
 
 def test_flux_term_compares_an_unresolved_pair_by_its_sum():
-    from chitah.lensstage import _flux_chi2
+    from chitah.method.lensstage import _flux_chi2
 
     mu = np.array([20.0, -19.0, 4.0, -2.0])
     x, y = np.array([1.0, 1.1, -1.2, 0.3]), np.array([0.5, 0.35, -0.4, -1.3])
@@ -238,9 +238,9 @@ def test_flux_excess_of_a_double_is_measured_against_its_model():
     demagnified image is 0, with the fluxes swapped (a bright blob at the inner image's
     place, as a galaxy's own centre) it is the model's ratio twice over; it is recorded
     and vetoes nothing."""
-    from chitah.checks import FluxExcess
-    from chitah.classify import Attempt
     from chitah.lensmodel import fit_sie_double_batch
+    from chitah.method.checks import FluxExcess
+    from chitah.method.classify import Attempt
 
     theta_e, beta = 1.2, 0.8  # inner image at 0.4", outer at 2.0": |mu| 0.5 and 2.5
     x = np.array([[theta_e + beta, -(theta_e - beta)]])

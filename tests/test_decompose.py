@@ -1,12 +1,12 @@
-"""The preselection's two-colour decomposition and its extendedness (chitah.decompose)."""
+"""The preselection's two-colour decomposition and its extendedness (chitah.survey.decompose)."""
 
 import numpy as np
 import pytest
 from synth import SCALE, C, make_system, psfs
 
-from chitah.decompose import decompose, spread_model
-from chitah.matching import match_psfs
-from chitah.render import mag_to_flux, point_sources, sersic
+from chitah.method.matching import match_psfs
+from chitah.sim.render import mag_to_flux, point_sources, sersic
+from chitah.survey.decompose import decompose, spread_model
 
 
 def _stack(*images):

@@ -1,10 +1,10 @@
-"""The simulated survey release (chitah.demo, chitah.field)."""
+"""The simulated survey release (chitah.sim.demo, chitah.sim.field)."""
 
 import numpy as np
 import pytest
 
-from chitah.demo import DemoConfig, simulate_release, tile_layout
-from chitah.field import FieldConfig, draw_galaxies, draw_stars
+from chitah.sim.demo import DemoConfig, simulate_release, tile_layout
+from chitah.sim.field import FieldConfig, draw_galaxies, draw_stars
 
 SMALL = {"n_tiles": 2, "size": 400, "overlap": 80, "n_quads": 1, "n_doubles": 1,
          "n_duds": 1, "seed": 7, "star_density": 40000.0}

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from astropy.table import Table
 
-from chitah.classify import Attempt, decide
-from chitah.evaluate import accepted, diagnose, evaluate, rates
-from chitah.settings import Settings
+from chitah.evaluation.evaluate import accepted, diagnose, evaluate, rates
+from chitah.method.classify import Attempt, decide
+from chitah.method.settings import Settings
 
 
 def _cat(rows):
@@ -135,7 +135,7 @@ def test_evaluate_marks_and_diagnoses():
 
 
 def test_study_catalogues_are_keyed_by_the_classifier_code(tmp_path):
-    from chitah.study import code_digest
+    from chitah.evaluation.study import code_digest
 
     pkg = tmp_path / "chitah"
     (pkg / "lensmodel").mkdir(parents=True)

@@ -1,4 +1,5 @@
-"""chitah.fftconv.fftconvolve is scipy.signal.fftconvolve, bit for bit, without importing it."""
+"""chitah.method.fftconv.fftconvolve is scipy.signal.fftconvolve, bit for bit, without
+importing it."""
 
 import subprocess
 import sys
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.signal import fftconvolve as scipy_fftconvolve
 
-from chitah.fftconv import fftconvolve
+from chitah.method.fftconv import fftconvolve
 
 
 @pytest.mark.parametrize(("s1", "s2", "mode", "axes"), [

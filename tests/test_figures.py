@@ -6,8 +6,8 @@ from matplotlib.path import Path as MPath
 from PIL import Image
 from synth import make_system
 
-from chitah.classify import classify_object
-from chitah.figures import candidate_figure, chi2_figure, contact_sheet, separated_images
+from chitah.evaluation.figures import candidate_figure, chi2_figure, contact_sheet, separated_images
+from chitah.method.classify import classify_object
 
 
 def test_candidate_figure_draws_the_catalogue_numbers(tmp_path):

@@ -1,4 +1,4 @@
-"""The loss funnel and the fates of injected objects (chitah.funnel), and the release-level
+"""The loss funnel and the fates of injected objects (chitah.survey.funnel), and the release-level
 de-duplication and area (chitah.steps.release)."""
 
 import numpy as np
@@ -6,8 +6,8 @@ import pytest
 from astropy.table import Table
 from astropy.wcs import WCS
 
-from chitah.funnel import STAGES, lens_fates, release_funnel, score_release
 from chitah.steps.release import release_area, unique_objects
+from chitah.survey.funnel import STAGES, lens_fates, release_funnel, score_release
 
 ARCSEC = 1 / 3600.0
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from synth import make_system
 
-from chitah.classify import classify_batch
-from chitah.settings import Settings
+from chitah.method.classify import classify_batch
+from chitah.method.settings import Settings
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,8 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.signal import fftconvolve
 
-from chitah.matching import convolve_stack, match_psfs, matching_kernel
-from chitah.psf import gaussian_psf, moffat_alpha_from_fwhm, moffat_psf
+from chitah.method.matching import convolve_stack, match_psfs, matching_kernel
+from chitah.method.psf import gaussian_psf, moffat_alpha_from_fwhm, moffat_psf
 
 SCALE = 0.186
 

@@ -5,9 +5,9 @@ import pytest
 from numpy.testing import assert_allclose
 from synth import SCALE, make_system, psfs
 
-from chitah.pointsources import ShiftedPSF, clean_peaks, fit_point_sources
-from chitah.psf import gaussian_psf
-from chitah.render import point_sources
+from chitah.method.pointsources import ShiftedPSF, clean_peaks, fit_point_sources
+from chitah.method.psf import gaussian_psf
+from chitah.sim.render import point_sources
 
 
 def test_fourier_shift_renders_the_shifted_psf():
@@ -98,7 +98,7 @@ def test_refit_off_centre_gives_the_central_residual_its_own_source():
     describes it by a nuisance source and puts the four sources on the four images."""
     from synth import C
 
-    from chitah.pointsources import refit_off_centre
+    from chitah.method.pointsources import refit_off_centre
 
     s = make_system("quad", qso_z=20.5, noise=(0, 0))
     _, pz = psfs("gaussian")
@@ -121,7 +121,7 @@ def test_refit_off_centre_gives_the_central_residual_its_own_source():
 
 
 def test_forced_fluxes_at_known_positions():
-    from chitah.pointsources import forced_fluxes, point_model
+    from chitah.method.pointsources import forced_fluxes, point_model
 
     _, pz = psfs("gaussian")
     x, y, f = [12.3, 25.8, 26.9], [30.1, 14.4, 15.2], [300.0, 120.0, 80.0]
@@ -138,8 +138,8 @@ def test_a_far_neighbour_is_refitted_as_a_nuisance():
     four sources; refitted as a nuisance, the four go to the four images."""
     from synth import C
 
-    from chitah.classify import _outliers
-    from chitah.pointsources import refit_with_nuisance
+    from chitah.method.classify import _outliers
+    from chitah.method.pointsources import refit_with_nuisance
 
     s = make_system("quad", qso_z=20.5, noise=(0, 0))
     _, pz = psfs("gaussian")
@@ -155,8 +155,8 @@ def test_a_far_neighbour_is_refitted_as_a_nuisance():
 
 
 def test_extended_fraction_counts_the_ring_inside_the_disc_only():
-    from chitah.pointsources import extended_fraction
-    from chitah.render import ring
+    from chitah.method.pointsources import extended_fraction
+    from chitah.sim.render import ring
 
     shape, x0, y0, fwhm = (43, 43), 21.0, 21.0, 4.0
     x, y, f = np.array([28.0, 14.0, 21.0, 21.0]), np.array([21.0, 21.0, 28.0, 14.0]), \
@@ -177,7 +177,7 @@ def test_extended_fraction_counts_the_ring_inside_the_disc_only():
 
 
 def test_extended_fraction_of_pure_noise_is_not_positive():
-    from chitah.pointsources import extended_fraction
+    from chitah.method.pointsources import extended_fraction
 
     rng = np.random.default_rng(5)
     sigma = 2.0
@@ -200,7 +200,7 @@ def _gaussian_psf(fwhm, half=10):
 
 
 def test_fifth_source_measures_a_point_source_left_in_the_residual():
-    from chitah.pointsources import ShiftedPSF, fifth_source, point_model
+    from chitah.method.pointsources import ShiftedPSF, fifth_source, point_model
 
     shape, x0, y0, fwhm = (43, 43), 21.0, 21.0, 4.0
     psf = ShiftedPSF(_gaussian_psf(fwhm))
@@ -226,7 +226,7 @@ def test_fifth_source_measures_a_point_source_left_in_the_residual():
 
 
 def test_fifth_source_of_pure_noise_is_a_few_sigma():
-    from chitah.pointsources import ShiftedPSF, fifth_source
+    from chitah.method.pointsources import ShiftedPSF, fifth_source
 
     rng = np.random.default_rng(3)
     fwhm, sigma = 4.0, 2.0

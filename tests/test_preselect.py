@@ -1,11 +1,11 @@
-"""Preselection cuts (chitah.preselect) and the external catalogue reader."""
+"""Preselection cuts (chitah.survey.preselect) and the external catalogue reader."""
 
 import numpy as np
 import pytest
 from astropy.table import Table
 
 from chitah.io.files import read_catalogue
-from chitah.preselect import CUTS, apply_cuts, check_cuts
+from chitah.survey.preselect import CUTS, apply_cuts, check_cuts
 
 
 def test_each_object_fails_the_first_cut_it_does_not_pass():

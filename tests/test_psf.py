@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from chitah.psf import (
+from chitah.method.psf import (
     check_psf,
     gaussian_psf,
     moffat_alpha_from_fwhm,

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from synth import LENS_GZ, QSO_BLUE_GZ, QSO_RED_GZ, make_system
 
-from chitah.matching import convolve_stack, match_psfs
-from chitah.separation import separate
+from chitah.method.matching import convolve_stack, match_psfs
+from chitah.method.separation import separate
 
 #: (case, quasar g-z, faintest-image z mag, hypothesis)
 CASES = [

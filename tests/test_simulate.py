@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from chitah.duds import DUD_KINDS
+from chitah.evaluation.study import write_mocks
 from chitah.lensmodel.solve import lens_map
-from chitah.simulate import BRIGHTNESS_GROUPS, SurveyConfig, simulate, truth_table
-from chitah.study import write_mocks
+from chitah.sim.duds import DUD_KINDS
+from chitah.sim.simulate import BRIGHTNESS_GROUPS, SurveyConfig, simulate, truth_table
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def test_images_solve_the_lens_equation(sim):
 
 
 def test_fluxes_scale_with_magnification():
-    from chitah.simulate import PopulationConfig
+    from chitah.sim.simulate import PopulationConfig
 
     exact = simulate(20, 20, 0, seed=7, population=PopulationConfig(flux_anomaly=0.0))
     for row in truth_table(exact["truth"]):

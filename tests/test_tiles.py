@@ -8,12 +8,12 @@ from astropy.io import fits
 from astropy.table import Table
 from astropy.wcs import WCS
 
-from chitah.cutouts import make_cutouts, resample_psf
-from chitah.detect import detect_tile
 from chitah.io.tiles import Tile, TileError, find_tiles, open_tile
-from chitah.psf import gaussian_psf, psf_fwhm
-from chitah.render import point_sources
-from chitah.starpsf import (
+from chitah.method.psf import gaussian_psf, psf_fwhm
+from chitah.sim.render import point_sources
+from chitah.survey.cutouts import make_cutouts, resample_psf
+from chitah.survey.detect import detect_tile
+from chitah.survey.starpsf import (
     PSFError,
     _nearest_neighbour,
     build_psf,

@@ -11,12 +11,12 @@ import numpy as np
 
 from .. import __version__
 from ..catalog import COLUMNS, empty_rows
-from ..classify import classify_batch
 from ..io.catalog import CatalogWriter, read_rows
 from ..io.stack import CutoutStack
-from ..matching import PSFMatcher
+from ..method.classify import classify_batch
+from ..method.matching import PSFMatcher
+from ..method.settings import Settings
 from ..progress import Progress
-from ..settings import Settings
 
 __all__ = ["classify_stack"]
 
@@ -81,7 +81,7 @@ def _column(objects, name):
 
 def _hypotheses(objects):
     """The colour hypotheses the preselection allows (columns ``two_colour`` and
-    ``red_point`` of the stack's objects; :func:`chitah.classify.classify_batch`), or
+    ``red_point`` of the stack's objects; :func:`chitah.method.classify.classify_batch`), or
     None without them."""
     names = objects.dtype.names or ()
     if not {"two_colour", "red_point"} <= set(names):
@@ -118,7 +118,7 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
     extra_attrs : dict, optional
         More root attributes for the catalogue (provenance).
     stage : {"both", "first", "retry"}
-        See :func:`chitah.classify.classify_batch`; "retry" reads the first stage's
+        See :func:`chitah.method.classify.classify_batch`; "retry" reads the first stage's
         catalogue ``previous`` of the same stack.
     previous : str or path-like, optional
 

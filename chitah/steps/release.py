@@ -220,7 +220,7 @@ def _write_cutouts(f, stacks, wanted):
 def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected=(),
                       funnel_png=None, match=1.5):
     """Counts of the release, its loss funnel, and with a truth table the fate of every
-    injected object (:mod:`chitah.funnel`).
+    injected object (:mod:`chitah.survey.funnel`).
 
     Parameters
     ----------
@@ -244,7 +244,7 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
     """
     from astropy.table import vstack
 
-    from ..funnel import lens_fates, release_funnel, score_release
+    from ..survey.funnel import lens_fates, release_funnel, score_release
 
     cat = read_catalog(catalogue)
     names, counts = np.unique(np.asarray(cat["status"]), return_counts=True)
@@ -286,7 +286,7 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
     write_json(s, out_json)
     write_table(table, out_table)
     if funnel_png:
-        from ..plots import funnel_figure
+        from ..evaluation.plots import funnel_figure
 
         funnel_figure(funnel_png, s["funnel"], fates, title=str(cat.meta.get("release", "")))
     return s
@@ -455,7 +455,7 @@ def _release_candidates(catalogue):
 
 
 def _draw(task):
-    from ..figures import candidate_figure
+    from ..evaluation.figures import candidate_figure
 
     path, c, settings = task
     a = {k: None if c[k] is None else np.asarray(c[k], float) for k in _STORED}
@@ -473,7 +473,7 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
     """
     from concurrent.futures import ProcessPoolExecutor
 
-    from ..figures import chi2_figure, contact_sheet
+    from ..evaluation.figures import chi2_figure, contact_sheet
     from ..progress import Progress
 
     cat, cands = _release_candidates(catalogue)

@@ -30,8 +30,8 @@ __all__ = ["cutout_step", "detect_step", "make_demo_release", "preselect_step", 
 def make_demo_release(out_dir, options):
     """Simulate the demo release: tiles ``{tile}_{g,z}.fits`` (``VARIANCE`` and ``MASK``
     extensions) and ``truth.ecsv`` in ``out_dir``."""
-    from ..demo import DemoConfig, simulate_release
-    from ..simulate import truth_table
+    from ..sim.demo import DemoConfig, simulate_release
+    from ..sim.simulate import truth_table
 
     cfg = DemoConfig(**options)
     out = Path(out_dir)
@@ -61,7 +61,7 @@ def _zeropoints(tiles, config_zp):
 
 def detect_step(release_dir, tile, blue, red, out, *, zeropoint=None, **options):
     """Detect on the red band, measure both bands; write an ECSV table."""
-    from ..detect import detect_tile
+    from ..survey.detect import detect_tile
 
     with ExitStack() as st:
         tr = st.enter_context(open_tile(release_dir, tile, red))
@@ -77,11 +77,11 @@ def detect_step(release_dir, tile, blue, red, out, *, zeropoint=None, **options)
 
 def preselect_step(release_dir, tile, blue, red, detections, psf_blue, psf_red, cuts, out,
                    catalogue=None):
-    """Potential lens galaxies of a tile (:mod:`chitah.preselect`): every detection
+    """Potential lens galaxies of a tile (:mod:`chitah.survey.preselect`): every detection
     (or catalogue row) with its galaxy measurements, the first cut it failed (``cut``)
     and ``selected``; ``ra, dec`` are the galaxy's centre (the detection's in
     ``ra_det, dec_det``).  The cuts and the counts after each are in the table meta."""
-    from ..preselect import apply_cuts, check_cuts
+    from ..survey.preselect import apply_cuts, check_cuts
 
     cuts = check_cuts(cuts)
     det = Table.read(detections)
@@ -129,11 +129,11 @@ def preselect_step(release_dir, tile, blue, red, detections, psf_blue, psf_red, 
 
 
 def _measure_galaxies(tb, tr, ra, dec, psf_blue, psf_red, zp_diff, chunk=256):
-    """:func:`chitah.decompose.decompose` of objects at (ra, dec): galaxy centre (sky and
+    """:func:`chitah.survey.decompose.decompose` of objects at (ra, dec): galaxy centre (sky and
     red-tile pixels), colour (AB), extendedness."""
-    from ..cutouts import make_cutouts, resample_psf
-    from ..decompose import decompose
-    from ..matching import match_psfs
+    from ..method.matching import match_psfs
+    from ..survey.cutouts import make_cutouts, resample_psf
+    from ..survey.decompose import decompose
 
     scale = tr.pixel_scale
     half = int(np.ceil(3.8 / scale))
@@ -172,8 +172,8 @@ def _measure_galaxies(tb, tr, ra, dec, psf_blue, psf_red, zp_diff, chunk=256):
 def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31, min_stars=5,
              fallback_fwhm=None, method="stack", user_psf=None):
     """The PSF of one tile and band: field stars, or a user's stamp or PSFEx model."""
-    from ..psf import check_psf, normalize_psf
-    from ..starpsf import build_psf, psfex_stamp
+    from ..method.psf import check_psf, normalize_psf
+    from ..survey.starpsf import build_psf, psfex_stamp
 
     with open_tile(release_dir, tile, band) as t:
         if user_psf:
@@ -185,7 +185,7 @@ def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31
                 psf = normalize_psf(read_image(user_psf)[0])
                 info = {"method": "file", "file": os.path.basename(user_psf)}
             check_psf(psf, f"{user_psf}")
-            from ..psf import psf_fwhm
+            from ..method.psf import psf_fwhm
 
             info.update({"n_stars": 0, "fwhm_pix": psf_fwhm(psf)})
             info["fwhm_arcsec"] = info["fwhm_pix"] * t.pixel_scale
@@ -210,8 +210,8 @@ def _is_psfex(path):
 
 def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size, out):
     """The cutout stack (Contract 1) of a tile's preselected objects."""
-    from ..cutouts import make_cutouts, resample_psf
     from ..io.stack import write_stack
+    from ..survey.cutouts import make_cutouts, resample_psf
 
     sel = Table.read(preselected)
     if "selected" in sel.colnames:

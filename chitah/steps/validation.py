@@ -3,7 +3,8 @@
 Writes to ``out_dir``:
 
 * ``cosmos5921.json`` and ``cosmos5921.png`` (the Figure 12 analogue), from real B/z'
-  cutouts when given, else from the rendering of :func:`chitah.validate.render_cosmos5921`;
+  cutouts when given, else from the rendering of
+  :func:`chitah.evaluation.validate.render_cosmos5921`;
 * ``known_lenses.ecsv`` (lens-model stage on CASTLES) and ``known_lenses_rendered.ecsv``
   (the same systems rendered CFHTLS-like and classified), with ``known_lenses.json``;
 * ``h1413.json`` (four point sources on the Pan-STARRS z image of the Cloverleaf);
@@ -19,13 +20,18 @@ from pathlib import Path
 import numpy as np
 from astropy.table import Table
 
-from ..classify import classify_batch, classify_object
-from ..figures import candidate_figure
+from ..evaluation.figures import candidate_figure
+from ..evaluation.validate import (
+    fit_real_quad,
+    known_lens_table,
+    render_cosmos5921,
+    render_known_lens,
+)
 from ..io.files import write_json, write_table
 from ..io.lenses import read_known_lenses
 from ..io.tiles import read_image, read_wcs
-from ..settings import Settings
-from ..validate import fit_real_quad, known_lens_table, render_cosmos5921, render_known_lens
+from ..method.classify import classify_batch, classify_object
+from ..method.settings import Settings
 
 __all__ = ["run_validation"]
 
@@ -126,10 +132,10 @@ def _h1413(data, out):
 
 
 def _real_skies(data, out, settings):
-    from ..cutouts import make_cutouts, resample_psf
-    from ..detect import detect_tile
     from ..io.tiles import open_tile
-    from ..starpsf import psfex_stamp, star_locus
+    from ..survey.cutouts import make_cutouts, resample_psf
+    from ..survey.detect import detect_tile
+    from ..survey.starpsf import psfex_stamp, star_locus
 
     report = {}
     # HSC: a grizy cube with its PSFs; g and z (indices 0 and 3)

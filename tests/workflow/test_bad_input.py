@@ -53,7 +53,7 @@ def test_missing_band_and_config_typos(demo_tiles, tmp_path):
                                    "preselect": {"mag_maxx": 22}}, "-n", check=False)
     assert res.returncode != 0 and "mag_maxx" in res.stdout + res.stderr
     copy_tiles(demo_tiles, tmp_path / "two", ["demo00"])
-    # at parse time, before any job: the schema made from chitah.settings, then Settings
+    # at parse time, before any job: the schema made from chitah.method.settings, then Settings
     for block, name in (({"chi2_quadd": 3}, "chi2_quadd"), ({"retry": "yes"}, "'retry'"),
                         ({"preset": "papr"}, "papr"),
                         ({"kernel_gauss_level": 0.5}, "kernel_gauss_level must be below")):

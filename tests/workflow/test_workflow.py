@@ -12,7 +12,7 @@ from conftest import TINY_DEMO, copy_tiles, jobs_of, run_snakemake
 from chitah.io.catalog import read_catalog
 from chitah.io.stack import CutoutStack
 from chitah.io.tiles import read_image
-from chitah.matching import match_psfs
+from chitah.method.matching import match_psfs
 
 pytestmark = pytest.mark.slow
 

@@ -45,7 +45,7 @@ def get_tiles(release):
     if rel.get("tiles"):
         return list(rel["tiles"])
     if is_simulated(release):
-        from chitah.demo import DemoConfig, tile_names
+        from chitah.sim.demo import DemoConfig, tile_names
 
         return tile_names(DemoConfig(**get_demo_options()))
     path = get_release_dir(release)
@@ -165,7 +165,7 @@ def get_final_outputs():
 def _checked_classify_settings():
     """The ``classify:`` block, checked once when the workflow is parsed (a typo or a value
     out of range fails before any job runs, naming the key)."""
-    from chitah.settings import Settings
+    from chitah.method.settings import Settings
 
     block = dict(config.get("classify") or {})
     try:

@@ -2,7 +2,7 @@
 
 
 def _demo_outputs(release):
-    from chitah.demo import DemoConfig, tile_names
+    from chitah.sim.demo import DemoConfig, tile_names
 
     d = get_release_dir(release)
     blue, red = get_bands(release)

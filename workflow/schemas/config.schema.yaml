@@ -53,7 +53,7 @@ properties:
             additionalProperties: {type: string}
             default: null
   demo:
-    description: The simulated demo release (chitah.demo.DemoConfig).
+    description: The simulated demo release (chitah.sim.demo.DemoConfig).
     type: object
     additionalProperties: false
     default: {}
@@ -64,12 +64,12 @@ properties:
       n_quads: {type: integer, minimum: 0, maximum: 200, default: 6, description: "Injected quads per tile."}
       n_doubles: {type: integer, minimum: 0, maximum: 200, default: 6, description: "Injected doubles per tile."}
       n_duds: {type: integer, minimum: 0, maximum: 200, default: 8, description: "Injected non-lens look-alikes per tile."}
-      galaxy_density: {type: number, minimum: 0, maximum: 1000000, default: 90000.0, description: "Field galaxies per deg^2 (z 17-24.5; chitah.field)."}
+      galaxy_density: {type: number, minimum: 0, maximum: 1000000, default: 90000.0, description: "Field galaxies per deg^2 (z 17-24.5; chitah.sim.field)."}
       star_density: {type: number, minimum: 0, maximum: 1000000, default: 5000.0, description: "Field stars per deg^2 (z 14-24)."}
       saturation: {type: number, exclusiveMinimum: 0, default: 10000.0, description: "Saturation level (counts per pixel; saturated pixels are flagged in MASK)."}
       seed: {type: integer, minimum: 0, default: 1, description: Seed of every random draw of the demo.}
   detect:
-    description: Source detection on the red band (chitah.detect.detect_tile).
+    description: Source detection on the red band (chitah.survey.detect.detect_tile).
     type: object
     additionalProperties: false
     default: {}
@@ -79,7 +79,7 @@ properties:
       background: {type: boolean, default: false, description: Subtract a median sky per block (tiles not sky-subtracted).}
       block: {type: integer, minimum: 128, maximum: 8192, default: 1024, description: Block side for detection (pixels); memory scales with it, not with the tile.}
   preselect:
-    description: "Cuts for potential lens galaxies (chitah.preselect): magnitude of the object, then colour and extendedness of its galaxy after a two-colour decomposition."
+    description: "Cuts for potential lens galaxies (chitah.survey.preselect): magnitude of the object, then colour and extendedness of its galaxy after a two-colour decomposition."
     type: object
     additionalProperties: false
     default: {}
@@ -90,7 +90,7 @@ properties:
       colour_max: {type: number, minimum: -5, maximum: 10, default: 3.5, description: "Reddest colour of the galaxy."}
       spread_min: {type: number, minimum: -1, maximum: 1, default: 0.0015, description: "Least SPREAD_MODEL of the galaxy's red light (0 for point sources; extended galaxies above)."}
   psf:
-    description: PSF from field stars (chitah.starpsf.build_psf).
+    description: PSF from field stars (chitah.survey.starpsf.build_psf).
     type: object
     additionalProperties: false
     default: {}
@@ -107,7 +107,7 @@ properties:
     properties:
       size: {type: integer, minimum: 11, maximum: 201, default: 43, description: Cutout side (odd, red-band pixels).}
   classify:
-    description: "Settings of the classification (chitah.settings.Settings), with `preset: default|paper`; every key, its stage, type, range and meaning in classify.schema.yaml. Unknown keys, wrong types and values out of range are rejected when the workflow is parsed, the key named."
+    description: "Settings of the classification (chitah.method.settings.Settings), with `preset: default|paper`; every key, its stage, type, range and meaning in classify.schema.yaml. Unknown keys, wrong types and values out of range are rejected when the workflow is parsed, the key named."
     default: {}
     $ref: classify.schema.yaml
   validation:

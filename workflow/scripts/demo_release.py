@@ -1,4 +1,4 @@
-"""Simulate the demo release (chitah.demo) into its folder."""
+"""Simulate the demo release (chitah.sim.demo) into its folder."""
 
 import sys
 

@@ -4,7 +4,7 @@ import sys
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
-from chitah.settings import Settings  # noqa: E402
+from chitah.method.settings import Settings  # noqa: E402
 from chitah.steps.release import gallery  # noqa: E402
 
 sm = snakemake  # noqa: F821

@@ -85,7 +85,7 @@ def tpr_theta_e_figure(result, path, title=""):
 def funnel_figure(path, funnel, fates=(), *, title=""):
     """The loss funnel of a release: objects left after each step (left) and, for a
     simulated release, where the injected quads, doubles and duds ended (right)."""
-    from .funnel import STAGES
+    from ..survey.funnel import STAGES
 
     n = 2 if fates else 1
     fig, axes = plt.subplots(1, n, figsize=(6.5 * n, 4.2), squeeze=False)

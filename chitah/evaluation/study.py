@@ -1,7 +1,7 @@
 """The performance study as files: mocks -> catalogue -> evaluation, with reuse.
 
 ``run_study`` makes (or reuses) the mock stack and truth table of a simulation
-configuration, classifies it with a given :class:`~chitah.settings.Settings` (always with
+configuration, classifies it with a given :class:`~chitah.method.settings.Settings` (always with
 ``retry_all`` so that any threshold can be evaluated), and writes the evaluation (JSON,
 ECSV) and the figures.  Files are keyed by the hashes of their inputs, so changing the
 classifier reuses the mocks and changing nothing reuses everything.
@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 from astropy.table import Table
 
+from ..io.catalog import read_catalog
+from ..io.stack import write_stack
+from ..method.settings import Settings
+from ..progress import Progress
+from ..sim.simulate import PopulationConfig, SurveyConfig, simulate, truth_table
+from ..steps.classify import classify_stack
 from .evaluate import evaluate
-from .io.catalog import read_catalog
-from .io.stack import write_stack
 from .plots import roc_figure, tpr_theta_e_figure
-from .progress import Progress
-from .settings import Settings
-from .simulate import PopulationConfig, SurveyConfig, simulate, truth_table
-from .steps.classify import classify_stack
 
 __all__ = ["code_digest", "run_study", "write_mocks"]
 

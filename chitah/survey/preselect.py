@@ -4,7 +4,7 @@ A lensed quasar from the ground is a red galaxy with blue point sources around i
 when the quasar is bright it outshines the galaxy: the blend's colour is the quasar's,
 its centroid sits on the images.  Cuts on the blend keep only the lenses whose galaxy
 dominates.  So the colour and the extendedness are measured on the galaxy itself, after
-a quick two-colour decomposition (:func:`chitah.decompose.decompose`), and the object is
+a quick two-colour decomposition (:func:`chitah.survey.decompose.decompose`), and the object is
 re-centred on the galaxy.  The cuts, in order, each recorded with the number left:
 
 ``magnitude``

@@ -33,9 +33,9 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..lensmodel.solve import solve_lens_equation
+from ..method.psf import gaussian_psf, moffat_psf
 from .duds import DUD_KINDS, render_dud
-from .lensmodel.solve import solve_lens_equation
-from .psf import gaussian_psf, moffat_psf
 from .render import add_noise, mag_to_flux, point_sources, sersic
 
 __all__ = ["BRIGHTNESS_GROUPS", "PopulationConfig", "SurveyConfig", "simulate", "truth_table"]

@@ -18,12 +18,12 @@ from itertools import permutations
 import numpy as np
 from astropy.table import Table
 
-from .lensmodel import fit_sie, fit_sis
-from .pointsources import ShiftedPSF, fit_point_sources
-from .psf import gaussian_psf
-from .render import mag_to_flux, point_sources, sersic
-from .settings import Settings
-from .simulate import SurveyConfig
+from ..lensmodel import fit_sie, fit_sis
+from ..method.pointsources import ShiftedPSF, fit_point_sources
+from ..method.psf import gaussian_psf
+from ..method.settings import Settings
+from ..sim.render import mag_to_flux, point_sources, sersic
+from ..sim.simulate import SurveyConfig
 
 __all__ = ["fit_real_quad", "known_lens_table", "render_cosmos5921", "render_known_lens"]
 

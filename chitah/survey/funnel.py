@@ -1,7 +1,7 @@
 """Where objects, and injected lenses, are lost between detection and the candidate list.
 
 The funnel of a release counts the objects left after each step: detected, after each
-preselection cut (:data:`chitah.preselect.CUTS`), cut out (the preselected objects),
+preselection cut (:data:`chitah.survey.preselect.CUTS`), cut out (the preselected objects),
 classified (a fit ran: ``kind != "none"``), candidates (``is_lens``).  For a simulated
 release, :func:`lens_fates` follows every injected object to the step where it was lost.
 """

@@ -65,7 +65,7 @@ def render_dud(rng, kind, survey, psfs):
     rng : numpy.random.Generator
     kind : str
         One of :data:`DUD_KINDS`.
-    survey : chitah.simulate.SurveyConfig
+    survey : chitah.sim.simulate.SurveyConfig
     psfs : (ndarray, ndarray)
         g and z PSF stamps.
 

@@ -5,7 +5,7 @@ cross); the quasar image ``Q`` with the fitted point sources (blue dots, area ~ 
 best model's critical curve and caustics (red, analytic) and the images mapped to the
 source plane (green squares); ``Q`` less the point sources, smoothed by the PSF, with the
 brightest point source left about a quad lens (magenta cross,
-:func:`chitah.pointsources.fifth_source`); and the numbers.  Images use an asinh
+:func:`chitah.method.pointsources.fifth_source`); and the numbers.  Images use an asinh
 stretch; with a WCS, North and East arrows; a 1" scale bar.
 """
 
@@ -17,13 +17,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .fftconv import fftconvolve
-from .lensmodel.critical import caustics, critical_curve
-from .lensmodel.solve import lens_map
-from .matching import PSFMatcher, matched_images
-from .pointsources import fifth_source, point_model
-from .separation import separate
-from .settings import Settings
+from ..lensmodel.critical import caustics, critical_curve
+from ..lensmodel.solve import lens_map
+from ..method.fftconv import fftconvolve
+from ..method.matching import PSFMatcher, matched_images
+from ..method.pointsources import fifth_source, point_model
+from ..method.separation import separate
+from ..method.settings import Settings
 
 __all__ = ["candidate_figure", "chi2_figure", "contact_sheet", "separated_images"]
 

@@ -16,7 +16,7 @@ import numpy as np
 from astropy.nddata import NDData
 from astropy.table import Table
 
-from .psf import gaussian_psf, psf_fwhm
+from ..method.psf import gaussian_psf, psf_fwhm
 
 __all__ = ["METHODS", "PSFError", "build_psf", "concentration_locus", "psfex_stamp",
            "select_stars", "star_locus"]

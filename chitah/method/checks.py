@@ -1,7 +1,7 @@
 """The checks beyond the paper that can reject a potential lens, with one interface.
 
 A check is one class, as every mass profile of lenstronomy is: the ``status`` it gives
-an attempt it rejects, the :class:`~chitah.settings.Settings` fields it reads (the first
+an attempt it rejects, the :class:`~chitah.method.settings.Settings` fields it reads (the first
 is its limit: 0, the paper's value, switches the rejection off), the catalogue
 ``column`` it owns, the ``kinds`` of attempt it applies to, and when it runs
 (``"configured"``: on the image configuration, as the image stage ends;
@@ -13,7 +13,7 @@ its stage, so every column means the same whatever came before it.
 
 :func:`run_checks` applies the checks of one stage to a batch of attempts in place.
 The checks of the decision (``underluminous``, ``one_colour``) act on catalogue rows
-and cutout-stack columns, not on attempts, and stay in :mod:`chitah.classify`.
+and cutout-stack columns, not on attempts, and stay in :mod:`chitah.method.classify`.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ class Check:
 class ExtendedLight(Check):
     """Quads whose quasar image keeps more extended flux about the lens than
     ``max_extended`` of the images' flux (after the point sources, less 2 sigma of its
-    noise; :func:`chitah.pointsources.extended_fraction`): star-forming rings, spiral
+    noise; :func:`chitah.method.pointsources.extended_fraction`): star-forming rings, spiral
     arms and colour gradients, not a quasar's point-like images."""
 
     status, settings, column, kinds = "extended", ("max_extended",), "ext_frac", ("quad",)
@@ -87,7 +87,7 @@ class ExtendedLight(Check):
 class FifthSource(Check):
     """Quads whose quasar image keeps, after the four point sources, a point source
     brighter than ``max_fifth`` of the faintest image (about the lens, more than 1 FWHM
-    from its centre and every image; :func:`chitah.pointsources.fifth_source`) and of at
+    from its centre and every image; :func:`chitah.method.pointsources.fifth_source`) and of at
     least ``fifth_min_snr`` sigma: a quad lens has four bright images, a ring or an arm
     any number of knots."""
 
@@ -209,8 +209,8 @@ def run_checks(attempts, settings, when, checks=None):
 
     Parameters
     ----------
-    attempts : list of chitah.attempt.Attempt or None
-    settings : chitah.settings.Settings
+    attempts : list of chitah.method.attempt.Attempt or None
+    settings : chitah.method.settings.Settings
     when : {"configured", "before_fit", "after_fit"}
     checks : sequence of Check, optional
         Instead of ``CHECKS[when]``.

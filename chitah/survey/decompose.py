@@ -8,7 +8,7 @@ under the quasar light, cheaply, with the paper's own idea (Section 2.1): light 
 colour is removed by subtracting the other band scaled by that colour.
 
 For each object, on PSF-matched stamps of both bands (the narrower band convolved with
-the hybrid kernel of :mod:`chitah.matching`):
+the hybrid kernel of :mod:`chitah.method.matching`):
 
 1. ``f_g, f_z``: point-source flux maps (the matched PSF as a matched filter) and their
    variances.
@@ -44,10 +44,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .fftconv import fftconvolve
-from .matching import PSFMatch, convolve_stack
-from .pointsources import ShiftedPSF, fit_point_sources
-from .psf import psf_fwhm
+from ..method.fftconv import fftconvolve
+from ..method.matching import PSFMatch, convolve_stack
+from ..method.pointsources import ShiftedPSF, fit_point_sources
+from ..method.psf import psf_fwhm
 
 __all__ = ["decompose", "spread_model"]
 
@@ -175,8 +175,8 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
         Pixel variances (None: unit weights, an estimate from the stamps' edges).
     psf_g, psf_z : ndarray
         The bands' PSFs.
-    match : chitah.matching.PSFMatch
-        :func:`chitah.matching.match_psfs` of ``(psf_g, psf_z)``.
+    match : chitah.method.matching.PSFMatch
+        :func:`chitah.method.matching.match_psfs` of ``(psf_g, psf_z)``.
     radius : float
         Pixels from the centre within which the blue point and the red galaxy are looked
         for (a lens's images lie within ~3" of its galaxy, a blended centroid ~1" off it).
@@ -298,7 +298,7 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
 
 def _galaxy_template(psf, r_eff, n=3.0):
     """A round Sersic (``r_eff`` pixels) convolved with ``psf``, unit sum, centred."""
-    from .render import sersic
+    from ..sim.render import sersic
 
     size = psf.shape[0] + 2 * int(np.ceil(3 * r_eff))
     size += 1 - size % 2

@@ -3,7 +3,7 @@
 SIEs for the potential quads and SISs for the potential doubles of a batch, fitted at
 once; the image-plane refinement with its restart from the full-tensor fit; the flux term
 (fluxes measured at the model's image positions, unresolved pairs compared by their sum).
-Works on :class:`chitah.attempt.Attempt` objects in place.
+Works on :class:`chitah.method.attempt.Attempt` objects in place.
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from .catalog import FLAGS
+from ..catalog import FLAGS
+from ..lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
+from ..lensmodel.imageplane import refine_image_plane
 from .checks import run_checks
-from .lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
-from .lensmodel.imageplane import refine_image_plane
 from .pointsources import fit_point_sources, forced_fluxes
 
 __all__ = ["lens_stage"]

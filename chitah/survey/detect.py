@@ -16,7 +16,7 @@ from astropy.utils.exceptions import AstropyUserWarning
 from photutils.aperture import CircularAperture, aperture_photometry
 from photutils.segmentation import SourceCatalog, detect_sources
 
-from .fftconv import fftconvolve
+from ..method.fftconv import fftconvolve
 
 __all__ = ["detect_tile"]
 

@@ -20,7 +20,7 @@ import json
 
 import numpy as np
 
-from .simulate import BRIGHTNESS_GROUPS
+from ..sim.simulate import BRIGHTNESS_GROUPS
 
 __all__ = ["DEFAULT_THRESHOLDS", "accepted", "diagnose", "evaluate", "quad_over_double_of",
            "rates"]
@@ -51,7 +51,7 @@ def quad_over_double_of(cat):
 def accepted(cat, chi2_quad=4.0, chi2_double=1.0, *, quad_over_double=None):
     """Kind and lens decision of every catalogue row at the given thresholds.
 
-    The vectorised form of :func:`chitah.classify.decide`; ``quad_over_double`` defaults
+    The vectorised form of :func:`chitah.method.classify.decide`; ``quad_over_double`` defaults
     to the rule recorded in the catalogue's settings.
 
     Returns

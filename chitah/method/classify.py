@@ -3,7 +3,7 @@
 For a batch of objects: PSF matching (one kernel per distinct PSF pair), then for each
 colour hypothesis the image stage (separation, four point sources, lens centroid, the
 quad/double rule) object by object and the lens stage (SIE for potential quads, SIS for
-potential doubles; :mod:`chitah.lensstage`) for the whole batch in one vectorised fit.
+potential doubles; :mod:`chitah.method.lensstage`) for the whole batch in one vectorised fit.
 Objects that are not lenses under "quasar bluer" are tried again under "quasar redder".
 
 The result of every object is a row of :data:`chitah.catalog.COLUMNS`.
@@ -16,8 +16,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..catalog import FLAGS, empty_rows
 from .attempt import Attempt, QuasarImage
-from .catalog import FLAGS, empty_rows
 from .centroid import lens_centroid
 from .checks import run_checks
 from .configuration import classify_configuration
@@ -231,7 +231,7 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         Rows of the "first" stage, for ``stage="retry"``.
     hypotheses : ndarray of bool, (N, 2), optional
         Which colour hypotheses ("bluer": Cases 1/2, "redder": Cases 3/4) the
-        preselection's two-colour decomposition (:mod:`chitah.decompose`) allows for each
+        preselection's two-colour decomposition (:mod:`chitah.survey.decompose`) allows for each
         object: "bluer" where it found light of a second colour, "redder" where that
         light is point-like (a red quasar's images, not an extended red galaxy).  With
         ``settings.two_colour`` only those are tried, and an object with neither gets
@@ -550,7 +550,7 @@ def classify_object(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None,
 
     Examples
     --------
-    >>> from chitah.psf import gaussian_psf
+    >>> from chitah.method.psf import gaussian_psf
     >>> import numpy as np
     >>> g = np.random.default_rng(0).normal(0, 1, (43, 43))
     >>> z = np.random.default_rng(1).normal(0, 1, (43, 43))

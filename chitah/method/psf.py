@@ -120,7 +120,7 @@ def check_psf(psf, name="psf", *, tol=PSF_SUM_TOL):
     total = psf.sum()
     if abs(total - 1.0) > tol:
         msg = (f"{name}: PSF stamp must sum to 1 (got {total:.6g}); "
-               f"normalise it (chitah.psf.normalize_psf) if that is intended")
+               f"normalise it (chitah.method.psf.normalize_psf) if that is intended")
         raise ValueError(msg)
     iy, ix = np.unravel_index(np.argmax(psf), psf.shape)
     cy, cx = psf.shape[0] // 2, psf.shape[1] // 2

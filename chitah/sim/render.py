@@ -1,6 +1,6 @@
 """Rendering of synthetic cutouts: Sersic galaxies, point sources, noise.
 
-Used by the mock generator (:mod:`chitah.simulate`) and the tests.  Images are in flux
+Used by the mock generator (:mod:`chitah.sim.simulate`) and the tests.  Images are in flux
 units per pixel with positions in pixels (x = column, y = row).
 """
 
@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import gamma, gammaincinv
 
-from .fftconv import fftconvolve
-from .pointsources import ShiftedPSF, _basis
+from ..method.fftconv import fftconvolve
+from ..method.pointsources import ShiftedPSF, _basis
 
 __all__ = ["add_noise", "mag_to_flux", "point_sources", "ring", "sersic", "sersic_b"]
 

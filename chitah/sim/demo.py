@@ -11,15 +11,15 @@ The embedded default run of the workflow, and the test bench of the survey bench
 * **PSF** a Moffat (beta 3.2, g wider than z) whose FWHM is drawn per tile
   (``fwhm_scatter`` rms) with a gentle gradient across the tile (``fwhm_gradient`` rms,
   edge to edge); every object is rendered with its tile's PSF at its own position.
-* **Field** (:mod:`chitah.field`): galaxies of both colours and all sizes to z = 24.5 and
+* **Field** (:mod:`chitah.sim.field`): galaxies of both colours and all sizes to z = 24.5 and
   stars from z = 14 to 24, placed at random (they overlap as on the sky).  Stars brighter
   than the ``saturation`` level are clipped there, bleed along their columns, and are
   flagged in a ``MASK`` extension, as a survey's pipeline does.
-* **Injected** lenses (:mod:`chitah.simulate`: Cases 1-4 in their natural mix, bright
+* **Injected** lenses (:mod:`chitah.sim.simulate`: Cases 1-4 in their natural mix, bright
   quasars mostly outshining their lens in the red band) and non-lens look-alikes
-  (:mod:`chitah.duds`), at random positions at least 6" apart, anywhere in the release
+  (:mod:`chitah.sim.duds`), at random positions at least 6" apart, anywhere in the release
   (overlaps and edges included).
-* **Noise**: sky from the CFHTLS-like depths of :class:`chitah.simulate.SurveyConfig` plus
+* **Noise**: sky from the CFHTLS-like depths of :class:`chitah.sim.simulate.SurveyConfig` plus
   source Poisson noise, drawn per tile.
 
 The truth table lists every injected object with the tile that holds it best (farthest
@@ -33,9 +33,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from astropy.wcs import WCS
 
+from ..method.psf import moffat_alpha_from_fwhm, moffat_psf
 from .duds import render_dud
 from .field import FieldConfig, draw_galaxies, draw_stars, render_galaxy
-from .psf import moffat_alpha_from_fwhm, moffat_psf
 from .render import mag_to_flux, point_sources
 from .simulate import PopulationConfig, SurveyConfig, _render_lens, _truth_row
 

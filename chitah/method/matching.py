@@ -159,7 +159,7 @@ class PSFMatcher:
 
     Parameters
     ----------
-    settings : chitah.settings.Settings
+    settings : chitah.method.settings.Settings
         Its ``kernel_ratio_level`` and ``kernel_gauss_level`` build the kernels.
     """
 
@@ -169,7 +169,7 @@ class PSFMatcher:
 
     def get(self, psf_g, psf_z):
         """``(match, psf, dilate, fwhm)`` of a PSF pair: the :class:`PSFMatch`, the matched
-        PSF as a :class:`chitah.pointsources.ShiftedPSF`, the mask dilation
+        PSF as a :class:`chitah.method.pointsources.ShiftedPSF`, the mask dilation
         (:func:`dilation_radius`, pixels) and the matched FWHM (pixels); computed once
         per distinct pair."""
         key = (hash(psf_g.tobytes()), psf_g.shape, hash(psf_z.tobytes()), psf_z.shape)
