@@ -15,12 +15,11 @@ def _settings_from(args):
     from .method.settings import Settings
 
     base = {}
-    preset = getattr(args, "preset", None)
-    if preset == "paper":
-        base = Settings.paper().to_dict()
     if getattr(args, "settings", None):
         with open(args.settings) as fh:
             base.update(json.load(fh))
+    if getattr(args, "preset", None) == "paper":  # asked for on the command line: it wins
+        base["preset"] = "paper"
     for key in ("chi2_quad", "chi2_double", "chi2_kind", "quad_model"):
         value = getattr(args, key, None)
         if value is not None:

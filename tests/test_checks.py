@@ -4,8 +4,17 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from chitah.catalog import COLUMNS
 from chitah.method.attempt import Attempt, QuasarImage
-from chitah.method.checks import CHECKS, CaseConflict, Check, FaintImages, Unresolved, run_checks
+from chitah.method.checks import (
+    CHECKS,
+    CaseConflict,
+    Check,
+    FaintImages,
+    FluxExcess,
+    Unresolved,
+    run_checks,
+)
 from chitah.method.settings import GROUPS, Settings
 
 ALL = [c for stage in CHECKS.values() for c in stage]
@@ -19,6 +28,8 @@ def test_every_check_reads_its_own_settings_and_the_paper_turns_it_off():
     assert len(statuses) == len(set(statuses))
     for c in ALL:
         assert not c.enabled(Settings.paper()), c
+    columns = {c[0] for c in COLUMNS}
+    assert all(c.column in columns for c in ALL if c.column)
 
 
 def _attempt(kind="double", case=1, x=(1.0, -0.4), peak=None):
@@ -103,3 +114,14 @@ def test_faint_images_every_image_in_the_model_must_be_detected():
     off.snr = np.array([20.0, 1.0])
     run_checks([off], Settings.paper(), "configured", checks=[FaintImages()])
     assert off.status == "ok"
+
+
+def test_an_unresolved_double_gets_no_flux_excess():
+    small, large = _attempt(), _attempt()
+    small.fit = SimpleNamespace(theta_e=0.1, magnification=np.array([2.5, 0.5]))
+    large.fit = SimpleNamespace(theta_e=1.2, magnification=np.array([2.5, 0.5]))
+    small.flux = large.flux = np.array([3.0, 1.0])
+    run_checks([small, large], Settings(theta_e_min_fwhm=0.5), "after_fit",
+               checks=[Unresolved(), FluxExcess()])
+    assert small.status == "unresolved" and np.isnan(small.flux_excess)
+    assert large.status == "ok" and np.isfinite(large.flux_excess)

@@ -59,6 +59,10 @@ def test_the_preset_key_picks_the_values_the_others_change():
     assert Settings.from_dict({"preset": "paper", "chi2_quad": 3.0}) == \
         Settings.paper(chi2_quad=3.0)
     assert Settings.from_dict({"preset": "default"}) == Settings()
+    # a field the paper preset sets can be changed from it too
+    assert Settings.from_dict({"preset": "paper", "use_variance": True}) == \
+        Settings.paper(use_variance=True)
+    assert Settings.paper(use_variance=True).use_variance
     with pytest.raises(ValueError, match="preset must be one of"):
         Settings.from_dict({"preset": "papr"})
 

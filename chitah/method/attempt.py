@@ -46,31 +46,54 @@ class QuasarImage:
     scale: float
 
     def to_pixels(self, x, y):
-        """Arcsec (cutout frame) to pixels."""
+        """Positions in arcsec from the cutout's centre (x = +column, y = +row) as pixels.
+
+        Parameters
+        ----------
+        x, y : float or array_like
+            Arcsec.
+
+        Returns
+        -------
+        x, y : ndarray
+            Pixels (column, row) of the cutout.
+        """
         return np.asarray(x) / self.scale + self.cx, np.asarray(y) / self.scale + self.cy
 
     def points_only(self):
         """``Q`` less everything of the fit but the point sources (templates, nuisance
-        sources)."""
+        sources).
+
+        Returns
+        -------
+        ndarray, (ny, nx)
+            In the units of ``Q``.
+        """
         ps = self.sources
         return self.q - (ps.model - point_model(self.psf, ps.x, ps.y, ps.flux, self.q.shape))
 
 
 @dataclass
 class Attempt:
-    """One colour hypothesis for one object."""
+    """One colour hypothesis for one object, filled in by the image and the lens stage.
+
+    Positions (``x``, ``y``: the point sources, brightest first as the configuration
+    orders them; ``center``: the lens light) are arcsec from the cutout's centre pixel;
+    ``flux`` in quasar-image units; ``theta12`` in degrees; the other fields are the
+    catalogue columns of the same names (:data:`chitah.catalog.COLUMNS`).
+    """
 
     hypothesis: str
     status: str = "ok"
     case: int = 0
     kind: str = "none"
     x: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # arcsec
-    y: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    y: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # arcsec
     flux: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
     snr: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
     center: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  # arcsec
     b4_b1: float = np.nan
-    theta12: float = np.nan
+    theta12: float = np.nan  # deg
     alpha: float = np.nan
     beta: float = np.nan
     chi2: float = np.nan
@@ -97,6 +120,8 @@ class Attempt:
             setattr(self, f.name, getattr(other, f.name))
 
     def is_lens(self, settings):
+        """Whether the attempt is a lens: status "ok" and chi2 below its kind's threshold
+        (``settings.chi2_quad`` or ``chi2_double``)."""
         if self.status != "ok" or not np.isfinite(self.chi2):
             return False
         th = settings.chi2_quad if self.kind == "quad" else settings.chi2_double

@@ -27,8 +27,25 @@ __all__ = ["CHECKS", "CaseConflict", "Check", "ExtendedLight", "FaintImages", "F
 
 
 def in_pixels(a, k):
-    """The first ``k`` image positions, the lens centre and the FWHM of attempt ``a`` in
-    the pixels of its cutout: ``(x, y, x0, y0, fwhm)``."""
+    """The first ``k`` image positions, the lens centre and the FWHM of an attempt in the
+    pixels of its cutout.
+
+    Parameters
+    ----------
+    a : chitah.method.attempt.Attempt
+        With its :class:`~chitah.method.attempt.QuasarImage` (``a.phot``).
+    k : int
+        Images to convert (4 for a quad, 2 for a double).
+
+    Returns
+    -------
+    x, y : ndarray, (k,)
+        Image positions (pixels).
+    x0, y0 : float
+        Lens-light centre (pixels).
+    fwhm : float
+        Matched-PSF FWHM (pixels).
+    """
     x, y = a.phot.to_pixels(a.x[:k], a.y[:k])
     x0, y0 = a.phot.to_pixels(*a.center)
     return x, y, float(x0), float(y0), a.fwhm / a.phot.scale
@@ -39,13 +56,28 @@ def _k(a):
 
 
 class Check:
-    """The interface (and the defaults) of a check."""
+    """The interface (and the defaults) of a check.
+
+    Attributes
+    ----------
+    status : str or None
+        The status of an attempt it rejects (None: it only records its column).
+    settings : tuple of str
+        The :class:`~chitah.method.settings.Settings` fields it reads, its limit first.
+    column : str or None
+        The catalogue column (:data:`chitah.catalog.COLUMNS`) it fills.
+    kinds : tuple of str
+        The kinds of attempt ("quad", "double") it applies to.
+    measured_when_off : bool
+        Whether it records its column also when its rejection is off.
+
+    The stage a check runs in is the key of :data:`CHECKS` that holds it.
+    """
 
     status: str | None = None
     settings: tuple = ()
     column: str | None = None
     kinds: tuple = ("quad", "double")
-    when: str = "before_fit"
     measured_when_off: bool = False
 
     def enabled(self, settings):
@@ -119,7 +151,7 @@ class FaintImages(Check):
     "second image" of 2-4 sigma in the quasar image).  Runs on the configuration, before
     the lens stage."""
 
-    status, settings, when = "faint_images", ("min_snr", "double_min_snr"), "configured"
+    status, settings = "faint_images", ("min_snr", "double_min_snr")
 
     def _least(self, a, settings):
         return settings.min_snr if a.kind == "quad" else max(settings.min_snr,
@@ -159,7 +191,7 @@ class Unresolved(Check):
     """Fits with an Einstein radius below ``theta_e_min_fwhm`` PSF FWHM: not a resolved
     lens (compact pairs on a galaxy's core)."""
 
-    status, settings, when = "unresolved", ("theta_e_min_fwhm",), "after_fit"
+    status, settings = "unresolved", ("theta_e_min_fwhm",)
 
     def applies(self, a):
         return a.kind in self.kinds and a.fit is not None
@@ -179,13 +211,14 @@ class FluxExcess(Check):
     anomalous), so it ranks candidates for inspection rather than removing them.
     """
 
-    column, kinds, when, measured_when_off = "flux_excess", ("double",), "after_fit", True
+    column, kinds, measured_when_off = "flux_excess", ("double",), True
 
     def enabled(self, settings):
         return False
 
     def applies(self, a):
-        return a.kind in self.kinds and a.fit is not None
+        # not after Unresolved rejected it (the column is NaN for a double not fitted as one)
+        return a.kind in self.kinds and a.fit is not None and a.status == "ok"
 
     def measure(self, a, settings):
         mu = np.abs(np.asarray(a.fit.magnification, float)[:2])

@@ -178,19 +178,24 @@ class PSFMatcher:
                            check_psf(psf_z, "psf of the red band"),
                            ratio_level=self.settings.kernel_ratio_level,
                            gauss_level=self.settings.kernel_gauss_level)
-            psf = m.psf
-            if psf.shape[0] != psf.shape[1]:
-                n = max(psf.shape)
-                sq = np.zeros((n, n))
-                oy, ox = (n - psf.shape[0]) // 2, (n - psf.shape[1]) // 2
-                sq[oy:oy + psf.shape[0], ox:ox + psf.shape[1]] = psf
-                psf = sq
+            psf = m.psf if m.psf.shape[0] == m.psf.shape[1] else _pad_to(m.psf, max(m.psf.shape))
             self.cache[key] = (m, ShiftedPSF(psf), dilation_radius(m), max(m.fwhm))
         return self.cache[key]
 
 
 def dilation_radius(match: PSFMatch):
-    """Pixels around a masked pixel contaminated by the matching convolution."""
+    """Pixels around a masked pixel contaminated by the matching convolution.
+
+    Parameters
+    ----------
+    match : PSFMatch
+
+    Returns
+    -------
+    int
+        Radius (pixels) within which the kernel exceeds 2% of its peak; 0 without a
+        kernel.
+    """
     if match.kernel is None:
         return 0
     k = np.abs(match.kernel)
@@ -201,7 +206,26 @@ def dilation_radius(match: PSFMatch):
 
 
 def matched_images(g, z, var_g, var_z, match, dilate):
-    """PSF-matched images, variances and the mask of unusable pixels."""
+    """PSF-matched images, variances and the mask of unusable pixels.
+
+    Parameters
+    ----------
+    g, z : ndarray, (ny, nx)
+        The blue and red cutouts.
+    var_g, var_z : ndarray or None
+        Their pixel variances (non-finite or <= 0: masked).
+    match : PSFMatch
+        The kernel and the band it widens (:func:`match_psfs`).
+    dilate : int
+        Radius (pixels) by which the mask grows (:func:`dilation_radius`).
+
+    Returns
+    -------
+    g, z, var_g, var_z : ndarray
+        Matched images (masked pixels zero) and variances (None where not given).
+    bad : ndarray of bool
+        Unusable pixels.
+    """
     bad = ~(np.isfinite(g) & np.isfinite(z))
     if var_g is not None:
         bad |= ~(np.isfinite(var_g) & (var_g > 0) & np.isfinite(var_z) & (var_z > 0))

@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
-__all__ = ["Settings"]
+__all__ = ["CHOICES", "GROUPS", "PAPER", "PRESETS", "RANGES", "Settings", "config_schema"]
 
 
 @dataclass(frozen=True)
@@ -286,16 +286,7 @@ class Settings:
         Uniform pixel weights in the point-source fit, raw-pixel scale factors, no merging
         of point sources that fall on one image; chi^2 of Eqs. (7)-(10) with an SIE.
         """
-        return cls(use_variance=False, smooth_peaks=False, merge_fwhm=0.0, image_plane=False,
-                   tensor_restart=False, centre_exclusion=0.0, outlier_ratio=0.0,
-                   other_case=False, quad_from_double=False, refit_below=0.0,
-                   max_extended=0.0, max_fifth=0.0,
-                   flux_at_model=False, flux_pair_fwhm=0.0,
-                   flux_sigma=0.0, lens_templates="off", min_snr=0.0, double_min_snr=0.0,
-                   theta_e_min_fwhm=0.0, centroid_start="peak", max_peak_offset=0.0,
-                   quad_over_double=False, double_model="sis", two_colour=False,
-                   light_limit=0.0,
-                   **changes)
+        return cls(**{**PAPER, **changes})
 
     def to_dict(self):
         return asdict(self)
@@ -327,6 +318,17 @@ class Settings:
         text = json.dumps(self.to_dict(), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+
+#: The values of :meth:`Settings.paper` that differ from the defaults.
+PAPER = {
+    "use_variance": False, "smooth_peaks": False, "merge_fwhm": 0.0, "image_plane": False,
+    "tensor_restart": False, "centre_exclusion": 0.0, "outlier_ratio": 0.0,
+    "other_case": False, "quad_from_double": False, "refit_below": 0.0, "max_extended": 0.0,
+    "max_fifth": 0.0, "flux_at_model": False, "flux_pair_fwhm": 0.0, "flux_sigma": 0.0,
+    "lens_templates": "off", "min_snr": 0.0, "double_min_snr": 0.0, "theta_e_min_fwhm": 0.0,
+    "centroid_start": "peak", "max_peak_offset": 0.0, "quad_over_double": False,
+    "double_model": "sis", "two_colour": False, "light_limit": 0.0,
+}
 
 #: Names accepted by :meth:`Settings.from_dict`'s ``preset`` key.
 PRESETS = ("default", "paper")
@@ -420,6 +422,11 @@ def config_schema():
     Every field with its type, range or choices, stage and description (default and
     paper values in the text: a schema default would be written into the config and
     override ``preset``), ``preset``, and no other key.
+
+    Returns
+    -------
+    dict
+        A JSON schema (draft 2020-12) of an object.
     """
     docs, default, paper = _field_docs(), Settings(), Settings.paper()
     kinds = {"float": "number", "int": "integer", "bool": "boolean", "str": "string"}
@@ -437,8 +444,7 @@ def config_schema():
                 p["minimum" if lo_in else "exclusiveMinimum"] = lo
                 if hi is not None:
                     p["maximum" if hi_in else "exclusiveMaximum"] = hi
-            first = docs[name].split(". ")[0].rstrip(".")
-            p["description"] = (f"[{group}] {first}. Default {getattr(default, name)!r}, "
+            p["description"] = (f"[{group}] {docs[name]} Default {getattr(default, name)!r}, "
                                 f"paper {getattr(paper, name)!r}.")
             props[name] = p
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", "description": (

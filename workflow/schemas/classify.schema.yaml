@@ -43,7 +43,7 @@ properties:
       of a cutout stack, stacks without them are not gated): Cases 1/2 where it found light of a second
       colour, Cases 3/4 only where that light is point-like (a red quasar''s images; extended red light
       is the lens galaxy of a bluer quasar); an object of one colour (no quasar to be lensed) gets ``status
-      = "one_colour"``. Default True, paper False.'
+      = "one_colour"``. Beyond the paper. Default True, paper False.'
   centroid_radius:
     type: number
     exclusiveMinimum: 0
@@ -57,13 +57,13 @@ properties:
     description: '[colour separation (Section 2.2)] Where the recentring lens-light aperture starts: "centre",
       the cutout centre (the preselected galaxy), or "peak" (the paper''s brightest-pixel start: the brightest
       z pixel in cases 1/3, the brightest ``L`` pixel in cases 2/4, where it can sit on a quasar image''s
-      residual and settle off the lens). Default ''centre'', paper ''peak''.'
+      residual and settle off the lens).  Beyond the paper. Default ''centre'', paper ''peak''.'
   other_case:
     type: boolean
     description: '[colour separation (Section 2.2)] Objects that are not lenses under the case Table 1''s
       sign rule picks are tried with the other case of the same colour hypothesis (the sign of ``D1``
       at its extreme is a coin toss when lens and quasar are about equally bright in z); the better attempt
-      is kept. Default True, paper False.'
+      is kept.  Beyond the paper. Default True, paper False.'
   other_case_kinds:
     type: string
     enum:
@@ -105,7 +105,8 @@ properties:
     description: '[point sources and the quad/double rule (Section 2.3)] Remove the lens-light residual
       shapes left in the quasar image (the lens image, its radial derivative, gradient and Laplacian:
       colour gradients, PSF mismatch, centring; :func:`chitah.method.pointsources.lens_templates`) before
-      fitting the point sources, their amplitudes fitted away from the sources. Default ''best'', paper
+      fitting the point sources, their amplitudes fitted away from the sources.  "best": only for objects
+      that are not lenses without, keeping the better attempt.  Beyond the paper. Default ''best'', paper
       ''off''.'
   centre_exclusion:
     type: number
@@ -113,14 +114,15 @@ properties:
     description: '[point sources and the quad/double rule (Section 2.3)] A point source that ends within
       this many PSF FWHM of the lens-light centroid is lens light, not a quasar image, when the refit
       with one more source there (a nuisance, left out of the configuration; :func:`chitah.method.pointsources.
-      Default 0.3, paper 0.0.'
+      refit_off_centre`) makes a potential quad: the inner image of a double can lie near the centre.  0
+      (the paper) disables it.  Beyond the paper. Default 0.3, paper 0.0.'
   outlier_ratio:
     type: number
     minimum: 0
     description: '[point sources and the quad/double rule (Section 2.3)] Likewise a source farther from
       the lens centroid than this many times the median distance of the other three (a neighbour, an edge
       artefact: no SIE quad of the study''s mocks exceeds 2.6) is refitted as a nuisance, as an alternative
-      for a potential quad. Default 2.5, paper 0.0.'
+      for a potential quad.  0 disables it.  Beyond the paper. Default 2.5, paper 0.0.'
   double_ratio:
     type: number
     exclusiveMinimum: 0
@@ -139,22 +141,25 @@ properties:
     type: boolean
     description: '[point sources and the quad/double rule (Section 2.3)] A potential double by the Section
       2.3 rule whose four sources all have positive flux is also fitted as a quad (SIE, image plane, flux
-      term); with ``quad_over_double`` a quad lens wins, else the lower chi2 / chi2_th. Default True,
-      paper False.'
+      term); with ``quad_over_double`` a quad lens wins, else the lower chi2 / chi2_th.  The rule''s faint
+      B4 is often a real fourth image.  Beyond the paper. Default True, paper False.'
   sigma_image:
     type: number
     exclusiveMinimum: 0
-    description: '[lens model (Section 2.4)] ``sigma_image`` of Eq. Default 0.2, paper 0.2.'
+    description: '[lens model (Section 2.4)] ``sigma_image`` of Eq. (7) and ``sigma_c`` of Eq. (9) (arcsec).
+      Default 0.2, paper 0.2.'
   sigma_center:
     type: number
     exclusiveMinimum: 0
-    description: '[lens model (Section 2.4)] ``sigma_image`` of Eq. Default 0.2, paper 0.2.'
+    description: '[lens model (Section 2.4)] ``sigma_image`` of Eq. (7) and ``sigma_c`` of Eq. (9) (arcsec).
+      Default 0.2, paper 0.2.'
   chi2_kind:
     type: string
     enum:
     - paper
     - tensor
-    description: '[lens model (Section 2.4)] Source-plane chi^2 of Eqs. Default ''paper'', paper ''paper''.'
+    description: '[lens model (Section 2.4)] Source-plane chi^2 of Eqs. (7)-(8), or with the full magnification
+      tensor. Default ''paper'', paper ''paper''.'
   quad_model:
     type: string
     enum:
@@ -169,7 +174,8 @@ properties:
     - sie
     description: '[lens model (Section 2.4)] Mass model of potential doubles: the paper''s SIS, or an
       SIE whose ellipticity has a Gaussian prior of width ``double_e_sigma`` per component (:func:`chitah.lensmodel.fit.fit_sie_double_batch`;
-      with ``image_plane`` a model with more than two images fails). Default ''sie'', paper ''sis''.'
+      with ``image_plane`` a model with more than two images fails).  Beyond the paper. Default ''sie'',
+      paper ''sis''.'
   double_e_sigma:
     type: number
     exclusiveMinimum: 0
@@ -190,7 +196,8 @@ properties:
     type: boolean
     description: '[lens model (Section 2.4)] Refine every fit with chi^2 below ``image_plane_below`` in
       the image plane (:mod:`chitah.lensmodel.imageplane`): the reported chi^2 is then the image-plane
-      chi^2 (plus Eq. Default True, paper False.'
+      chi^2 (plus Eq. 9), infinite when the model cannot put an image at every observed one.  Beyond the
+      paper; it removes the Einstein-ring degeneracy of Eq. (7). Default True, paper False.'
   image_plane_below:
     type: number
     exclusiveMinimum: 0
@@ -201,39 +208,42 @@ properties:
     description: '[lens model (Section 2.4)] With ``image_plane``: where the refinement of a fit with
       source-plane chi^2 below ``chi2_quad`` fails (no model image reaches some observed one), start it
       again from the fit with the full magnification tensor (Oguri 2010), which near a fold usually has
-      the right image topology. Default True, paper False.'
+      the right image topology.  Beyond the paper. Default True, paper False.'
   refit_below:
     type: number
     minimum: 0
     description: '[lens model (Section 2.4)] Quads with a finite image-plane chi2 below this are fitted
       once more from point sources restarted at the model''s image positions (the rest of the fit subtracted),
       keeping the lower chi2 (a faint image on the lens light is often pulled off its place); 0 disables
-      it. Default 8.0, paper 0.0.'
+      it.  Beyond the paper. Default 8.0, paper 0.0.'
   flux_sigma:
     type: number
     minimum: 0
     description: '[lens model (Section 2.4)] With ``image_plane``: add the chi^2 of the image magnitudes
       against the model magnifications, with this scatter (mag) for microlensing, dust and time delays;
-      0 leaves fluxes out (the paper). Default 0.7, paper 0.0.'
+      0 leaves fluxes out (the paper).  Beyond the paper (its Section 6 suggests it). Default 0.7, paper
+      0.0.'
   flux_at_model:
     type: boolean
     description: '[lens model (Section 2.4)] For the flux term, measure the image fluxes by point sources
       at the model''s image positions (the rest of the point-source fit subtracted) rather than take the
       fitted ones: the two images of an unresolved fold or cusp pair share their flux badly when their
-      positions are free. Default True, paper False.'
+      positions are free.  Beyond the paper. Default True, paper False.'
   flux_pair_fwhm:
     type: number
     minimum: 0
     description: '[lens model (Section 2.4)] For the flux term, images closer than this many PSF FWHM
       (model positions) are one measurement: their summed flux is compared with their summed magnification.
-      Default 0.5, paper 0.0.'
+      0 compares every image.  Beyond the paper. Default 0.5, paper 0.0.'
   max_extended:
     type: number
     minimum: 0
     description: '[checks beyond the paper] Potential quads whose quasar image keeps more extended flux
       about the lens than this fraction of the images'' flux (after the point sources, less 2 sigma of
       its noise; :func:`chitah.method.pointsources.extended_fraction`) get ``status = "extended"``: star-forming
-      rings, spiral arms and colour gradients, not a quasar''s point-like images. Default 0.2, paper 0.0.'
+      rings, spiral arms and colour gradients, not a quasar''s point-like images.  0 disables it.  It
+      would also reject a lensed quasar whose host''s arc is that bright in the quasar image.  Beyond
+      the paper. Default 0.2, paper 0.0.'
   max_fifth:
     type: number
     minimum: 0
@@ -241,7 +251,8 @@ properties:
       sources, a point source brighter than this fraction of the faintest image (about the lens, more
       than 1 FWHM from its centre and from every image; :func:`chitah.method.pointsources.fifth_source`)
       get ``status = "fifth_source"``: a quad lens has four bright images, a ring or an arm any number
-      of knots. Default 0.45, paper 0.0.'
+      of knots.  0 disables it.  It would also reject a quad with a bright companion galaxy inside its
+      images.  Beyond the paper. Default 0.45, paper 0.0.'
   fifth_min_snr:
     type: number
     minimum: 0
@@ -252,31 +263,38 @@ properties:
     type: number
     minimum: 0
     description: '[checks beyond the paper] Flux signal-to-noise every image that enters the lens model
-      must have (all four of a potential quad, B1 and B2 of a double); 0 (the paper) accepts any. Default
-      0.0, paper 0.0.'
+      must have (all four of a potential quad, B1 and B2 of a double); 0 (the paper) accepts any.  Objects
+      failing it get ``status = "faint_images"``.  Beyond the paper. Default 0.0, paper 0.0.'
   double_min_snr:
     type: number
     minimum: 0
     description: '[checks beyond the paper] The same for the two images of a potential double only (a
       5 sigma detection is the usual limit; a star beside a galaxy often leaves a "second image" of 2-4
-      sigma in the quasar image). Default 5.0, paper 0.0.'
+      sigma in the quasar image).  0 (the paper) accepts any.  Beyond the paper. Default 5.0, paper 0.0.'
   theta_e_min_fwhm:
     type: number
     minimum: 0
     description: '[checks beyond the paper] Einstein radii below this many PSF FWHM are not resolved lenses:
-      such fits get ``status = "unresolved"``; 0 (the paper) accepts any. Default 0.5, paper 0.0.'
+      such fits get ``status = "unresolved"``; 0 (the paper) accepts any.  0.75 removes a fifth of the
+      false bright doubles on the study''s mocks (compact pairs on a galaxy''s core) and a quarter of
+      the true small-separation ones (``docs/study.md``). Default 0.5, paper 0.0.'
   max_peak_offset:
     type: number
     minimum: 0
     description: '[checks beyond the paper] Cases 2 and 4 say the quasar is brighter in z than the lens,
-      so the brightest z pixel is a quasar image''s. Default 0.5, paper 0.0.'
+      so the brightest z pixel is a quasar image''s.  Potential lenses of those cases whose brightest
+      z pixel is farther than this many PSF FWHM from every image, or nearer than that to the lens centre,
+      get ``status = "case_conflict"`` (a galaxy''s core residual taken for a cross).  0 disables it.  Beyond
+      the paper. Default 0.5, paper 0.0.'
   light_limit:
     type: number
     minimum: 0
     description: '[checks beyond the paper] Lenses whose red-band magnitude (of the whole object, when
       the cutout stack gives one) and Einstein radius have ``mag + 5 log10(theta_e / 1") > light_limit``
       get ``status = "underluminous"``: theta_e grows as sigma^2 and the luminosity as sigma^4 (Faber-Jackson),
-      so a galaxy of a given brightness cannot have a large Einstein radius. Default 22.5, paper 0.0.'
+      so a galaxy of a given brightness cannot have a large Einstein radius.  Known lensed quasars (CASTLES,
+      their lens galaxies alone) reach 21.9 in z; 22.5 is for i or z bands, 0 disables it.  Beyond the
+      paper. Default 22.5, paper 0.0.'
   chi2_quad:
     type: number
     exclusiveMinimum: 0
@@ -296,7 +314,8 @@ properties:
     description: '[decision (Section 4) and the Case 3/4 retry] When the Case 1/2 attempt is a double
       lens and the Case 3/4 attempt a quad lens, accept the quad (four images fitted by one SIE are stronger
       evidence than two by an SIS: a red quasar''s quad read under the wrong colour hypothesis often leaves
-      a "double"); the retry then also runs for first-stage doubles. Default True, paper False.'
+      a "double"); the retry then also runs for first-stage doubles.  False is the paper''s rule (the
+      first lens wins).  Beyond the paper. Default True, paper False.'
   retry_all:
     type: boolean
     description: '[decision (Section 4) and the Case 3/4 retry] Run the Case 3/4 attempt for every object
