@@ -10,6 +10,7 @@ QuasarImage they are pixels.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from functools import cached_property
 
 import numpy as np
 
@@ -59,6 +60,12 @@ class QuasarImage:
             Pixels (column, row) of the cutout.
         """
         return np.asarray(x) / self.scale + self.cx, np.asarray(y) / self.scale + self.cy
+
+    @cached_property
+    def residual(self):
+        """``Q`` less the whole fit (point sources, templates, nuisance sources), computed
+        once (ndarray, (ny, nx), units of ``Q``)."""
+        return self.q - self.sources.model
 
     def points_only(self):
         """``Q`` less everything of the fit but the point sources (templates, nuisance

@@ -107,7 +107,7 @@ class ExtendedLight(Check):
     measured_when_off = True
 
     def measure(self, a, settings):
-        res = a.phot.q - a.phot.sources.model
+        res = a.phot.residual
         x, y, x0, y0, fwhm = in_pixels(a, 4)
         a.ext_frac = extended_fraction(res, a.phot.weights, x, y, a.flux[:4], x0, y0, fwhm,
                                        n_sigma=2.0 if settings.use_variance else 0.0)
@@ -130,7 +130,7 @@ class FifthSource(Check):
         faintest = np.min(a.flux[:4])
         if not faintest > 0:
             return None
-        res = a.phot.q - a.phot.sources.model
+        res = a.phot.residual
         x, y, x0, y0, fwhm = in_pixels(a, 4)
         f5, sigma, _ = fifth_source(res, a.phot.weights, a.phot.psf, x, y, x0, y0, fwhm)
         a.fifth_frac = f5 / faintest
