@@ -1,5 +1,5 @@
 # chitah: a survey pipeline for strongly lensed quasars (Chan et al. 2015).
-# Stages: tiles -> detect/preselect -> PSF -> cutouts -> match -> classify -> retry
+# Stages: tiles -> detect/preselect -> PSF -> cutouts -> classify (Cases 1/2, then 3/4)
 #         -> per-release catalogue -> summary, comparison of releases, report.
 
 from snakemake.utils import min_version, validate

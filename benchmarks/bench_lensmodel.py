@@ -29,7 +29,7 @@ from scipy.optimize import least_squares
 
 from chitah.lensmodel import fit_sie, fit_sie_batch
 from chitah.lensmodel.batch import MODELS
-from chitah.lensmodel.fit import FTOL, _best_distinct, _prepare, _Problem, sie_starts
+from chitah.lensmodel.fit import FTOL, SourcePlaneProblem, _best_distinct, _prepare, sie_starts
 from chitah.lensmodel.solve import solve_lens_equation
 
 
@@ -76,8 +76,9 @@ class LenstronomyPeer:
         xx, yy, cc, sig, sigc, _ = _prepare(x, y, c, 0.2, 0.2, 4, "peer", "raise")
         starts = sie_starts(xx, yy, cc)[0]
         m = len(starts)
-        prob = _Problem(MODELS["sie"], *(np.repeat(a, m, 0) for a in (xx, yy, cc, sig, sigc)),
-                        "paper", 0.2, 0.3)
+        prob = SourcePlaneProblem(MODELS["sie"],
+                                  *(np.repeat(a, m, 0) for a in (xx, yy, cc, sig, sigc)),
+                                  "paper", 0.2, 0.3)
         u0 = prob.to_internal(starts)
 
         def fun(u):

@@ -70,7 +70,7 @@ def _cmd_evaluate(args):
 
     from .evaluation.evaluate import evaluate
     from .evaluation.plots import roc_figure, tpr_theta_e_figure
-    from .evaluation.study import _write_tables
+    from .evaluation.study import write_tables
     from .io.catalog import read_catalog
 
     out = Path(args.output)
@@ -82,7 +82,7 @@ def _cmd_evaluate(args):
     result = evaluate(truth, cat)
     with open(out / f"{args.label}.json", "w") as fh:
         json.dump(result, fh, indent=1)
-    _write_tables(result, out / f"{args.label}.ecsv")
+    write_tables(result, out / f"{args.label}.ecsv")
     roc_figure(result, out / f"{args.label}_roc.png", args.label)
     tpr_theta_e_figure(result, out / f"{args.label}_tpr_theta_e.png", args.label)
     _print_headline(result)

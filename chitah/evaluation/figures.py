@@ -3,7 +3,8 @@
 Panels: the blue and red cutouts; the separated lens light ``L`` with its centroid (red
 cross); the quasar image ``Q`` with the fitted point sources (blue dots, area ~ flux), the
 best model's critical curve and caustics (red, analytic) and the images mapped to the
-source plane (green squares); ``Q`` less the point sources, smoothed by the PSF, with the
+source plane (green squares); ``Q`` less the point sources (and whatever else the
+classification fitted to it: the figure replays its image stage), smoothed by the PSF, with the
 brightest point source left about a quad lens (magenta cross,
 :func:`chitah.method.pointsources.fifth_source`); and the numbers.  Images use an asinh
 stretch; with a WCS, North and East arrows; a 1" scale bar.
@@ -19,41 +20,29 @@ import numpy as np
 
 from ..lensmodel.critical import caustics, critical_curve
 from ..lensmodel.solve import lens_map
+from ..method.classify import replay_image_stage
 from ..method.fftconv import fftconvolve
-from ..method.matching import PSFMatcher, matched_images
 from ..method.pointsources import fifth_source, point_model
-from ..method.separation import separate
-from ..method.settings import Settings
 
 __all__ = ["candidate_figure", "chi2_figure", "contact_sheet", "separated_images"]
 
 
-def separated_images(g, z, psf_g, psf_z, case, *, var_g=None, var_z=None, settings=None):
-    """``(Q, L)`` of an object under the hypothesis of its case (1/2 bluer, 3/4 redder)."""
-    return _separation(g, z, psf_g, psf_z, case, var_g, var_z, settings)[:2]
+def separated_images(g, z, psf_g, psf_z, case, *, var_g=None, var_z=None, settings=None,
+                     pixel_scale=0.2):
+    """``(Q, L)`` of an object as the classification separated it under ``case`` (1/2
+    bluer, 3/4 redder): :func:`chitah.method.classify.replay_image_stage` (None, None
+    where the separation fails)."""
+    a = replay_image_stage(g, z, psf_g, psf_z, pixel_scale, {"case": case, "flags": 0},
+                           var_g=var_g, var_z=var_z, settings=settings)
+    return (None, None) if a is None or a.separated is None else a.separated
 
 
-def _separation(g, z, psf_g, psf_z, case, var_g, var_z, settings):
-    """``(Q, L, PSF, FWHM)``: the separated images, the matched PSF (ShiftedPSF) and its
-    FWHM (pixels)."""
-    settings = settings or Settings()
-    m = PSFMatcher(settings)
-    match, shifted, dil, fwhm = m.get(np.asarray(psf_g, float), np.asarray(psf_z, float))
-    mg, mz, vg, vz, bad = matched_images(np.asarray(g, float), np.asarray(z, float), var_g, var_z,
-                                   match, dil)
-    case = int(case)
-    hyp = "redder" if case in (3, 4) else "bluer"
-    # the row's own case, forced: an attempt accepted with the other case of its
-    # hypothesis (flag other_case) was separated with that case, not the one D1 picks
-    sep = separate(mg, mz, hyp, var_g=vg, var_z=vz, mask=bad,
-                   smooth=shifted.stamp if settings.smooth_peaks else None,
-                   case=case if case in (1, 2, 3, 4) else None)
-    return np.where(bad, np.nan, sep.q), np.where(bad, np.nan, sep.l), shifted, fwhm
-
-
-def _residual(q_img, row, psf, fwhm, pixel_scale):
-    """``Q`` less the fitted point sources, and the brightest point source left about a
-    quad lens (arcsec, cutout frame; None unless a quad)."""
+def _residual(quasar, row, fwhm, pixel_scale):
+    """``Q`` less everything the classification fitted to it (templates, nuisance
+    sources) and the row's point sources, and the brightest point source left about a
+    quad lens (arcsec, cutout frame; None unless a quad), as
+    :class:`chitah.method.checks.FifthSource` measures it."""
+    q_img = quasar.points_only()
     ny, nx = q_img.shape
     cx, cy = (nx - 1) / 2, (ny - 1) / 2
     ix, iy = (np.asarray(_value(row, k, []), dtype=float) for k in ("img_x", "img_y"))
@@ -62,12 +51,12 @@ def _residual(q_img, row, psf, fwhm, pixel_scale):
     if not good.any():
         return q_img, None
     x, y = ix[good] / pixel_scale + cx, iy[good] / pixel_scale + cy
-    res = q_img - point_model(psf, x, y, flux[good], q_img.shape)
+    res = q_img - point_model(quasar.psf, x, y, flux[good], q_img.shape)
     lx, ly = _value(row, "light_x"), _value(row, "light_y")
     if _value(row, "kind", "") != "quad" or good.sum() < 4 or not np.isfinite(lx):
         return res, None
-    f, _, (px, py) = fifth_source(res, np.ones_like(res), psf, x, y, lx / pixel_scale + cx,
-                                  ly / pixel_scale + cy, fwhm)
+    f, _, (px, py) = fifth_source(res, quasar.weights, quasar.psf, x, y,
+                                  lx / pixel_scale + cx, ly / pixel_scale + cy, fwhm)
     if not np.isfinite(f):
         return res, None
     return res, ((px - cx) * pixel_scale, (py - cy) * pixel_scale, f)
@@ -101,7 +90,7 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
     g, z : ndarray
         The object's cutouts (blue, red), as classified.
     row : mapping
-        Its catalogue row (a table row or a dict of the columns of chitah.catalog).
+        Its catalogue row (a table row or a dict of the columns of chitah.columns).
     pixel_scale : float
         Arcsec per pixel.
     psf_g, psf_z : ndarray
@@ -129,9 +118,16 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
     drawn = {"images": None, "center": None, "critical": None, "sources": None,
              "residual": None, "fifth": None}
     q_img = l_img = r_img = None
-    if case:
-        q_img, l_img, psf, fwhm = _separation(g, z, psf_g, psf_z, case, var_g, var_z, settings)
-        r_img, drawn["fifth"] = _residual(q_img, row, psf, fwhm, pixel_scale)
+    replayed = replay_image_stage(g, z, psf_g, psf_z, pixel_scale,
+                                  {"case": case, "flags": int(_value(row, "flags", 0) or 0)},
+                                  var_g=var_g, var_z=var_z, settings=settings) if case else None
+    if replayed is not None and replayed.separated is not None:
+        q_img, l_img = replayed.separated
+    if replayed is not None and replayed.phot is not None:
+        quasar = replayed.phot
+        psf = quasar.psf
+        r_img, drawn["fifth"] = _residual(quasar, row, replayed.fwhm / pixel_scale,
+                                          pixel_scale)
         drawn["residual"] = r_img
     fig, axes = plt.subplots(1, 6, figsize=(20, 3.8),
                              gridspec_kw={"width_ratios": [1, 1, 1, 1, 1, 0.9]})

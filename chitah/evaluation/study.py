@@ -67,7 +67,16 @@ def write_mocks(stack_path, truth_path, *, n_quads, n_doubles, n_duds, survey=No
     return sim["config"]
 
 
-def _write_tables(result, path):
+def write_tables(result, path):
+    """Write the ROC curves of a study result as an ECSV table.
+
+    Parameters
+    ----------
+    result : dict
+        A study's result (``"roc"`` and ``"thresholds"``).
+    path : str or path-like
+        The ``.ecsv`` file to write.
+    """
     rows = []
     for kind, groups in result["roc"].items():
         for g, seps in groups.items():
@@ -111,7 +120,7 @@ def run_study(out_dir, *, psf="gaussian", n_quads=2000, n_doubles=3000, n_duds=4
                             "n_duds": n_duds, "seed": seed, "key": sim_key}
     with open(out / f"{label}.json", "w") as fh:
         json.dump(result, fh, indent=1)
-    _write_tables(result, out / f"{label}.ecsv")
+    write_tables(result, out / f"{label}.ecsv")
     title = f"{label}: {psf} PSF mocks, settings {settings.digest()}"
     roc_figure(result, out / f"{label}_roc.png", title)
     tpr_theta_e_figure(result, out / f"{label}_tpr_theta_e.png", title)

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 from astropy.table import Table
 
-from ..catalog import DESCRIPTIONS, to_storage
+from ..columns import DESCRIPTIONS, to_storage
 
 __all__ = ["CatalogWriter", "read_catalog", "read_rows"]
 
@@ -74,7 +74,7 @@ class CatalogWriter:
 
 
 def _empty():
-    from ..catalog import empty_rows
+    from ..columns import empty_rows
 
     return empty_rows(0)
 
@@ -99,7 +99,7 @@ def read_catalog(path):
 
 def read_rows(path, start=0, stop=None):
     """Rows ``start:stop`` of ``/candidates`` as a structured array with ``str`` fields
-    (the in-memory form of :mod:`chitah.catalog`)."""
+    (the in-memory form of :mod:`chitah.columns`)."""
     with h5py.File(path, "r") as f:
         data = f["candidates"][start:stop]
     descr = []

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .profiles import _R_MIN, _arctan_cubic, _arctanh_cubic
+from .profiles import R_MIN, arctan_cubic, arctanh_cubic
 
 __all__ = ["MODELS", "ModelSpec", "ellipticity_to_q_phi", "q_phi_to_ellipticity"]
 
@@ -83,7 +83,7 @@ def _det_from_hess(hess, dhess):
 
 def _tt(dx, dy):
     """``t t^T`` for the tangential unit vector, and ``1 / r^2``."""
-    ir2 = 1.0 / np.maximum(dx * dx + dy * dy, _R_MIN**2)
+    ir2 = 1.0 / np.maximum(dx * dx + dy * dy, R_MIN**2)
     return dy * dy * ir2, dx * dx * ir2, -dx * dy * ir2, ir2
 
 
@@ -111,7 +111,7 @@ def _sie_parts(x, y, theta_e, e1, e2, xc, yc, need_hess):
     dy = y - yc[:, None]
     xl, yl = cs * dx + sn * dy, cs * dy - sn * dx
     qp = np.maximum(np.sqrt(1.0 - q * q), 1e-8)
-    psi = np.maximum(np.sqrt(q * q * xl * xl + yl * yl), _R_MIN)
+    psi = np.maximum(np.sqrt(q * q * xl * xl + yl * yl), R_MIN)
     ux, uy = xl / psi, yl / psi
     fx, fy = qp * ux, qp * uy
     b = q * th
@@ -123,8 +123,8 @@ def _sie_parts(x, y, theta_e, e1, e2, xc, yc, need_hess):
     k2 = 2.0 * kappa
     h11, h22, h12 = k2 * h11, k2 * h22, k2 * h12
 
-    daxl_dq = th * (ux + ux**3 * _arctan_cubic(fx))
-    dayl_dq = th * uy**3 * _arctanh_cubic(fy)
+    daxl_dq = th * (ux + ux**3 * arctan_cubic(fx))
+    dayl_dq = th * uy**3 * arctanh_cubic(fy)
     dax_dq, day_dq = cs * daxl_dq - sn * dayl_dq, sn * daxl_dq + cs * dayl_dq
     # rotating the lens is rotating the frame: d alpha / d phi = J alpha - 2 kappa r t
     dax_dphi, day_dphi = k2 * dy - ay, ax - k2 * dx

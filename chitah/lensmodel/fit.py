@@ -271,7 +271,7 @@ def sis_starts(x, y, center):
 # --- the problem -------------------------------------------------------------------------
 
 
-class _Problem:
+class SourcePlaneProblem:
     """Residual function of many (start, configuration) rows for the batched solver.
 
     The solver works in unbounded coordinates ``u``:
@@ -397,7 +397,7 @@ def _search(spec, x, y, center, sig, sigc, kind, starts, q_min, gamma_max, max_i
         raise ValueError(msg)
     n_cfg, per, _ = starts.shape
     cfg = np.repeat(np.arange(n_cfg), per)
-    prob = _Problem(spec, x[cfg], y[cfg], center[cfg], sig[cfg], sigc[cfg], kind, q_min,
+    prob = SourcePlaneProblem(spec, x[cfg], y[cfg], center[cfg], sig[cfg], sigc[cfg], kind, q_min,
                     gamma_max, sigma_e)
     flat = starts.reshape(n_cfg * per, -1)
     n_iter = 0
@@ -405,8 +405,9 @@ def _search(spec, x, y, center, sig, sigc, kind, starts, q_min, gamma_max, max_i
         params, chi2, _, n_iter = _run(prob, flat, n_explore)
         rows = _best_distinct(params, chi2, n_cfg, per, n_keep)
         flat = params[rows.ravel()]
-        prob = _Problem(spec, *(a[cfg[rows.ravel()]] for a in (x, y, center, sig, sigc)), kind,
-                        q_min, gamma_max, sigma_e)
+        prob = SourcePlaneProblem(spec,
+                                  *(a[cfg[rows.ravel()]] for a in (x, y, center, sig, sigc)),
+                                  kind, q_min, gamma_max, sigma_e)
         per = n_keep
     params, chi2, conv, it2 = _run(prob, flat, max_iter, np.repeat(np.arange(n_cfg), per),
                                    PRUNE)

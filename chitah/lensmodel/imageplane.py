@@ -24,7 +24,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .batch import MODELS, ellipticity_to_q_phi
-from .fit import _Problem as _SourceProblem
+from .fit import SourcePlaneProblem
 from .lm import levenberg_marquardt
 from .solve import solve_lens_equation
 
@@ -123,7 +123,7 @@ def _images(spec, p, src, x0, y0, start=None):
     return x, y, ok, ev
 
 
-class _Problem:
+class _ImagePlaneProblem:
     """Residuals of the image-plane chi^2; lens parameters in the bounded coordinates of
     the source-plane fitter, the source position as it is."""
 
@@ -131,8 +131,8 @@ class _Problem:
         self.spec, self.x, self.y, self.c = spec, x, y, center
         self.sigma, self.sigma_c, self.sigma_e = sigma, sigma_c, sigma_e
         self.n = spec.n_params
-        self.mapping = _SourceProblem(spec, x, y, center, sigma, sigma_c, "paper", q_min,
-                                      gamma_max)
+        self.mapping = SourcePlaneProblem(spec, x, y, center, sigma, sigma_c, "paper", q_min,
+                                          gamma_max)
         # model images of the last good evaluation of every row: Newton starts there
         self.track_x, self.track_y = x.copy(), y.copy()
 
@@ -222,7 +222,7 @@ def refine_image_plane(model, x, y, center, params, source, sigma_image=0.2, sig
     starts = [source, mass + 0.5 * (source - mass), mass + 0.1 * (source - mass)]
     m = len(starts)
     x4, y4, c4, s4, sc4, p4 = (np.repeat(a, m, axis=0) for a in (x, y, center, sig, sigc, params))
-    prob = _Problem(spec, x4, y4, c4, s4, sc4, q_min, gamma_max, sigma_e)
+    prob = _ImagePlaneProblem(spec, x4, y4, c4, s4, sc4, q_min, gamma_max, sigma_e)
     u0 = np.column_stack([prob.mapping.to_internal(p4),
                           np.stack(starts, axis=1).reshape(n * m, 2)])
     out = levenberg_marquardt(prob, u0, max_iter=max_iter, ftol=1e-8)

@@ -45,7 +45,7 @@ __all__ = [
 #: Below this value of ``q' = sqrt(1 - q^2)`` the series forms are used.
 _QPRIME_MIN = 1e-8
 #: Radii below this (arcsec) are treated as this, to keep the singular centre finite.
-_R_MIN = 1e-12
+R_MIN = 1e-12
 
 
 def _rotate_in(dx, dy, phi):
@@ -87,12 +87,12 @@ def _cubic_remainder(t, fn, sign):
     return out
 
 
-def _arctan_cubic(t):
+def arctan_cubic(t):
     """``(arctan(t) - t) / t^3``, stable near 0 (limit -1/3)."""
     return _cubic_remainder(t, np.arctan, -1.0)
 
 
-def _arctanh_cubic(t):
+def arctanh_cubic(t):
     """``(arctanh(t) - t) / t^3``, stable near 0 (limit 1/3)."""
     return _cubic_remainder(t, np.arctanh, 1.0)
 
@@ -120,7 +120,7 @@ def sie_local(xl, yl, theta_e, q):
     """
     qp = np.sqrt(np.maximum(1.0 - q * q, 0.0))
     qp = np.maximum(qp, _QPRIME_MIN)
-    psi = np.maximum(np.sqrt(q * q * xl * xl + yl * yl), _R_MIN)
+    psi = np.maximum(np.sqrt(q * q * xl * xl + yl * yl), R_MIN)
     b = q * theta_e
     fx = qp * xl / psi
     fy = qp * yl / psi
@@ -132,7 +132,7 @@ def sie_local(xl, yl, theta_e, q):
 def sie_kappa(x, y, theta_e, q, phi, center_x=0.0, center_y=0.0):
     """Convergence of the SIE of Eq. (6) at image-plane positions ``x, y`` (arcsec)."""
     xl, yl = _rotate_in(np.asarray(x) - center_x, np.asarray(y) - center_y, phi)
-    psi = np.maximum(np.sqrt(q * q * xl * xl + yl * yl), _R_MIN)
+    psi = np.maximum(np.sqrt(q * q * xl * xl + yl * yl), R_MIN)
     return 0.5 * q * theta_e / psi
 
 
@@ -171,7 +171,7 @@ def sie_hessian(x, y, theta_e, q, phi, center_x=0.0, center_y=0.0):
     dx = np.asarray(x, dtype=float) - center_x
     dy = np.asarray(y, dtype=float) - center_y
     kappa = sie_kappa(x, y, theta_e, q, phi, center_x, center_y)
-    r2 = np.maximum(dx * dx + dy * dy, _R_MIN**2)
+    r2 = np.maximum(dx * dx + dy * dy, R_MIN**2)
     f = 2.0 * kappa / r2
     return f * dy * dy, f * dx * dx, -f * dx * dy
 
@@ -188,7 +188,7 @@ def sis_deflection(x, y, theta_e, center_x=0.0, center_y=0.0):
     """Deflection of the singular isothermal sphere, ``theta_e * r_hat`` (arcsec)."""
     dx = np.asarray(x, dtype=float) - center_x
     dy = np.asarray(y, dtype=float) - center_y
-    r = np.maximum(np.hypot(dx, dy), _R_MIN)
+    r = np.maximum(np.hypot(dx, dy), R_MIN)
     return theta_e * dx / r, theta_e * dy / r
 
 
@@ -196,7 +196,7 @@ def sis_hessian(x, y, theta_e, center_x=0.0, center_y=0.0):
     """Hessian ``(psi_xx, psi_yy, psi_xy)`` of the SIS: ``theta_e / r^3 (y^2, x^2, -x y)``."""
     dx = np.asarray(x, dtype=float) - center_x
     dy = np.asarray(y, dtype=float) - center_y
-    r = np.maximum(np.hypot(dx, dy), _R_MIN)
+    r = np.maximum(np.hypot(dx, dy), R_MIN)
     f = theta_e / r**3
     return f * dy * dy, f * dx * dx, -f * dx * dy
 

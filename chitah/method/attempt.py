@@ -16,7 +16,55 @@ import numpy as np
 
 from .pointsources import PointSources, ShiftedPSF, point_model
 
-__all__ = ["Attempt", "QuasarImage"]
+__all__ = ["Attempt", "ImageFit", "QuasarImage"]
+
+
+def _nan4():
+    return np.full(4, np.nan)
+
+
+@dataclass(frozen=True)
+class ImageFit:
+    """The quasar images of an attempt, brightest first (as the quad/double rule orders
+    them).
+
+    Attributes
+    ----------
+    x, y : ndarray, (n,)
+        Positions (arcsec from the cutout's centre pixel, x = +column, y = +row).
+    flux : ndarray, (n,)
+        Fluxes (quasar-image units times pixels).
+    snr : ndarray, (n,)
+        Flux signal-to-noise ratios (NaN without pixel errors).
+    """
+
+    x: np.ndarray = field(default_factory=_nan4)
+    y: np.ndarray = field(default_factory=_nan4)
+    flux: np.ndarray = field(default_factory=_nan4)
+    snr: np.ndarray = field(default_factory=_nan4)
+
+    @classmethod
+    def of(cls, sources, cx, cy, scale, order=None):
+        """The images of point sources fitted in pixels.
+
+        Parameters
+        ----------
+        sources : PointSources
+            Positions in pixels.
+        cx, cy : float
+            Pixel of the cutout's centre.
+        scale : float
+            Arcsec per pixel.
+        order : array_like of int, optional
+            The order to keep them in (default: as fitted).
+
+        Returns
+        -------
+        ImageFit
+        """
+        o = slice(None) if order is None else np.asarray(order)
+        return cls((sources.x[o] - cx) * scale, (sources.y[o] - cy) * scale,
+                   sources.flux[o], sources.snr[o])
 
 
 @dataclass(frozen=True)
@@ -84,27 +132,24 @@ class QuasarImage:
 class Attempt:
     """One colour hypothesis for one object, filled in by the image and the lens stage.
 
-    Positions (``x``, ``y``: the point sources, brightest first as the configuration
-    orders them; ``center``: the lens light) are arcsec from the cutout's centre pixel;
-    ``flux`` in quasar-image units; ``theta12`` in degrees; the other fields are the
-    catalogue columns of the same names (:data:`chitah.catalog.COLUMNS`).
+    Positions (``images``: the point sources, brightest first as the configuration
+    orders them, also read as ``x``, ``y``, ``flux``, ``snr``; ``center``: the lens
+    light) are arcsec from the cutout's centre pixel; ``theta12`` in degrees; the other
+    fields are the catalogue columns of the same names (:data:`chitah.columns.COLUMNS`).
     """
 
     hypothesis: str
     status: str = "ok"
     case: int = 0
     kind: str = "none"
-    x: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # arcsec
-    y: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # arcsec
-    flux: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
-    snr: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    images: ImageFit = field(default_factory=ImageFit)  # positions in arcsec
     center: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  # arcsec
     b4_b1: float = np.nan
     theta12: float = np.nan  # deg
     alpha: float = np.nan
     beta: float = np.nan
     chi2: float = np.nan
-    chi2_source: float = np.nan
+    chi2_source_fit: float = np.nan
     chi2_image: float = np.nan
     chi2_flux: float = np.nan
     n_model_images: int = 0
@@ -120,6 +165,27 @@ class Attempt:
     alts: list = field(default_factory=list)  # alternative Attempts of a potential quad
     phot: QuasarImage | None = None  # the quasar image and its point sources
     model_xy: object = None  # (x, y) of the image-plane model's images (arcsec)
+    separated: tuple | None = None  # (Q, L): the separated images (NaN where masked)
+
+    @property
+    def x(self):
+        """Image x positions (arcsec; ``images.x``)."""
+        return self.images.x
+
+    @property
+    def y(self):
+        """Image y positions (arcsec; ``images.y``)."""
+        return self.images.y
+
+    @property
+    def flux(self):
+        """Image fluxes (``images.flux``)."""
+        return self.images.flux
+
+    @property
+    def snr(self):
+        """Image flux signal-to-noise ratios (``images.snr``)."""
+        return self.images.snr
 
     def take(self, other):
         """Become ``other`` in place (for the lists that hold this attempt)."""

@@ -12,8 +12,8 @@ source-plane fit).  ``measure`` records the column (also with the rejection off,
 its stage, so every column means the same whatever came before it.
 
 :func:`run_checks` applies the checks of one stage to a batch of attempts in place.
-The checks of the decision (``underluminous``, ``one_colour``) act on catalogue rows
-and cutout-stack columns, not on attempts, and stay in :mod:`chitah.method.classify`.
+The checks of the decision (:class:`OneColour`, :class:`Underluminous`) act on the
+batch, before the image stage and on the catalogue rows, not on attempts.
 """
 
 from __future__ import annotations
@@ -21,9 +21,10 @@ from __future__ import annotations
 import numpy as np
 
 from .pointsources import extended_fraction, fifth_source
+from .step import Step
 
 __all__ = ["CHECKS", "CaseConflict", "Check", "ExtendedLight", "FaintImages", "FifthSource",
-           "FluxExcess", "Unresolved", "run_checks"]
+           "FluxExcess", "OneColour", "Underluminous", "Unresolved", "run_checks"]
 
 
 def in_pixels(a, k):
@@ -55,8 +56,8 @@ def _k(a):
     return 4 if a.kind == "quad" else 2
 
 
-class Check:
-    """The interface (and the defaults) of a check.
+class Check(Step):
+    """The interface (and the defaults) of a check (a :class:`~chitah.method.step.Step`).
 
     Attributes
     ----------
@@ -65,7 +66,7 @@ class Check:
     settings : tuple of str
         The :class:`~chitah.method.settings.Settings` fields it reads, its limit first.
     column : str or None
-        The catalogue column (:data:`chitah.catalog.COLUMNS`) it fills.
+        The catalogue column (:data:`chitah.columns.COLUMNS`) it fills.
     kinds : tuple of str
         The kinds of attempt ("quad", "double") it applies to.
     measured_when_off : bool
@@ -80,9 +81,10 @@ class Check:
     kinds: tuple = ("quad", "double")
     measured_when_off: bool = False
 
-    def enabled(self, settings):
-        """Whether it may reject: its limit (the first setting) is positive."""
-        return getattr(settings, self.settings[0]) > 0
+    @property
+    def columns(self):
+        """The catalogue columns it fills (tuple of str): its ``column``."""
+        return (self.column,) if self.column else ()
 
     def applies(self, a):
         """Whether the attempt is one this check looks at."""
@@ -227,6 +229,76 @@ class FluxExcess(Check):
             return None
         i = int(np.argmin(mu))
         a.flux_excess = float(2.5 * np.log10((f[i] / f[1 - i]) / (mu[i] / mu[1 - i])))
+
+
+class OneColour(Check):
+    """Objects whose preselection (the two-colour decomposition of
+    :mod:`chitah.survey.decompose`, columns ``two_colour`` and ``red_point`` of a cutout
+    stack) found light of one colour only: no quasar to be lensed.  With ``two_colour``
+    only the colour hypotheses it allows are tried (Cases 1/2 where it found light of a
+    second colour, Cases 3/4 where that light is point-like); an object with neither is
+    not classified."""
+
+    status, settings = "one_colour", ("two_colour",)
+    note = "the preselection found light of one colour only"
+
+    def allowed(self, hypotheses, n, settings):
+        """The hypotheses ("bluer", "redder") to try for each of ``n`` objects.
+
+        Parameters
+        ----------
+        hypotheses : array_like of bool, (n, 2), or None
+            What the preselection allows (None: both for every object).
+        n : int
+        settings : chitah.method.settings.Settings
+
+        Returns
+        -------
+        ndarray of bool, (n, 2)
+        """
+        if hypotheses is None or not self.enabled(settings):
+            return np.ones((n, 2), bool)
+        h = np.asarray(hypotheses, dtype=bool)
+        if h.shape != (n, 2):
+            raise ValueError(f"hypotheses must be an (N, 2) bool array, got shape {h.shape}")
+        return h
+
+
+class Underluminous(Check):
+    """Lenses too faint for their Einstein radius: ``mag + 5 log10(theta_e / 1") >
+    light_limit`` (Faber-Jackson and the SIS: theta_e ~ sigma^2 and L ~ sigma^4, so a
+    lens's brightness bounds its theta_e).  Acts on the catalogue rows, given the red-band
+    magnitude of each object from its cutout stack."""
+
+    status, settings = "underluminous", ("light_limit",)
+
+    def apply(self, rows, mag, settings):
+        """Reject the lens rows it applies to, in place (status and note).
+
+        Parameters
+        ----------
+        rows : ndarray
+            Catalogue rows (:data:`chitah.columns.COLUMNS`).
+        mag : array_like, (len(rows),), or None
+            Red-band AB magnitude of each object (None: nothing to do).
+        settings : chitah.method.settings.Settings
+
+        Returns
+        -------
+        ndarray
+            ``rows``.
+        """
+        if mag is None or not self.enabled(settings):
+            return rows
+        mag = np.asarray(mag, dtype=float)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            excess = mag + 5 * np.log10(rows["theta_e"]) - settings.light_limit
+        for i in np.flatnonzero(rows["is_lens"] & (excess > 0)):
+            rows["is_lens"][i] = False
+            rows["status"][i] = self.status
+            rows["note"][i] = (f"red mag {mag[i]:.2f} is {excess[i]:.2f} mag too faint for "
+                               f"theta_e {rows['theta_e'][i]:.2f}\"")
+        return rows
 
 
 #: The checks of each stage, in the order they run.

@@ -6,7 +6,7 @@ quad/double rule) object by object and the lens stage (SIE for potential quads, 
 potential doubles; :mod:`chitah.method.lensstage`) for the whole batch in one vectorised fit.
 Objects that are not lenses under "quasar bluer" are tried again under "quasar redder".
 
-The result of every object is a row of :data:`chitah.catalog.COLUMNS`.
+The result of every object is a row of :data:`chitah.columns.COLUMNS`.
 """
 
 from __future__ import annotations
@@ -16,46 +16,36 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..catalog import FLAGS, empty_rows
-from .attempt import Attempt, QuasarImage
+from ..columns import FLAGS, empty_rows
+from .alternatives import AGAIN, PROPOSALS, Merging, SourceFit
+from .attempt import Attempt, ImageFit, QuasarImage
 from .centroid import lens_centroid
-from .checks import run_checks
-from .configuration import classify_configuration
-from .lensstage import lens_stage
+from .checks import CHECKS, OneColour, Underluminous, run_checks
+from .decision import decide, needs_retry
+from .lensstage import FLUX_TERM, IMAGE_PLANE, REFIT_AT_MODEL, TENSOR_RESTART, lens_stage
 from .matching import PSFMatcher, matched_images
-from .pointsources import (
-    fit_point_sources,
-    lens_templates,
-    refit_off_centre,
-    refit_with_nuisance,
-)
+from .pointsources import fit_point_sources, lens_templates
+from .quad_double import classify_configuration
 from .separation import separate
 from .settings import Settings
 
-__all__ = ["Attempt", "classify_batch", "classify_object", "decide"]
+__all__ = ["STEPS", "Attempt", "classify_batch", "classify_object", "decide", "replay_image_stage"]
 
+MERGING, TEMPLATES = Merging(), AGAIN[0]
+ONE_COLOUR, UNDERLUMINOUS = OneColour(), Underluminous()
 
-def decide(first, second, settings):
-    """Index (0 or 1) of the accepted attempt of ``(first, second)``.
-
-    The first lens wins (with ``settings.quad_over_double``, unless it is a double and
-    the second a quad lens); without one, the attempt with the lower ``chi2 / chi2_th``;
-    without any fitted attempt, the first.  ``second`` may be None (no retry).
-    """
-    if second is None:
-        return 0
-    if first.is_lens(settings):
-        upgrade = settings.quad_over_double and first.kind == "double" \
-            and second.kind == "quad" and second.is_lens(settings)
-        return 1 if upgrade else 0
-    if second.is_lens(settings):
-        return 1
-    return 1 if second.score(settings) < first.score(settings) else 0
+#: Every step beyond the paper, in the order it runs (:class:`chitah.method.step.Step`;
+#: under :meth:`Settings.paper` none is enabled).
+STEPS = (ONE_COLOUR, MERGING, *PROPOSALS, *CHECKS["configured"], *CHECKS["before_fit"],
+         *CHECKS["after_fit"], IMAGE_PLANE, TENSOR_RESTART, FLUX_TERM, REFIT_AT_MODEL,
+         *AGAIN, UNDERLUMINOUS)
 
 
 def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, settings,
                  templates=False, case=None):
-    """Separation, point sources, centroid and the quad/double rule for one object."""
+    """Separation, point sources, centroid and the quad/double rule for one object; the
+    proposals of other point sources (:data:`chitah.method.alternatives.PROPOSALS`) as
+    its alternatives."""
     att = Attempt(hypothesis)
     att.templates = templates
     att.fwhm = fwhm * pixel_scale
@@ -69,6 +59,7 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         att.status = "no_peak"
         return att
     att.case, att.alpha, att.beta = sep.case, sep.alpha, sep.beta
+    att.separated = (np.where(bad, np.nan, sep.q), np.where(bad, np.nan, sep.l))
     att.ambiguity = sep.ambiguity
     att.peak_z = (float(sep.peak_z[1]), float(sep.peak_z[0]))
     if settings.use_variance and sep.var_q is not None:
@@ -82,20 +73,10 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
                                   mask=bad)
         tpl = lens_templates(np.where(bad, 0.0, sep.l), lx, ly, shifted.stamp) \
             if templates else None
-        options = {"weights": w, "min_separation": settings.merge_fwhm * fwhm,
-                   "templates": tpl, "template_exclusion": 1.2 * fwhm}
+        options = {"weights": w, "min_separation": MERGING.min_separation(settings, fwhm),
+                   "templates": tpl, "template_exclusion": TEMPLATES.exclusion * fwhm}
         q = np.where(bad, np.nan, sep.q)
         ps = fit_point_sources(q, shifted, settings.n_sources, **options)
-        refits = []
-        if settings.centre_exclusion > 0:
-            refits.append((refit_off_centre(ps, q, shifted, settings.n_sources, lx, ly,
-                                            settings.centre_exclusion * fwhm, **options),
-                           FLAGS["off_centre"]))
-        if settings.outlier_ratio > 0:
-            far = _outliers(ps, lx, ly, settings.outlier_ratio)
-            if far.any():
-                refits.append((refit_with_nuisance(ps, q, shifted, settings.n_sources, far, lx,
-                                                   ly, 0.0, **options), FLAGS["outlier"]))
     except ValueError:
         att.status = "bad_fit"
         return att
@@ -104,21 +85,27 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         _set_sources(att, ps, cx, cy, pixel_scale)
         att.status = "no_quasar"
         return att
+
+    def configure(sources):
+        return classify_configuration((sources.x - cx) * pixel_scale,
+                                      (sources.y - cy) * pixel_scale, sources.flux,
+                                      att.center, ratio=settings.double_ratio,
+                                      angle=settings.double_angle)
+
     try:
-        conf = _configuration(ps, att.center, cx, cy, pixel_scale, settings)
+        conf = configure(ps)
         base = QuasarImage(ps, q, w, shifted, cx, cy, pixel_scale)
-        for alt, flag in refits:
-            # a source is refitted as a nuisance only for a potential quad (the inner image
-            # of a double can lie near the centre), as an alternative kept if it fits better
+        fit = SourceFit(ps, q, shifted, (lx, ly), fwhm, options, conf, configure)
+        for step in PROPOSALS:
+            if not step.enabled(settings):
+                continue
+            alt = step.propose(fit, settings)
             if alt is None or not np.any(alt.flux > 0):
                 continue
-            conf_alt = _configuration(alt, att.center, cx, cy, pixel_scale, settings)
-            if conf_alt.kind[0] == "quad":
-                att.alts.append(_alternative(att, alt, conf_alt, flag, base, settings))
-        if settings.quad_from_double and conf.kind[0] == "double" and np.all(ps.flux > 0):
-            # the rule's faint B4 can be a real fourth image: the same sources as a quad
-            att.alts.append(_alternative(att, ps, replace(conf, kind=np.array(["quad"])),
-                                         FLAGS["quad_of_double"], base, settings))
+            conf_alt = step.configuration(alt, fit)
+            if conf_alt is not None:
+                att.alts.append(_alternative(att, alt, conf_alt, FLAGS[step.flag], base,
+                                             settings))
     except ValueError:
         att.status = "bad_fit"
         return att
@@ -136,40 +123,17 @@ def _alternative(att, ps, conf, flag, base, settings):
     return b
 
 
-def _outliers(ps, x0, y0, ratio):
-    """Sources farther from the lens centre than ``ratio`` times the median distance of
-    the others (no SIE quad has one: at most 2.6 in the study's mocks)."""
-    r = np.hypot(ps.x - x0, ps.y - y0)
-    out = np.zeros(r.size, dtype=bool)
-    k = int(np.argmax(r))
-    rest = np.delete(r, k)
-    out[k] = r[k] > ratio * np.median(rest)
-    return out
-
-
 def _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings):
-    _set_sources(att, ps, cx, cy, pixel_scale)
+    _set_sources(att, ps, cx, cy, pixel_scale, order=conf.order[0])
     att.kind = str(conf.kind[0])
     att.b4_b1, att.theta12 = float(conf.b4_b1[0]), float(conf.theta12[0])
-    order = conf.order[0]
-    att.x, att.y, att.flux, att.snr = att.x[order], att.y[order], att.flux[order], \
-        att.snr[order]
     run_checks([att], settings, "configured")
 
 
-def _set_sources(att, ps, cx, cy, pixel_scale):
+def _set_sources(att, ps, cx, cy, pixel_scale, order=None):
     if not ps.converged:
         att.flags |= FLAGS["ps_unconverged"]
-    att.x = (ps.x - cx) * pixel_scale
-    att.y = (ps.y - cy) * pixel_scale
-    att.flux = ps.flux
-    att.snr = ps.snr
-
-
-def _configuration(ps, center, cx, cy, pixel_scale, settings):
-    return classify_configuration((ps.x - cx) * pixel_scale, (ps.y - cy) * pixel_scale,
-                                  ps.flux, center, ratio=settings.double_ratio,
-                                  angle=settings.double_angle)
+    att.images = ImageFit.of(ps, cx, cy, pixel_scale, order)
 
 
 def _check_inputs(g, z, var_g, var_z):
@@ -202,8 +166,7 @@ def _psf_of(psf, i):
 
 
 def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, ids=None,
-                   settings=None, matcher=None, stage="both", previous=None, hypotheses=None,
-                   mag=None):
+                   settings=None, matcher=None, hypotheses=None, mag=None):
     """Classify a batch of objects.
 
     Parameters
@@ -223,12 +186,6 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         Defaults to the paper's (``Settings()``).
     matcher : optional
         A kernel cache shared between batches (internal).
-    stage : {"both", "first", "retry"}
-        "first": Cases 1/2 only (no retry); "retry": the Case 3/4 attempt for the rows of
-        ``previous`` (the output of a "first" stage for the same objects) that are not
-        lenses, re-deciding each object; "both": the two in one go.
-    previous : ndarray, optional
-        Rows of the "first" stage, for ``stage="retry"``.
     hypotheses : ndarray of bool, (N, 2), optional
         Which colour hypotheses ("bluer": Cases 1/2, "redder": Cases 3/4) the
         preselection's two-colour decomposition (:mod:`chitah.survey.decompose`) allows for each
@@ -243,7 +200,7 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     Returns
     -------
     ndarray
-        Structured rows of :data:`chitah.catalog.COLUMNS`, one per object, in input order.
+        Structured rows of :data:`chitah.columns.COLUMNS`, one per object, in input order.
         Objects that cannot be classified have ``kind == "none"`` and a ``status``.
 
     Raises
@@ -287,18 +244,13 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
             continue
         prepared[i] = (mg, mz, mvg, mvz, bad, shifted, fwhm)
         t0[i] += time.perf_counter() - start
-    if stage not in ("both", "first", "retry"):
-        raise ValueError(f"stage must be 'both', 'first' or 'retry', got {stage!r}")
-    allowed = _allowed(hypotheses, n, settings)
+    allowed = ONE_COLOUR.allowed(hypotheses, n, settings)
     for i in np.flatnonzero(~allowed.any(axis=1)):
         if prepared[i] is not None:
             prepared[i] = None
-            rows["status"][i] = "one_colour"
-            rows["note"][i] = "the preselection found light of one colour only"
+            rows["status"][i] = ONE_COLOUR.status
+            rows["note"][i] = ONE_COLOUR.note
     todo = [i for i in range(n) if prepared[i] is not None]
-    if stage == "retry":
-        return _light_check(_retry_rows(prepared, previous, rows, pixel_scale, settings, t0,
-                                        allowed), mag, settings)
     blue = [i for i in todo if allowed[i, 0]]
     for i, a in zip(blue, _hypothesis(prepared, blue, "bluer", pixel_scale, settings, t0),
                     strict=True):
@@ -306,8 +258,8 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     for i in todo:
         if first[i] is None:
             first[i] = Attempt("bluer", status="not_tried")
-    if settings.retry and stage == "both":
-        todo = [i for i in todo if allowed[i, 1] and (settings.retry_all or _needs_retry(
+    if settings.retry:
+        todo = [i for i in todo if allowed[i, 1] and (settings.retry_all or needs_retry(
             first[i].is_lens(settings), first[i].kind, settings))]
         for i, a in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
                         strict=True):
@@ -316,141 +268,40 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         if first[i] is not None:
             _fill_row(rows[i], first[i], second[i], settings)
     rows["time_ms"] = t0 * 1e3
-    return _light_check(rows, mag, settings)
-
-
-def _light_check(rows, mag, settings):
-    """``status = "underluminous"`` for lenses too faint for their Einstein radius:
-    ``mag + 5 log10(theta_e / 1") > settings.light_limit`` (Faber-Jackson and the SIS:
-    theta_e ~ sigma^2 and L ~ sigma^4, so a lens's brightness bounds its theta_e)."""
-    if mag is None or not settings.light_limit > 0:
-        return rows
-    mag = np.asarray(mag, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        excess = mag + 5 * np.log10(rows["theta_e"]) - settings.light_limit
-    for i in np.flatnonzero(rows["is_lens"] & (excess > 0)):
-        rows["is_lens"][i] = False
-        rows["status"][i] = "underluminous"
-        rows["note"][i] = (f"red mag {mag[i]:.2f} is {excess[i]:.2f} mag too faint for "
-                           f"theta_e {rows['theta_e'][i]:.2f}\"")
-    return rows
-
-
-def _allowed(hypotheses, n, settings):
-    """(N, 2) bool: the hypotheses ("bluer", "redder") to try for each object."""
-    if hypotheses is None or not settings.two_colour:
-        return np.ones((n, 2), bool)
-    h = np.asarray(hypotheses, dtype=bool)
-    if h.shape != (n, 2):
-        raise ValueError(f"hypotheses must be an (N, 2) bool array, got shape {h.shape}")
-    return h
-
-
-def _retry_rows(prepared, previous, rows, pixel_scale, settings, t0, allowed):
-    """Second stage: the Case 3/4 attempt for the non-lenses of ``previous``."""
-    if previous is None or len(previous) != len(rows):
-        raise ValueError("stage='retry' needs the first stage's rows of the same objects")
-    out = previous.copy()
-    todo = [i for i in range(len(rows)) if prepared[i] is not None and allowed[i, 1]
-            and (settings.retry_all or _needs_retry(bool(previous["is_lens"][i]),
-                                                    str(previous["kind"][i]), settings))
-            and str(previous["status"][i]) not in ("nan_pixels", "blank", "bad_psf",
-                                                   "one_colour")]
-    for i, b in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
-                    strict=True):
-        first = Attempt("bluer", status=str(previous["status_1"][i]),
-                        kind=str(previous["kind_1"][i]), chi2=float(previous["chi2_1"][i]),
-                        case=int(previous["case_1"][i]))
-        row = out[i]
-        row["chi2_2"], row["kind_2"], row["case_2"], row["status_2"] = b.chi2, b.kind, b.case, \
-            b.status
-        if decide(first, b, settings) == 1:
-            flags = row["flags"] & (FLAGS["masked"] | FLAGS["edge"])
-            keep = {k: row[k] for k in ("chi2_1", "kind_1", "case_1", "status_1", "fwhm_blue",
-                                        "fwhm_red", "n_masked")}
-            fresh = empty_rows(1)[0]
-            for k in fresh.dtype.names:
-                row[k] = fresh[k] if k not in ("id",) else row[k]
-            _fill_row(row, first, b, settings)
-            for k, v in keep.items():
-                row[k] = v
-            row["flags"] |= flags
-        row["time_ms"] = previous["time_ms"][i] + t0[i] * 1e3
-    return out
-
-
-def _needs_retry(is_lens, kind, settings):
-    """Whether the Case 3/4 attempt can change the decision of a first-stage result."""
-    return not is_lens or (settings.quad_over_double and kind == "double")
+    return UNDERLUMINOUS.apply(rows, mag, settings)
 
 
 def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
-    """Attempts of one colour hypothesis for the objects ``todo``.
-
-    With ``settings.lens_templates == "best"`` the objects that are not lenses without
-    the lens-residual templates are tried again with them, and the attempt with the lower
-    chi^2 / chi2_th is kept; with ``settings.other_case`` those still not lenses are
-    tried with the other case of the hypothesis, likewise.
-    """
+    """Attempts of one colour hypothesis for the objects ``todo``: the image and lens
+    stages, then each pass of :data:`chitah.method.alternatives.AGAIN` that is enabled."""
     attempts = []
     for i in todo:
         start = time.perf_counter()
         attempts.append(_image_stage(*prepared[i], pixel_scale, hypothesis, settings,
-                                     templates=settings.lens_templates == "always"))
+                                     templates=TEMPLATES.always(settings)))
         t0[i] += time.perf_counter() - start
     _timed_lens_stage(attempts, settings, todo, t0)
-    if settings.lens_templates == "best":
-        _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
-    if settings.other_case:
-        _try_other_case(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
+    for step in AGAIN:
+        if step.enabled(settings):
+            _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
     return attempts
 
 
-#: Attempt statuses the template pass may mend: the templates take up the lens residual
-#: that made an image too faint or left extended light.
-_TEMPLATE_RETRY = ("ok", "faint_images", "extended", "fifth_source")
-
-
-def _try_templates(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
-    """Attempts that are not lenses (or double lenses, with ``quad_over_double``), again
-    with the lens-residual templates; the choice is that of :func:`decide`."""
-    again = [k for k, a in enumerate(attempts) if a.status in _TEMPLATE_RETRY
-             and _needs_retry(a.is_lens(settings), a.kind, settings)]
-    _try_again(attempts, again, lambda a: {"templates": True},
-               lambda a, b: decide(a, b, settings) == 1, lambda a: FLAGS["templates"],
-               prepared, todo, pixel_scale, hypothesis, settings, t0)
-
-
-def _try_other_case(attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
-    """Attempts that are not lenses (or double lenses, with ``quad_over_double``), again
-    with the other case of their hypothesis; the choice is that of :func:`decide` (with
-    ``other_case_kinds == "quad"``, only a quad lens replaces the first)."""
-    swap = {1: 2, 2: 1, 3: 4, 4: 3}
-    again = [k for k, a in enumerate(attempts) if a.case in swap and _needs_retry(
-        a.is_lens(settings), a.kind, settings) and a.ambiguity >= settings.other_case_above]
-    quads = settings.other_case_kinds == "quad"
-    _try_again(attempts, again, lambda a: {"templates": a.templates, "case": swap[a.case]},
-               lambda a, b: decide(a, b, settings) == 1 and (
-                   not quads or (b.kind == "quad" and b.is_lens(settings))),
-               lambda a: FLAGS["other_case"] | (a.flags & FLAGS["templates"]),
-               prepared, todo, pixel_scale, hypothesis, settings, t0)
-
-
-def _try_again(attempts, again, options, better, flags, prepared, todo, pixel_scale,
-               hypothesis, settings, t0):
-    """Run the image and lens stages again for the attempts ``again`` with the
-    ``options(attempt)`` of :func:`_image_stage`; a new attempt ``b`` replaces ``a``
-    (gaining ``flags(a)``) where ``better(a, b)``."""
+def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
+    """Run the image and lens stages again for the attempts ``step`` selects, with its
+    options; a new attempt ``b`` replaces ``a`` (gaining ``step.flags(a)``) where
+    ``step.better(a, b)``."""
+    again = [k for k, a in enumerate(attempts) if step.select(a, settings)]
     extra = []
     for k in again:
         start = time.perf_counter()
         extra.append(_image_stage(*prepared[todo[k]], pixel_scale, hypothesis, settings,
-                                  **options(attempts[k])))
+                                  **step.options(attempts[k])))
         t0[todo[k]] += time.perf_counter() - start
     _timed_lens_stage(extra, settings, [todo[k] for k in again], t0)
     for k, b in zip(again, extra, strict=True):
-        if better(attempts[k], b):
-            b.flags |= flags(attempts[k])
+        if step.better(attempts[k], b, settings):
+            b.flags |= step.flags(attempts[k])
             attempts[k] = b
 
 
@@ -469,7 +320,7 @@ def _timed_lens_stage(attempts, settings, index, t0):
             attempts[k] = b
     for a in attempts:
         if a is not None:
-            a.alts, a.phot, a.model_xy = [], None, None
+            a.alts, a.phot, a.model_xy, a.separated = [], None, None, None
     ok = [i for i, a in zip(index, attempts, strict=True) if a.status == "ok"]
     if ok:
         t0[ok] += (time.perf_counter() - start) / len(ok)
@@ -515,7 +366,7 @@ def _fill_row(row, first, second, settings):
     row["kind"] = acc.kind
     row["case"] = acc.case
     row["chi2"] = acc.chi2
-    row["chi2_source"], row["chi2_image"] = acc.chi2_source, acc.chi2_image
+    row["chi2_source_fit"], row["chi2_image"] = acc.chi2_source_fit, acc.chi2_image
     row["chi2_flux"] = acc.chi2_flux
     row["n_model_images"] = acc.n_model_images
     row["ext_frac"] = acc.ext_frac
@@ -566,3 +417,52 @@ def classify_object(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None,
     row = rows[0]
     return {name: (row[name].tolist() if np.ndim(row[name]) else row[name].item())
             for name in rows.dtype.names}
+
+
+#: The flags of the accepted attempt that name the proposal it came from.
+_PROPOSED = sum(FLAGS[p.flag] for p in PROPOSALS)
+
+
+def replay_image_stage(g, z, psf_g, psf_z, pixel_scale, row, *, var_g=None, var_z=None,
+                       settings=None):
+    """The image stage of a catalogue row's accepted attempt, run again as it ran.
+
+    The row's hypothesis and case (forced: an attempt of the other case was separated
+    with it), the lens-residual templates where its flags say they were fitted, and the
+    proposal of other point sources it came from (flags ``off_centre``, ``outlier``,
+    ``quad_of_double``): what a figure of the row must show.  (The refit at the model's
+    images is not replayed: its sources are the row's.)
+
+    Parameters
+    ----------
+    g, z, psf_g, psf_z, pixel_scale, var_g, var_z
+        One object's cutouts and PSFs, as for :func:`classify_object`.
+    row : mapping
+        Its catalogue row (``case``, ``flags``).
+    settings : Settings, optional
+        Those it was classified with.
+
+    Returns
+    -------
+    Attempt or None
+        With the separated images (``separated``: Q and L, NaN where masked; None where
+        the separation failed) and its :class:`QuasarImage` (``phot``; None where the
+        stage failed later); None without a case.
+    """
+    settings = settings or Settings()
+    case = int(row["case"])
+    if case not in (1, 2, 3, 4):
+        return None
+    flags = int(row["flags"])
+    match, shifted, dilate, fwhm = PSFMatcher(settings).get(np.asarray(psf_g, float),
+                                                            np.asarray(psf_z, float))
+    prepared = matched_images(np.asarray(g, float), np.asarray(z, float), var_g, var_z, match,
+                              dilate)
+    a = _image_stage(*prepared, shifted, fwhm, pixel_scale,
+                     "redder" if case in (3, 4) else "bluer", settings,
+                     templates=TEMPLATES.always(settings) or bool(flags & FLAGS["templates"]),
+                     case=case)
+    for alt in a.alts:
+        if alt.flags & _PROPOSED & flags:
+            return alt
+    return a

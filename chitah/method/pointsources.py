@@ -108,7 +108,24 @@ def _place(stamps, iy, ix, shape, half):
     return out
 
 
-def _basis(psf, x, y, shape, derivatives):
+def psf_basis(psf, x, y, shape, derivatives):
+    """Unit-flux PSF images at sources ``x, y`` (pixels) on an image of ``shape``.
+
+    Parameters
+    ----------
+    psf : ShiftedPSF
+    x, y : ndarray, (n,)
+        Source positions (pixels: column, row).
+    shape : tuple of int
+        (ny, nx) of the image.
+    derivatives : bool
+        Also the derivatives with respect to x and y.
+
+    Returns
+    -------
+    ndarray, (n, ny, nx), or a tuple of three
+        The images (and their x and y derivatives, per pixel).
+    """
     ix, iy = np.rint(x).astype(int), np.rint(y).astype(int)
     if not derivatives:
         return _place(psf.render(x - ix, y - iy), iy, ix, shape, psf.half)
@@ -212,7 +229,7 @@ class PointSources:
 
 def _with_errors(ps, psf, data, w):
     """``ps`` with ``flux_err`` from the weighted normal matrix at its positions."""
-    basis = _basis(psf, ps.x, ps.y, data.shape, False).reshape(ps.x.size, -1)
+    basis = psf_basis(psf, ps.x, ps.y, data.shape, False).reshape(ps.x.size, -1)
     wf = w.ravel()
     a = (basis * wf) @ basis.T
     r = (data - ps.model).ravel()
@@ -332,7 +349,7 @@ def forced_fluxes(image, psf, x, y, weights=None):
     psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
     w = _weights(image, weights)
     x, y = np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
-    basis = _basis(psf, x, y, image.shape, False)
+    basis = psf_basis(psf, x, y, image.shape, False)
     return _fluxes(basis, np.where(w > 0, image, 0.0).ravel(), w.ravel())
 
 
@@ -440,7 +457,7 @@ def fifth_source(residual, weights, psf, x, y, x0, y0, fwhm, *, exclusion=1.0):
 def point_model(psf, x, y, flux, shape):
     """The image of point sources (``flux`` at pixel positions ``x, y``)."""
     psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
-    basis = _basis(psf, np.asarray(x, dtype=float), np.asarray(y, dtype=float), shape, False)
+    basis = psf_basis(psf, np.asarray(x, dtype=float), np.asarray(y, dtype=float), shape, False)
     return np.tensordot(np.asarray(flux, dtype=float), basis, axes=1)
 
 
@@ -561,7 +578,7 @@ def _fit(data, w, psf, x, y, max_iter, ftol, templates=None):
     n = x.size
 
     def evaluate(x, y, derivatives):
-        parts = _basis(psf, x, y, data.shape, derivatives)
+        parts = psf_basis(psf, x, y, data.shape, derivatives)
         basis = parts[0] if derivatives else parts
         if templates is not None and templates.size:
             basis = np.concatenate([basis, templates])

@@ -37,7 +37,7 @@ from ..method.psf import moffat_alpha_from_fwhm, moffat_psf
 from .duds import render_dud
 from .field import FieldConfig, draw_galaxies, draw_stars, render_galaxy
 from .render import mag_to_flux, point_sources
-from .simulate import PopulationConfig, SurveyConfig, _render_lens, _truth_row
+from .simulate import PopulationConfig, SurveyConfig, render_lens, truth_row
 
 __all__ = ["DemoConfig", "simulate_release", "tile_layout", "tile_names"]
 
@@ -283,11 +283,11 @@ def simulate_release(cfg, progress=None):
             if kind == "dud":
                 dud = pop.dud_kinds[k % len(pop.dud_kinds)]
                 stamps, extra = render_dud(orng, dud, survey, (psfs["g"], psfs["z"]))
-                t = _truth_row(survey.size)
+                t = truth_row(survey.size)
                 t.update(extra)
                 t.update({"type": "dud", "dud_kind": dud})
             else:
-                stamps, t = _render_lens(orng, kind, survey, pop, (psfs["g"], psfs["z"]))
+                stamps, t = render_lens(orng, kind, survey, pop, (psfs["g"], psfs["z"]))
             out["truth"] = t
             return stamps
 

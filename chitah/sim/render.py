@@ -10,7 +10,7 @@ import numpy as np
 from scipy.special import gamma, gammaincinv
 
 from ..method.fftconv import fftconvolve
-from ..method.pointsources import ShiftedPSF, _basis
+from ..method.pointsources import ShiftedPSF, psf_basis
 
 __all__ = ["add_noise", "mag_to_flux", "point_sources", "ring", "sersic", "sersic_b"]
 
@@ -93,7 +93,7 @@ def point_sources(shape, x, y, flux, psf):
     flux = np.atleast_1d(np.asarray(flux, dtype=float))
     if x.size == 0:
         return np.zeros(shape)
-    return np.tensordot(flux, _basis(psf, x, y, shape, False), axes=1)
+    return np.tensordot(flux, psf_basis(psf, x, y, shape, False), axes=1)
 
 
 def ring(shape, x0, y0, flux, radius, width, q=1.0, pa=0.0, *, psf=None, oversample=3):

@@ -123,7 +123,19 @@ class PopulationConfig:
     dud_kinds: tuple = DUD_KINDS
 
 
-def _truth_row(size):
+def truth_row(size):
+    """An empty truth row (NaN numbers, empty strings) of a mock of ``size`` pixels.
+
+    Parameters
+    ----------
+    size : int
+        Cutout side (pixels).
+
+    Returns
+    -------
+    dict
+        The columns of a truth table (:func:`truth_table`).
+    """
     nan4 = [np.nan] * 4
     return {"type": "", "dud_kind": "", "group": "", "sep": "", "theta_e": np.nan,
             "q": np.nan, "pa": np.nan, "gamma1": np.nan, "gamma2": np.nan,
@@ -174,7 +186,25 @@ def _draw_lens(rng, kind, pop):
     raise RuntimeError(msg)
 
 
-def _render_lens(rng, kind, survey, pop, psfs):
+def render_lens(rng, kind, survey, pop, psfs):
+    """Draw and render one lensed quasar.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    kind : {"quad", "double"}
+    survey : SurveyConfig
+    pop : PopulationConfig
+    psfs : tuple of ndarray
+        Blue- and red-band PSF stamps.
+
+    Returns
+    -------
+    images : tuple of ndarray
+        The blue- and red-band cutouts (noise-free where ``survey`` says so).
+    truth : dict
+        Its truth row (:func:`truth_row`).
+    """
     te, q, phi, g, off, b, im = _draw_lens(rng, kind, pop)
     n, s = survey.size, survey.pixel_scale
     c = (n - 1) / 2.0
@@ -205,7 +235,7 @@ def _render_lens(rng, kind, survey, pop, psfs):
         comps[band] = (lens, qso)
         images[band] = lens + qso
     _maybe_neighbour(rng, images, survey, pop, psfs, (lx, ly))
-    truth = _truth_row(n)
+    truth = truth_row(n)
     # Table 1: the colour order, and what is brighter at the brightest z pixel
     lens_peak, qso_peak = comps["z"][0].max(), comps["z"][1].max()
     bluer = gz < light["lens_gz"]
@@ -287,11 +317,11 @@ def simulate(n_quads=2000, n_doubles=3000, n_duds=400, *, survey=None, populatio
         if kind == "dud":
             dud = population.dud_kinds[i % len(population.dud_kinds)]
             images, extra = render_dud(rng, dud, survey, psfs)
-            truth = _truth_row(size)
+            truth = truth_row(size)
             truth.update(extra)
             truth.update({"type": "dud", "dud_kind": dud})
         else:
-            images, truth = _render_lens(rng, kind, survey, population, psfs)
+            images, truth = render_lens(rng, kind, survey, population, psfs)
         for band, sig in zip(("g", "z"), sky, strict=True):
             img, v = add_noise(images[band], sig, survey.gain, rng)
             out[band][k], var[band][k] = img, v

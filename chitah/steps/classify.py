@@ -10,8 +10,8 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from .. import __version__
-from ..catalog import COLUMNS, empty_rows
-from ..io.catalog import CatalogWriter, read_rows
+from ..columns import COLUMNS
+from ..io.catalog import CatalogWriter
 from ..io.stack import CutoutStack
 from ..method.classify import classify_batch
 from ..method.matching import PSFMatcher
@@ -52,22 +52,16 @@ def _with_passthrough(rows, objects, extra):
     return out
 
 
-def _classify_chunk(path, start, stop, settings, stage="both", previous=None):
+def _classify_chunk(path, start, stop, settings):
     """Worker: classify objects start:stop of the stack at ``path``."""
     state = _WORKER.get(path)
     if state is None:
         state = _WORKER[path] = (CutoutStack(path), PSFMatcher(settings))
     stack, matcher = state
     c = stack.chunk(start, stop)
-    prev = None
-    if stage == "retry":
-        prev = read_rows(previous, start, stop)
-        if prev["id"].tolist() != list(c["ids"]):
-            raise ValueError(f"{previous} does not list the objects of {path} in order")
-        prev = _strip_passthrough(prev)
     rows = classify_batch(c["g"], c["z"], c["psf_g"], c["psf_z"], stack.pixel_scale,
                           var_g=c["var_g"], var_z=c["var_z"], ids=c["ids"], settings=settings,
-                          matcher=matcher, stage=stage, previous=prev,
+                          matcher=matcher,
                           hypotheses=_hypotheses(stack.objects[start:stop]),
                           mag=_column(stack.objects[start:stop], "mag"))
     return _with_passthrough(rows, stack.objects[start:stop],
@@ -90,16 +84,8 @@ def _hypotheses(objects):
                             np.asarray(objects["red_point"], bool)])
 
 
-def _strip_passthrough(rows):
-    names = [c[0] for c in COLUMNS]
-    out = empty_rows(len(rows))
-    for n in names:
-        out[n] = rows[n]
-    return out
-
-
 def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64,
-                   progress=True, extra_attrs=None, stage="both", previous=None):
+                   progress=True, extra_attrs=None):
     """Classify every object of a cutout stack into a catalogue file.
 
     Parameters
@@ -117,10 +103,6 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
         Report progress on stderr.
     extra_attrs : dict, optional
         More root attributes for the catalogue (provenance).
-    stage : {"both", "first", "retry"}
-        See :func:`chitah.method.classify.classify_batch`; "retry" reads the first stage's
-        catalogue ``previous`` of the same stack.
-    previous : str or path-like, optional
 
     Returns
     -------
@@ -131,26 +113,23 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
     stack_path = os.fspath(stack_path)
     with CutoutStack(stack_path) as stack:
         n = stack.n
-    attrs = {"stage": stage, "chi2_quad": settings.chi2_quad, "chi2_double": settings.chi2_double,
+    attrs = {"chi2_quad": settings.chi2_quad, "chi2_double": settings.chi2_double,
              "chitah_version": __version__, "settings": settings.to_dict(),
              "settings_hash": settings.digest(), "input": os.path.basename(stack_path),
              **(extra_attrs or {})}
     bounds = [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
-    bar = Progress(n, "classify" if stage != "retry" else "retry", enabled=progress)
+    bar = Progress(n, "classify", enabled=progress)
     counts = Counter()
     t0 = time.perf_counter()
     with CatalogWriter(out_path, attrs) as writer:
-        prev = None if previous is None else os.fspath(previous)
         if jobs <= 1:
-            results = (_classify_chunk(stack_path, a, b, settings, stage, prev)
-                       for a, b in bounds)
+            results = (_classify_chunk(stack_path, a, b, settings) for a, b in bounds)
             executor = None
         else:
             executor = ProcessPoolExecutor(max_workers=jobs)
             k = len(bounds)
             results = executor.map(_classify_chunk, [stack_path] * k, [a for a, _ in bounds],
-                                   [b for _, b in bounds], [settings] * k, [stage] * k,
-                                   [prev] * k)
+                                   [b for _, b in bounds], [settings] * k)
         try:
             for rows in results:
                 writer.append(rows)

@@ -13,7 +13,7 @@ from astropy.io import fits
 from astropy.table import Table
 
 from .. import __version__
-from ..catalog import to_storage
+from ..columns import to_storage
 from ..io.catalog import read_catalog, read_rows
 from ..io.files import sha256, write_json, write_table
 from ..io.stack import CutoutStack

@@ -12,7 +12,7 @@ default-resources:
   #                             # slurm-no-account below
   mem_mb: 1000
   runtime: 30                   # minutes
-# the per-tile steps (detect, preselect, psf, cutouts, classify, retry) form one
+# the per-tile steps (detect, preselect, psf, cutouts, classify) form one
 # group per tile; bundle this many tiles into one cluster job:
 group-components:
   - tile=4

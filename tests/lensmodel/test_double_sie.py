@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from chitah.lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
 from chitah.lensmodel.batch import MODELS
-from chitah.lensmodel.fit import _Problem
+from chitah.lensmodel.fit import SourcePlaneProblem
 from chitah.lensmodel.imageplane import refine_image_plane
 from chitah.lensmodel.solve import solve_lens_equation
 
@@ -64,8 +64,8 @@ def test_jacobian_with_prior_matches_finite_differences():
     x, y, c, _ = _doubles(6, seed=4)
     fit = fit_sie_double_batch(x, y, c)
     rng = np.random.default_rng(0)
-    prob = _Problem(MODELS["sie"], x, y, c, np.full(x.shape, 0.2), np.full(6, 0.2), "paper",
-                    0.2, 0.1, 0.15)
+    prob = SourcePlaneProblem(MODELS["sie"], x, y, c, np.full(x.shape, 0.2), np.full(6, 0.2),
+                              "paper", 0.2, 0.1, 0.15)
     u = prob.to_internal(fit.params + 0.02 * rng.normal(size=fit.params.shape))
     res, jac = prob(u, slice(None))
     assert res.shape[1] == 2 * 2 + 2 + 2

@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from chitah.lensmodel import fit_sie, fit_sie_batch, fit_sis, fit_sis_batch
 from chitah.lensmodel.batch import MODELS, q_phi_to_ellipticity
-from chitah.lensmodel.fit import _prepare, _Problem, _run
+from chitah.lensmodel.fit import SourcePlaneProblem, _prepare, _run
 from chitah.lensmodel.solve import solve_lens_equation
 
 
@@ -123,8 +123,8 @@ def test_finds_the_global_minimum_of_non_lens_configurations():
         starts = np.column_stack([np.exp(rng.uniform(np.log(0.2), np.log(8), m)), e1, e2,
                                   cc[0, 0] + rng.normal(0, 0.3, m),
                                   cc[0, 1] + rng.normal(0, 0.3, m)])
-        prob = _Problem(spec, *(np.repeat(a, m, 0) for a in (xx, yy, cc, sig, sigc)), "paper",
-                        0.2, 0.3)
+        prob = SourcePlaneProblem(spec, *(np.repeat(a, m, 0) for a in (xx, yy, cc, sig, sigc)),
+                                  "paper", 0.2, 0.3)
         ref = np.nanmin(_run(prob, starts, 300)[1])
         assert fits.chi2[i] <= ref * 1.05 + 1e-6, (i, fits.chi2[i], ref)
         worse += fits.chi2[i] > ref * (1 + 1e-3) + 1e-5

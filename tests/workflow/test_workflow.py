@@ -122,9 +122,9 @@ def test_new_tiles_and_releases_rerun_only_what_is_new(demo_tiles, tmp_path):
     # a new tile in the release: only its per-tile jobs and the release products run
     copy_tiles(demo_tiles, wd / "dr1", ["demo02"])
     jobs = jobs_of(run_snakemake(wd, config, "-n", "--cores", "2").stdout)
-    per_tile = {"detect", "preselect", "psf", "cutouts", "classify", "retry"}
+    per_tile = {"detect", "preselect", "psf", "cutouts", "classify"}
     assert sorted(j for j in jobs if j in per_tile) == sorted(
-        ["detect", "preselect", "psf", "psf", "cutouts", "classify", "retry"])
+        ["detect", "preselect", "psf", "psf", "cutouts", "classify"])
     assert {"aggregate", "summary"} <= set(jobs)
     for b in "gz":  # (not run: dr1 stays at two tiles)
         (wd / "dr1" / f"demo02_{b}.fits").unlink()
@@ -134,7 +134,7 @@ def test_new_tiles_and_releases_rerun_only_what_is_new(demo_tiles, tmp_path):
     config2 = {"releases": {"dr1": {"path": "dr1"}, "dr2": {"path": "dr2"}},
                "compare": [["dr1", "dr2"]]}
     jobs = jobs_of(run_snakemake(wd, config2, "-n", "--cores", "2").stdout)
-    assert jobs.count("detect") == 3 and jobs.count("retry") == 3  # dr2's tiles only
+    assert jobs.count("detect") == 3 and jobs.count("classify") == 3  # dr2's tiles only
     run_snakemake(wd, config2, "--cores", "2")
     comp = Table.read(wd / "results/compare/dr1__dr2.ecsv")
     new = comp[comp["change"] == "new"]

@@ -1,11 +1,12 @@
-# Classification: Cases 1/2 (quasar bluer), then the Case 3/4 retry of the non-lenses.
+# Classification: Cases 1/2 (quasar bluer), then in the same job the Case 3/4 retry of the
+# non-lenses and double lenses (the first attempt carried in memory), re-decided.
 
 
 rule classify:
     input:
         stack="results/{release}/cutouts/{tile}.h5",
     output:
-        "results/{release}/first/{tile}.h5",
+        "results/{release}/classify/{tile}.h5",
     params:
         settings=get_classify_settings(),
     log:
@@ -22,27 +23,3 @@ rule classify:
         "../../envs/chitah.yaml"
     script:
         "../scripts/classify.py"
-
-
-rule retry:
-    input:
-        stack="results/{release}/cutouts/{tile}.h5",
-        first="results/{release}/first/{tile}.h5",
-    output:
-        "results/{release}/classify/{tile}.h5",
-    params:
-        settings=get_classify_settings(),
-    log:
-        "logs/{release}/retry/{tile}.log",
-    benchmark:
-        "benchmarks/{release}/retry/{tile}.tsv"
-    threads: 1
-    resources:
-        mem_mb=1500,
-        runtime=60,
-    group:
-        "tile"
-    conda:
-        "../../envs/chitah.yaml"
-    script:
-        "../scripts/retry.py"

@@ -1,4 +1,4 @@
-"""Classify a tile's cutouts as Cases 1/2 (the first attempt)."""
+"""Classify a tile's cutouts: Cases 1/2, then the Case 3/4 retry, into its catalogue."""
 
 import sys
 
@@ -9,5 +9,5 @@ from chitah.steps.classify import classify_stack  # noqa: E402
 
 sm = snakemake  # noqa: F821
 s = classify_stack(sm.input.stack, sm.output[0], settings=Settings.from_dict(sm.params.settings),
-                   stage="first", jobs=sm.threads)
+                   jobs=sm.threads)
 print(s, file=sys.stderr)

@@ -138,7 +138,7 @@ def test_a_far_neighbour_is_refitted_as_a_nuisance():
     four sources; refitted as a nuisance, the four go to the four images."""
     from synth import C
 
-    from chitah.method.classify import _outliers
+    from chitah.method.alternatives import Outlier
     from chitah.method.pointsources import refit_with_nuisance
 
     s = make_system("quad", qso_z=20.5, noise=(0, 0))
@@ -147,11 +147,11 @@ def test_a_far_neighbour_is_refitted_as_a_nuisance():
     q = q + np.random.default_rng(4).normal(0, 1.0, q.shape)
     options = {"min_separation": 0.5 * 3.8}
     plain = fit_point_sources(q, pz, 4, **options)
-    far = _outliers(plain, C, C, 2.5)
+    far = Outlier.outliers(plain, C, C, 2.5)
     assert far.sum() == 1 and np.hypot(plain.x[far] - 3.0, plain.y[far] - 39.0) < 0.5
     fit = refit_with_nuisance(plain, q, pz, 4, far, C, C, 1.0, **options)
     assert np.all(_match(fit.x, fit.y, s.x, s.y) * SCALE < 0.05)
-    assert not _outliers(fit, C, C, 2.5).any()
+    assert not Outlier.outliers(fit, C, C, 2.5).any()
 
 
 def test_extended_fraction_counts_the_ring_inside_the_disc_only():

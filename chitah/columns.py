@@ -44,7 +44,7 @@ COLUMNS = [
     ("status_2", "U16", "status of attempt 2"),
     ("chi2_src", _F, "source-plane chi^2, Eq. (7)"),
     ("chi2_c", _F, "lens-centre prior, Eq. (9)"),
-    ("chi2_source", _F, "Eq. (10) of the source-plane fit (= chi2 unless image_plane)"),
+    ("chi2_source_fit", _F, "Eq. (10) of the source-plane fit (= chi2 unless image_plane)"),
     ("chi2_image", _F, "image-plane chi^2 + Eq. (9) (NaN unless refined; inf: no fit)"),
     ("chi2_flux", _F, "image magnitudes vs model magnifications (flux_sigma > 0 only)"),
     ("ext_frac", _F, "quads: extended quasar-image flux about the lens (2 sigma lowered) "

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from chitah.method.configuration import classify_configuration
+from chitah.method.quad_double import classify_configuration
 
 
 def test_double_needs_faint_b4_and_wide_theta12():

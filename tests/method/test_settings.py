@@ -117,6 +117,6 @@ def test_the_schema_rejects_unknown_keys_and_names_and_accepts_both_presets():
 
 
 def test_the_workflow_schema_file_is_the_generated_one():
-    path = Path(__file__).resolve().parents[1] / "workflow/schemas/classify.schema.yaml"
+    path = Path(__file__).resolve().parents[2] / "workflow/schemas/classify.schema.yaml"
     assert yaml.safe_load(path.read_text()) == config_schema(), \
         "regenerate it: python -m chitah.method.settings > workflow/schemas/classify.schema.yaml"

@@ -9,7 +9,7 @@ from synth import QSO_RED_GZ, make_system
 from chitah.method.classify import classify_batch, classify_object
 from chitah.method.settings import Settings
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 def _study_mock(name):
@@ -64,21 +64,22 @@ def test_case_3_lens_is_found_by_the_retry():
     assert not no_retry["is_lens"] and np.isnan(no_retry["chi2_2"])
 
 
-def test_a_first_stage_double_is_retried_and_loses_to_a_quad():
-    s = make_system("quad", qso_gz=QSO_RED_GZ, qso_z=21.5, theta_e=1.4)
-    args = (s.g[None], s.z[None], s.psf_g, s.psf_z, 0.186)
-    first = classify_batch(*args, stage="first")
-    fake = first.copy()  # pretend Cases 1/2 had found a double lens
-    fake["kind"] = fake["kind_1"] = "double"
-    fake["chi2"] = fake["chi2_1"] = 0.5
-    fake["status"] = fake["status_1"] = "ok"
-    fake["is_lens"] = True
-    new = classify_batch(*args, stage="retry", previous=fake)[0]
-    assert new["status_2"] == "ok" and new["kind"] == "quad" and new["attempt"] == 2
-    assert new["is_lens"] and new["kind_1"] == "double" and new["chi2_1"] == 0.5
-    paper = classify_batch(*args, stage="retry", previous=fake,
-                           settings=Settings.paper())[0]
-    assert paper["status_2"] == "" and paper["kind"] == "double"  # the first lens wins
+def test_a_first_stage_double_lens_loses_to_a_quad_lens_of_the_retry():
+    from chitah.method.attempt import Attempt
+    from chitah.method.decision import decide, needs_retry
+
+    double = Attempt("bluer", kind="double", chi2=0.5)
+    quad = Attempt("redder", kind="quad", chi2=1.0)
+    assert needs_retry(True, "double", Settings())  # the retry runs for it ...
+    assert decide(double, quad, Settings()) == 1  # ... and the quad lens wins
+    assert not needs_retry(True, "double", Settings.paper())
+    assert decide(double, quad, Settings.paper()) == 0  # the paper: the first lens wins
+    failed = Attempt("redder", kind="quad", chi2=1.0, status="extended")
+    assert decide(double, failed, Settings()) == 0
+    poor = Attempt("bluer", kind="quad", chi2=9.0)
+    assert decide(poor, Attempt("redder", kind="double", chi2=1.5), Settings()) == 1  # lower score
+    assert decide(poor, Attempt("redder", kind="double", chi2=3.0), Settings()) == 0
+    assert decide(poor, None, Settings()) == 0
 
 
 def test_variance_and_thresholds():
@@ -151,13 +152,13 @@ FOLDS = [
 def test_tensor_restart_recovers_fold_quads_the_paper_fit_loses(x, y, c):
     from chitah.lensmodel import fit_sie_batch
     from chitah.lensmodel.imageplane import refine_image_plane
-    from chitah.method.lensstage import _tensor_restart
+    from chitah.method.lensstage import TensorRestart
 
     x, y, c = np.array([x]), np.array([y]), np.array([c])
     fit = fit_sie_batch(x, y, c)
     assert fit.chi2[0] < 4  # the source plane is fooled ...
     assert np.isinf(refine_image_plane("sie", x, y, c, fit.params, fit.source).chi2[0])
-    chi2, n_img, mu, _, _ = _tensor_restart("sie", x, y, c, Settings())
+    chi2, n_img, mu, _, _ = TensorRestart().refit("sie", x, y, c, Settings())
     assert chi2[0] < 0.5 and n_img[0] == 4  # ... the tensor start is not
     assert np.all(np.isfinite(mu)) and np.sum(mu[0] < 0) == 2  # two saddle images
 
@@ -166,7 +167,7 @@ def test_a_red_quasar_quad_with_lens_light_on_its_centre():
     """Study mock quad00688 (Gaussian mocks, seed 1; quasar redder than the lens, Case 4):
     the Case 3/4 quasar image keeps lens light on the centre, which takes a point source
     from the faintest image unless the centre is excluded."""
-    from chitah.catalog import FLAGS
+    from chitah.columns import FLAGS
 
     args, var, m = _study_mock("mock_red_quad_688")
     r = classify_object(*args, 0.186, **var)
@@ -185,7 +186,7 @@ def test_a_quad_the_rule_calls_a_double_is_fitted_as_a_quad():
     """Study mock quad00095 (Gaussian mocks, seed 1; Case 4): its true fluxes give
     B4/B1 = 0.17 and theta12 = 134 deg, a potential double by the Section 2.3 rule.  The
     same four sources fitted as a quad make a quad lens."""
-    from chitah.catalog import FLAGS
+    from chitah.columns import FLAGS
 
     args, var, m = _study_mock("mock_quad_faint_b4_95")
     r = classify_object(*args, 0.186, **var)
@@ -203,7 +204,7 @@ def test_a_narrow_miss_is_refitted_from_the_model_images():
     chi2_quad = 4 (4.24, mostly the flux term); point sources restarted at the model's
     image positions fit the data better and make it a lens (with the paper's centroid
     start)."""
-    from chitah.catalog import FLAGS
+    from chitah.columns import FLAGS
 
     args, var, m = _study_mock("mock_quad_refit_921")
     # the paper's centroid start (from the cutout centre the first fit is a lens: 3.5)
@@ -219,7 +220,9 @@ def test_a_narrow_miss_is_refitted_from_the_model_images():
 
 
 def test_flux_term_compares_an_unresolved_pair_by_its_sum():
-    from chitah.method.lensstage import _flux_chi2
+    from chitah.method.lensstage import FluxTerm
+
+    _flux_chi2 = FluxTerm.chi2
 
     mu = np.array([20.0, -19.0, 4.0, -2.0])
     x, y = np.array([1.0, 1.1, -1.2, 0.3]), np.array([0.5, 0.35, -0.4, -1.3])
@@ -239,8 +242,8 @@ def test_flux_excess_of_a_double_is_measured_against_its_model():
     place, as a galaxy's own centre) it is the model's ratio twice over; it is recorded
     and vetoes nothing."""
     from chitah.lensmodel import fit_sie_double_batch
+    from chitah.method.attempt import Attempt, ImageFit
     from chitah.method.checks import FluxExcess
-    from chitah.method.classify import Attempt
 
     theta_e, beta = 1.2, 0.8  # inner image at 0.4", outer at 2.0": |mu| 0.5 and 2.5
     x = np.array([[theta_e + beta, -(theta_e - beta)]])
@@ -249,7 +252,8 @@ def test_flux_excess_of_a_double_is_measured_against_its_model():
     np.testing.assert_allclose(mu, [2.5, 0.5], rtol=0.05)
 
     def attempt(flux):
-        a = Attempt("blue", kind="double", x=x[0], y=np.zeros(2), flux=np.asarray(flux, float))
+        a = Attempt("blue", kind="double", images=ImageFit(x[0], np.zeros(2),
+                                                           np.asarray(flux, float)))
         a.fit = fit
         return a
 

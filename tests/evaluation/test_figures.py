@@ -6,8 +6,10 @@ from matplotlib.path import Path as MPath
 from PIL import Image
 from synth import make_system
 
+from chitah.columns import FLAGS
 from chitah.evaluation.figures import candidate_figure, chi2_figure, contact_sheet, separated_images
-from chitah.method.classify import classify_object
+from chitah.method.classify import classify_object, replay_image_stage
+from chitah.method.settings import Settings
 
 
 def test_candidate_figure_draws_the_catalogue_numbers(tmp_path):
@@ -51,15 +53,27 @@ def test_figure_of_a_failed_object_and_sheets(tmp_path):
             assert im.format == "PNG" and im.size[0] > 200
 
 
-def test_figure_separates_with_the_rows_own_case():
-    # an attempt accepted with the other case of its hypothesis (flag other_case) was
-    # separated with that case: the figure must show that Q, not the one D1 picks
+def test_the_figure_replays_the_image_stage_the_row_was_classified_with():
     s = make_system("quad", theta_e=1.3, seed=4)
-    row = classify_object(s.g, s.z, s.psf_g, s.psf_z, 0.186)
-    assert row["case"] in (1, 2)
-    other = 3 - row["case"]
-    q_auto = separated_images(s.g, s.z, s.psf_g, s.psf_z, 0)[0]
+    no_refit = Settings(refit_below=0.0)  # (its sources are the refit's: not replayed)
+    row = classify_object(s.g, s.z, s.psf_g, s.psf_z, 0.186, settings=no_refit)
+    assert row["case"] in (1, 2) and not row["flags"] & FLAGS["refit_at_model"]
+    a = replay_image_stage(s.g, s.z, s.psf_g, s.psf_z, 0.186, row, settings=no_refit)
+    assert a.case == row["case"] and a.kind == row["kind"]
+    np.testing.assert_array_equal(a.x, row["img_x"])  # the very sources classified
+    np.testing.assert_array_equal(a.flux, row["img_flux"])
+    # an attempt accepted with the other case of its hypothesis (flag other_case) was
+    # separated with that case: the replay forces the row's case, not the one D1 picks
     q_own = separated_images(s.g, s.z, s.psf_g, s.psf_z, row["case"])[0]
-    q_other = separated_images(s.g, s.z, s.psf_g, s.psf_z, other)[0]
-    np.testing.assert_array_equal(q_own, q_auto)
+    q_other = separated_images(s.g, s.z, s.psf_g, s.psf_z, 3 - row["case"])[0]
+    np.testing.assert_array_equal(q_own, a.separated[0])
     assert np.nanmax(np.abs(q_other - q_own)) > 0.01 * np.nanmax(q_own)
+    # a row accepted with the lens-residual templates: they are fitted again and taken
+    # out of the residual the figure shows, as the checks saw it
+    plain = replay_image_stage(s.g, s.z, s.psf_g, s.psf_z, 0.186, {**row, "flags": 0})
+    tpl = replay_image_stage(s.g, s.z, s.psf_g, s.psf_z, 0.186,
+                             {**row, "flags": FLAGS["templates"]})
+    np.testing.assert_array_equal(plain.phot.points_only(), plain.phot.q)
+    assert np.nanmax(np.abs(tpl.phot.points_only() - tpl.phot.q)) > 0
+    assert replay_image_stage(s.g, s.z, s.psf_g, s.psf_z, 0.186, {"case": 0, "flags": 0}) \
+        is None

@@ -4,8 +4,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from chitah.catalog import COLUMNS
-from chitah.method.attempt import Attempt, QuasarImage
+from chitah.columns import COLUMNS
+from chitah.method.attempt import Attempt, ImageFit, QuasarImage
 from chitah.method.checks import (
     CHECKS,
     CaseConflict,
@@ -32,9 +32,12 @@ def test_every_check_reads_its_own_settings_and_the_paper_turns_it_off():
     assert all(c.column in columns for c in ALL if c.column)
 
 
-def _attempt(kind="double", case=1, x=(1.0, -0.4), peak=None):
+def _attempt(kind="double", case=1, x=(1.0, -0.4), peak=None, snr=None, flux=None):
     a = Attempt("bluer", kind=kind, case=case)
-    a.x, a.y = np.array(x, float), np.zeros(len(x))
+    n = len(x)
+    a.images = ImageFit(np.array(x, float), np.zeros(n),
+                        np.ones(n) if flux is None else np.array(flux, float),
+                        np.ones(n) if snr is None else np.array(snr, float))
     a.center, a.fwhm = np.zeros(2), 0.8
     a.phot = QuasarImage(None, None, None, None, cx=20.0, cy=20.0, scale=0.2)
     a.peak_z = peak if peak is not None else (20.0 + x[0] / 0.2, 20.0)
@@ -100,27 +103,23 @@ def test_unresolved_compares_the_einstein_radius_with_the_psf():
 
 def test_faint_images_every_image_in_the_model_must_be_detected():
     s = Settings(min_snr=3.0, double_min_snr=5.0)
-    double, faint_double = _attempt(), _attempt()
-    double.snr, faint_double.snr = np.array([20.0, 6.0]), np.array([20.0, 4.0])
-    quad = _attempt(kind="quad", x=(1.0, -1.0, 0.1, 0.2))
-    quad.snr = np.array([20.0, 9.0, 4.0, 3.5])  # 4 sigma: enough for a quad's images
-    faint_quad = _attempt(kind="quad", x=(1.0, -1.0, 0.1, 0.2))
-    faint_quad.snr = np.array([20.0, 9.0, 4.0, 2.0])
+    double, faint_double = _attempt(snr=(20.0, 6.0)), _attempt(snr=(20.0, 4.0))
+    # 4 sigma: enough for a quad's images
+    quad = _attempt(kind="quad", x=(1.0, -1.0, 0.1, 0.2), snr=(20.0, 9.0, 4.0, 3.5))
+    faint_quad = _attempt(kind="quad", x=(1.0, -1.0, 0.1, 0.2), snr=(20.0, 9.0, 4.0, 2.0))
     run_checks([double, faint_double, quad, faint_quad], s, "configured",
                checks=[FaintImages()])
     assert [a.status for a in (double, faint_double, quad, faint_quad)] == \
         ["ok", "faint_images", "ok", "faint_images"]
-    off = _attempt()
-    off.snr = np.array([20.0, 1.0])
+    off = _attempt(snr=(20.0, 1.0))
     run_checks([off], Settings.paper(), "configured", checks=[FaintImages()])
     assert off.status == "ok"
 
 
 def test_an_unresolved_double_gets_no_flux_excess():
-    small, large = _attempt(), _attempt()
+    small, large = _attempt(flux=(3.0, 1.0)), _attempt(flux=(3.0, 1.0))
     small.fit = SimpleNamespace(theta_e=0.1, magnification=np.array([2.5, 0.5]))
     large.fit = SimpleNamespace(theta_e=1.2, magnification=np.array([2.5, 0.5]))
-    small.flux = large.flux = np.array([3.0, 1.0])
     run_checks([small, large], Settings(theta_e_min_fwhm=0.5), "after_fit",
                checks=[Unresolved(), FluxExcess()])
     assert small.status == "unresolved" and np.isnan(small.flux_excess)

@@ -1,0 +1,229 @@
+"""The steps beyond the paper that give a potential lens another chance.
+
+Two sorts, each a :class:`~chitah.method.step.Step`:
+
+- **other point sources** for the same quasar image, proposed as the image stage ends
+  (:data:`PROPOSALS`): a source on the lens centre refitted as lens light
+  (:class:`OffCentre`), a source far out of the configuration refitted as a neighbour
+  (:class:`Outlier`), a potential double's four sources fitted as a quad
+  (:class:`QuadFromDouble`).  Each proposal is fitted by the lens stage beside the
+  attempt and replaces it where it fits better;
+- **the image stage again** with other options, for the attempts that are not lenses
+  (:data:`AGAIN`): with the lens-residual templates (:class:`Templates`), with the other
+  case of the colour hypothesis (:class:`OtherCase`); :func:`~chitah.method.decision.decide`
+  chooses.
+
+:class:`Merging` is how the point-source fit treats two sources on one image.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import ClassVar
+
+import numpy as np
+
+from ..columns import FLAGS
+from .decision import decide, needs_retry
+from .pointsources import PointSources, ShiftedPSF, refit_off_centre, refit_with_nuisance
+from .step import Step
+
+__all__ = ["AGAIN", "PROPOSALS", "Merging", "OffCentre", "OtherCase", "Outlier",
+           "QuadFromDouble", "SourceFit", "Templates"]
+
+
+@dataclass(frozen=True)
+class SourceFit:
+    """What the proposals of other point sources start from (positions in pixels).
+
+    Attributes
+    ----------
+    sources : PointSources
+        The point sources fitted to the quasar image.
+    q : ndarray, (ny, nx)
+        The quasar image (NaN where masked).
+    psf : ShiftedPSF
+        The matched PSF.
+    lens : tuple of float
+        The lens-light centroid (x, y).
+    fwhm : float
+        FWHM of the matched PSF.
+    options : dict
+        The keyword arguments the sources were fitted with
+        (:func:`chitah.method.pointsources.fit_point_sources`).
+    configuration : Configuration
+        The quad/double rule applied to ``sources``.
+    configure : callable
+        ``configure(sources) -> Configuration``: the rule for other sources.
+    """
+
+    sources: PointSources
+    q: np.ndarray
+    psf: ShiftedPSF
+    lens: tuple
+    fwhm: float
+    options: dict
+    configuration: object
+    configure: Callable
+
+
+class _Proposal(Step):
+    """A step that proposes other point sources (:meth:`propose`) and their
+    configuration (:meth:`configuration`, None to drop the proposal)."""
+
+    def propose(self, fit, settings):
+        """Other point sources for ``fit`` (SourceFit), or None."""
+        raise NotImplementedError
+
+    def configuration(self, sources, fit):
+        """The configuration of ``sources``; a potential quad only (the inner image of a
+        double can lie near the centre or far out): None otherwise."""
+        conf = fit.configure(sources)
+        return conf if conf.kind[0] == "quad" else None
+
+
+class OffCentre(_Proposal):
+    """A point source within ``centre_exclusion`` PSF FWHM of the lens-light centroid is
+    lens light, not a quasar image, when the refit with a nuisance source there
+    (:func:`chitah.method.pointsources.refit_off_centre`) makes a potential quad."""
+
+    settings, flag = ("centre_exclusion",), "off_centre"
+
+    def propose(self, fit, settings):
+        return refit_off_centre(fit.sources, fit.q, fit.psf, settings.n_sources, *fit.lens,
+                                settings.centre_exclusion * fit.fwhm, **fit.options)
+
+
+class Outlier(_Proposal):
+    """A point source farther from the lens centroid than ``outlier_ratio`` times the
+    median distance of the others (a neighbour, an edge artefact: no SIE quad of the
+    study's mocks exceeds 2.6) refitted as a nuisance, for a potential quad."""
+
+    settings, flag = ("outlier_ratio",), "outlier"
+
+    @staticmethod
+    def outliers(sources, x0, y0, ratio):
+        """The sources (bool, per source) farther from ``(x0, y0)`` than ``ratio`` times
+        the median distance of the others; at most one, the farthest."""
+        r = np.hypot(sources.x - x0, sources.y - y0)
+        out = np.zeros(r.size, dtype=bool)
+        k = int(np.argmax(r))
+        out[k] = r[k] > ratio * np.median(np.delete(r, k))
+        return out
+
+    def propose(self, fit, settings):
+        far = self.outliers(fit.sources, *fit.lens, settings.outlier_ratio)
+        if not far.any():
+            return None
+        return refit_with_nuisance(fit.sources, fit.q, fit.psf, settings.n_sources, far,
+                                   *fit.lens, 0.0, **fit.options)
+
+
+class QuadFromDouble(_Proposal):
+    """A potential double by the Section 2.3 rule whose four sources all have positive
+    flux, fitted as a quad too: the rule's faint B4 is often a real fourth image."""
+
+    settings, flag = ("quad_from_double",), "quad_of_double"
+
+    def propose(self, fit, settings):
+        if fit.configuration.kind[0] != "double" or not np.all(fit.sources.flux > 0):
+            return None
+        return fit.sources
+
+    def configuration(self, sources, fit):
+        return replace(fit.configuration, kind=np.array(["quad"]))
+
+
+#: The proposals of other point sources, in the order they are tried.
+PROPOSALS = (OffCentre(), Outlier(), QuadFromDouble())
+
+
+class Merging(Step):
+    """Two fitted point sources closer than ``merge_fwhm`` PSF FWHM describe one image:
+    they are merged and the freed source restarted on the residual (inside
+    :func:`chitah.method.pointsources.fit_point_sources`)."""
+
+    settings = ("merge_fwhm",)
+
+    def min_separation(self, settings, fwhm):
+        """The ``min_separation`` (pixels) of the point-source fit, 0 when off."""
+        return settings.merge_fwhm * fwhm
+
+
+class _Again(Step):
+    """A step that runs the image stage again for some attempts.
+
+    :meth:`select` picks the attempts, :meth:`options` gives the image stage's options,
+    :meth:`better` says whether the new attempt replaces the old, which then carries
+    :meth:`flags`.
+    """
+
+    def select(self, a, settings):
+        raise NotImplementedError
+
+    def options(self, a):
+        raise NotImplementedError
+
+    def better(self, a, b, settings):
+        return decide(a, b, settings) == 1
+
+    def flags(self, a):
+        return FLAGS[self.flag]
+
+
+class Templates(_Again):
+    """With ``lens_templates = "best"``, attempts that are not lenses (or double lenses,
+    with ``quad_over_double``) and failed for a reason the templates can mend are tried
+    again with the lens-light residual shapes removed
+    (:func:`chitah.method.pointsources.lens_templates`); "always" fits them every time.
+    """
+
+    settings, flag = ("lens_templates",), "templates"
+    #: Statuses the templates may mend: they take up the lens residual that made an image
+    #: too faint or left extended light.
+    mends = ("ok", "faint_images", "extended", "fifth_source")
+    #: Radius (PSF FWHM) about each source where the templates' amplitudes are not fitted.
+    exclusion = 1.2
+
+    def enabled(self, settings):
+        return settings.lens_templates == "best"
+
+    def always(self, settings):
+        """Whether every first image stage fits the templates."""
+        return settings.lens_templates == "always"
+
+    def select(self, a, settings):
+        return a.status in self.mends and needs_retry(a.is_lens(settings), a.kind, settings)
+
+    def options(self, a):
+        return {"templates": True}
+
+
+class OtherCase(_Again):
+    """Attempts that are not lenses (or double lenses, with ``quad_over_double``) under
+    the case Table 1's sign rule picks, whose case is ambiguous (``ambiguity >=
+    other_case_above``), tried with the other case of the same hypothesis; with
+    ``other_case_kinds = "quad"`` only a quad lens replaces the first."""
+
+    settings, flag = ("other_case", "other_case_kinds", "other_case_above"), "other_case"
+    swap: ClassVar[dict] = {1: 2, 2: 1, 3: 4, 4: 3}
+
+    def select(self, a, settings):
+        return a.case in self.swap and needs_retry(a.is_lens(settings), a.kind, settings) \
+            and a.ambiguity >= settings.other_case_above
+
+    def options(self, a):
+        return {"templates": a.templates, "case": self.swap[a.case]}
+
+    def better(self, a, b, settings):
+        quads = settings.other_case_kinds == "quad"
+        return decide(a, b, settings) == 1 and (
+            not quads or (b.kind == "quad" and b.is_lens(settings)))
+
+    def flags(self, a):
+        return FLAGS["other_case"] | (a.flags & FLAGS["templates"])
+
+
+#: The passes of the image stage again, in the order they run.
+AGAIN = (Templates(), OtherCase())

@@ -1,0 +1,49 @@
+"""The decision between the attempts of one object (Section 4 and the Case 3/4 retry)."""
+
+from __future__ import annotations
+
+__all__ = ["decide", "needs_retry"]
+
+
+def decide(first, second, settings):
+    """Index (0 or 1) of the accepted attempt of ``(first, second)``.
+
+    The first lens wins (with ``settings.quad_over_double``, unless it is a double and
+    the second a quad lens); without one, the attempt with the lower ``chi2 / chi2_th``;
+    without any fitted attempt, the first.  ``second`` may be None (no retry).
+
+    Parameters
+    ----------
+    first, second : chitah.method.attempt.Attempt
+    settings : chitah.method.settings.Settings
+
+    Returns
+    -------
+    int
+    """
+    if second is None:
+        return 0
+    if first.is_lens(settings):
+        upgrade = settings.quad_over_double and first.kind == "double" \
+            and second.kind == "quad" and second.is_lens(settings)
+        return 1 if upgrade else 0
+    if second.is_lens(settings):
+        return 1
+    return 1 if second.score(settings) < first.score(settings) else 0
+
+
+def needs_retry(is_lens, kind, settings):
+    """Whether another attempt can change the decision about a result.
+
+    Parameters
+    ----------
+    is_lens : bool
+    kind : {"quad", "double", "none"}
+    settings : chitah.method.settings.Settings
+
+    Returns
+    -------
+    bool
+        True for a non-lens, or a double lens with ``settings.quad_over_double``.
+    """
+    return not is_lens or (settings.quad_over_double and kind == "double")

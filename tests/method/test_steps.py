@@ -1,0 +1,124 @@
+"""The steps beyond the paper (chitah.method.step.Step): one interface, each one class.
+
+The checks have their own tests (test_checks.py); the proposals of other point sources
+and the steps of the lens stage are exercised on mock lenses in test_classify.py and
+test_pointsources.py.  Here: what every step declares, and what the passes that run the
+image stage again (templates, the other case) and the image-plane refinement decide.
+"""
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from chitah.columns import COLUMNS, FLAGS
+from chitah.method.alternatives import AGAIN, OtherCase, QuadFromDouble, SourceFit, Templates
+from chitah.method.attempt import Attempt, ImageFit
+from chitah.method.classify import STEPS
+from chitah.method.lensstage import ImagePlane, lens_stage
+from chitah.method.pointsources import PointSources
+from chitah.method.quad_double import classify_configuration
+from chitah.method.settings import PAPER, Settings
+
+NAMES = {f.name for f in fields(Settings)}
+
+
+@pytest.mark.parametrize("step", STEPS, ids=lambda s: s.name)
+def test_every_step_declares_what_it_reads_sets_and_fills(step):
+    assert set(step.settings) <= NAMES
+    if step.settings:  # (a step without settings only records: it is never "on")
+        assert step.settings[0] in PAPER  # the paper's value of its switch is set explicitly
+    assert not step.enabled(Settings.paper())  # the paper: its stages only
+    assert step.flag is None or step.flag in FLAGS
+    assert set(step.columns) <= {c[0] for c in COLUMNS}
+
+
+def test_the_default_runs_every_step_but_the_record_only_flux_excess():
+    on = {s.name for s in STEPS if s.enabled(Settings())}
+    assert on == {s.name for s in STEPS} - {"FluxExcess"}
+    assert len({s.name for s in STEPS}) == len(STEPS)  # each once
+    own = {n for s in STEPS for n in s.settings if n in PAPER}
+    turned_off = Settings(**{n: PAPER[n] for n in own})  # the paper's stages otherwise not
+    assert Settings.paper() != turned_off
+    assert not any(s.enabled(turned_off) for s in STEPS)
+
+
+def _attempt(status="ok", kind="quad", chi2=9.0, case=1, ambiguity=0.5, templates=False):
+    a = Attempt("bluer", status=status, kind=kind, chi2=chi2, case=case)
+    a.ambiguity, a.templates = ambiguity, templates
+    return a
+
+
+def test_templates_retry_what_they_can_mend_and_keep_a_lens_as_it_is():
+    t, s = Templates(), Settings()
+    assert t.select(_attempt(status="extended"), s)  # lens residual left as extended light
+    assert t.select(_attempt(chi2=9.0), s)  # fitted, not a lens
+    assert not t.select(_attempt(status="no_peak"), s)  # nothing templates change
+    assert not t.select(_attempt(chi2=1.0), s)  # a quad lens already
+    double_lens = _attempt(kind="double", chi2=0.5)
+    assert t.select(double_lens, s) and not t.select(double_lens, s.with_(
+        quad_over_double=False))  # only where a quad could still replace it
+    assert t.options(_attempt()) == {"templates": True}
+    assert t.enabled(s) and not t.always(s) and t.always(s.with_(lens_templates="always"))
+    assert not t.enabled(s.with_(lens_templates="always"))  # then no second pass
+    assert t.better(_attempt(chi2=9.0), _attempt(chi2=2.0), s)
+    assert not t.better(_attempt(chi2=2.0), _attempt(chi2=1.0), s)  # the first lens stays
+
+
+def test_the_other_case_is_tried_where_the_case_is_ambiguous_and_only_a_quad_lens_wins():
+    o, s = OtherCase(), Settings()
+    assert o.select(_attempt(case=2, ambiguity=0.5), s)
+    assert not o.select(_attempt(case=2, ambiguity=0.1), s)  # a clear case
+    assert not o.select(_attempt(case=0), s)  # no case (separation failed)
+    assert o.options(_attempt(case=3, templates=True)) == {"templates": True, "case": 4}
+    first = _attempt(chi2=9.0)
+    assert o.better(first, _attempt(chi2=1.0, case=2), s)
+    assert not o.better(first, _attempt(kind="double", chi2=0.5, case=2), s)
+    assert o.better(first, _attempt(kind="double", chi2=0.5, case=2),
+                    s.with_(other_case_kinds="both"))
+    a = _attempt()
+    a.flags = FLAGS["templates"] | FLAGS["masked"]
+    assert o.flags(a) == FLAGS["other_case"] | FLAGS["templates"]
+    assert [p.name for p in AGAIN] == ["Templates", "OtherCase"]  # templates first
+
+
+def test_a_double_by_the_rule_is_proposed_as_a_quad_with_the_same_sources():
+    x, y = np.array([21.0, 10.0, 14.0, 25.0]), np.array([20.0, 20.5, 26.0, 14.0])
+    flux = np.array([100.0, 80.0, 10.0, 5.0])
+    ps = PointSources(x, y, flux, 1.0, np.zeros((41, 41)), 3, True, np.full(4, 5.0))
+
+    def configure(sources):
+        return classify_configuration(sources.x - 20.0, sources.y - 20.0, sources.flux,
+                                      np.zeros(2))
+
+    conf = configure(ps)
+    assert conf.kind[0] == "double"
+    fit = SourceFit(ps, None, None, (20.0, 20.0), 4.0, {}, conf, configure)
+    step = QuadFromDouble()
+    assert step.propose(fit, Settings()) is ps
+    assert step.configuration(ps, fit).kind[0] == "quad"
+    dark = PointSources(x, y, flux * np.array([1, 1, 1, -1]), 1.0, ps.model, 3, True)
+    assert step.propose(SourceFit(dark, None, None, (20.0, 20.0), 4.0, {}, conf, configure),
+                        Settings()) is None  # a negative B4 is no image
+
+
+def _ring_attempt():
+    """Four images on one arc of the Einstein ring: Eq. (7) finds a source on the
+    caustic's centre (every point of the ring maps there), no model has these images."""
+    a = Attempt("bluer", kind="quad")
+    phi = np.deg2rad([0.0, 40.0, 80.0, 120.0])
+    a.images = ImageFit(1.2 * np.cos(phi), 1.2 * np.sin(phi), np.full(4, 100.0),
+                        np.full(4, 50.0))
+    a.center, a.fwhm = np.zeros(2), 0.8
+    return a
+
+
+def test_the_image_plane_refinement_removes_the_einstein_ring_degeneracy():
+    paper, refined = _ring_attempt(), _ring_attempt()
+    lens_stage([paper], Settings.paper())
+    assert paper.status == "ok" and paper.chi2 < 4  # the source plane calls it a lens ...
+    lens_stage([refined], Settings())
+    assert ImagePlane().enabled(Settings()) and np.isnan(paper.chi2_image)
+    assert not refined.chi2 < 4  # ... the image plane does not (no model has the images)
+    assert refined.chi2_image == refined.chi2 or np.isfinite(refined.chi2_flux)
+    assert refined.chi2_source_fit < 4
