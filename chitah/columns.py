@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["COLUMNS", "DESCRIPTIONS", "FLAGS", "empty_rows", "to_storage"]
+__all__ = ["COLUMNS", "DESCRIPTIONS", "FLAGS", "columns_markdown", "empty_rows", "to_storage"]
 
 #: Bit flags of the ``flags`` column.
 FLAGS = {
@@ -112,3 +112,26 @@ def to_storage(rows):
         else:
             out[name] = rows[name]
     return out
+
+
+def columns_markdown():
+    """The catalogue's columns as a Markdown table (name, type, meaning), as
+    ``docs/formats.md`` lists them (``python -m chitah.columns``).
+
+    Returns
+    -------
+    str
+    """
+    kinds = {"U": "string", "f": "float", "i": "integer", "u": "integer", "b": "bool"}
+    lines = ["| column | type | meaning |", "|---|---|---|"]
+    for name, t, desc in COLUMNS:
+        dt = np.dtype(t)
+        kind = kinds[dt.base.kind]
+        if dt.shape:
+            kind += f" [{dt.shape[0]}]"
+        lines.append(f"| `{name}` | {kind} | {desc.replace('|', '/')} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":  # the table of docs/formats.md
+    print(columns_markdown(), end="")

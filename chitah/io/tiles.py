@@ -20,7 +20,8 @@ import numpy as np
 from astropy.io import fits
 from astropy.wcs import WCS, FITSFixedWarning
 
-__all__ = ["Tile", "TileError", "find_tiles", "open_tile", "read_image", "read_wcs"]
+__all__ = ["SIBLING_SUFFIXES", "Tile", "TileError", "find_tiles", "open_tile", "read_image",
+           "read_wcs", "sibling_files"]
 
 _IMAGE_NAMES = ("IMAGE", "SCI", "SCIENCE")
 _VAR_NAMES = ("VARIANCE", "VAR")
@@ -29,6 +30,9 @@ _MASK_NAMES = ("MASK", "DQ", "FLAGS", "BPM")
 _VAR_SUFFIX = ("_var", "_variance")
 _IVAR_SUFFIX = ("_invvar", "_ivar", "_weight", "_wht")
 _MASK_SUFFIX = ("_mask", "_dq", "_flags")
+#: The suffixes of a tile image's sibling files (noise, then mask), in the order searched.
+SIBLING_SUFFIXES = _VAR_SUFFIX + _IVAR_SUFFIX + _MASK_SUFFIX
+_SIBLING_EXTENSIONS = (".fits", ".fits.fz", ".fits.gz")
 
 
 class TileError(ValueError):
@@ -80,13 +84,30 @@ def _first_image(hdul, path):
 
 
 def _sibling(path, suffixes):
+    found = _siblings(path, suffixes)
+    return found[0] if found else None
+
+
+def _siblings(path, suffixes):
     stem = path.name[: -len(".fits")] if path.name.endswith(".fits") else path.stem
-    for s in suffixes:
-        for ext in (".fits", ".fits.fz", ".fits.gz"):
-            p = path.with_name(stem + s + ext)
-            if p.exists():
-                return p
-    return None
+    return [p for s in suffixes for ext in _SIBLING_EXTENSIONS
+            if (p := path.with_name(stem + s + ext)).exists()]
+
+
+def sibling_files(path):
+    """The sibling noise and mask files of a tile image that exist (what a reader of
+    the tile may open; the workflow's rules list them as inputs).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The tile image ``{tile}_{band}.fits``.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    return _siblings(Path(path), SIBLING_SUFFIXES)
 
 
 @dataclass

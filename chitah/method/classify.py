@@ -183,7 +183,8 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     ids : sequence of str, optional
         Object ids (default: running numbers).
     settings : Settings, optional
-        Defaults to the paper's (``Settings()``).
+        Default ``Settings()`` (the recommended method; ``Settings.paper()`` is the
+        paper's).
     matcher : optional
         A kernel cache shared between batches (internal).
     hypotheses : ndarray of bool, (N, 2), optional

@@ -3,7 +3,7 @@
 import os
 import sys
 
-from chitah.io.tiles import TileError, find_tiles
+from chitah.io.tiles import TileError, find_tiles, sibling_files
 
 localrules:
     all,
@@ -64,14 +64,8 @@ def get_tiles(release):
 
 def get_tile_files(release, tile, band):
     """The image of a tile and band and its sibling noise / mask files."""
-    folder = get_release_dir(release)
-    files = [os.path.join(folder, f"{tile}_{band}.fits")]
-    for s in ("_var", "_variance", "_invvar", "_ivar", "_weight", "_wht", "_mask", "_dq",
-              "_flags"):
-        sibling = os.path.join(folder, f"{tile}_{band}{s}.fits")
-        if os.path.exists(sibling):
-            files.append(sibling)
-    return files
+    image = os.path.join(get_release_dir(release), f"{tile}_{band}.fits")
+    return [image] + [str(p) for p in sibling_files(image)]
 
 
 def get_band_files(wildcards):
@@ -208,7 +202,7 @@ def get_output_dir(wildcards, output):
 
 
 def get_validation_dir(wildcards):
-    return config.get("validation", {}).get("data", "../shared/data")
+    return config["validation"]["data"]
 
 
 def get_validation_data(wildcards):

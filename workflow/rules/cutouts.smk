@@ -12,7 +12,7 @@ rule cutouts:
     params:
         release_dir=get_release_dir_param,
         bands=get_bands_param,
-        size=config.get("cutouts", {}).get("size", 43),
+        size=config["cutouts"]["size"],
     log:
         "logs/{release}/cutouts/{tile}.log",
     benchmark:

@@ -10,7 +10,7 @@ rule psf:
         info="results/{release}/psf/{tile}_{band}.json",
     params:
         release_dir=get_release_dir_param,
-        options=config.get("psf", {}),
+        options=config["psf"],
     log:
         "logs/{release}/psf/{tile}_{band}.log",
     benchmark:
