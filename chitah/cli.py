@@ -41,6 +41,16 @@ def _cmd_classify(args):
     return 0
 
 
+def _cmd_redecide(args):
+    from .steps.redecide import redecide_catalogue
+
+    r = redecide_catalogue(args.catalogue, args.output, chi2_quad=args.chi2_quad,
+                           chi2_double=args.chi2_double, allow=args.allow)
+    print(f"lenses before {r['before']}, after {r['after']}; {len(r['changed'])} rows "
+          f"changed; wrote {args.output}", file=sys.stderr)
+    return 0
+
+
 def _cmd_simulate(args):
     from .evaluation.study import write_mocks
     from .sim.simulate import PopulationConfig, SurveyConfig
@@ -257,6 +267,22 @@ def build_parser():
     _add_mock_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("redecide", help="re-decide a catalogue at other thresholds or with "
+                                        "vetoes off, without re-fitting",
+                       description="Make the decision of Section 4 (and the Case 3/4 "
+                                   "retry's) again from the chi2, kind and status both "
+                                   "attempts recorded; a vetoed attempt keeps its fit.")
+    p.add_argument("catalogue", help="catalogue (HDF5) of chitah classify or the workflow")
+    p.add_argument("-o", "--output", required=True, help="re-decided copy (HDF5)")
+    p.add_argument("--chi2-quad", type=float, help="threshold of quads (default: the "
+                                                   "catalogue's)")
+    p.add_argument("--chi2-double", type=float, help="threshold of doubles (default: the "
+                                                     "catalogue's)")
+    p.add_argument("--allow", nargs="*", default=[], metavar="VETO",
+                   help="vetoes to switch off: faint_images, extended, fifth_source, "
+                        "case_conflict, underluminous")
+    p.set_defaults(func=_cmd_redecide)
 
     p = sub.add_parser("evaluate", help="TPR/FPR/ROC of a classified mock set",
                        description="Evaluate a catalogue of classified mocks against their "

@@ -22,6 +22,8 @@ FLAGS = {
     "other_case": 128,      # the accepted attempt used the other case of its hypothesis
     "quad_of_double": 256,  # a potential double by the Section 2.3 rule, fitted as a quad
     "refit_at_model": 512,  # point sources restarted at the model's image positions
+    "theta_e_beyond": 1024,  # theta_e beyond the cutout's half-side: not a lens it shows
+    "at_bound": 2048,       # the mass model at a bound of q (q_min) or shear (gamma_max)
 }
 
 _F = "f8"
@@ -79,7 +81,8 @@ COLUMNS = [
     ("n_masked", "i4", "masked pixels after PSF matching"),
     ("flags", "u4", "bit flags: " + ", ".join(f"{v}={k}" for k, v in FLAGS.items())),
     ("time_ms", _F, "classification time of the object (ms)"),
-    ("note", "U80", "detail of a failure"),
+    ("note", "U80", "why it is not a lens: the check that vetoed it (its measurement and "
+                    "limit) or the failure"),
 ]
 DESCRIPTIONS = {name: desc for name, _, desc in COLUMNS}
 DTYPE = np.dtype([(name, t) for name, t, _ in COLUMNS])

@@ -48,26 +48,50 @@ def quad_over_double_of(cat):
     return bool(d.get("quad_over_double", False)) if isinstance(d, dict) else False
 
 
-def accepted(cat, chi2_quad=4.0, chi2_double=1.0, *, quad_over_double=None):
+#: The vetoes :func:`accepted` can switch off: the checks that reject an attempt before
+#: its lens model (whose fit the catalogue records) and the light limit of the row.
+ALLOWABLE = ("faint_images", "extended", "fifth_source", "case_conflict", "underluminous")
+
+
+def accepted(cat, chi2_quad=4.0, chi2_double=1.0, *, quad_over_double=None, allow=()):
     """Kind and lens decision of every catalogue row at the given thresholds.
 
-    The vectorised form of :func:`chitah.method.classify.decide`; ``quad_over_double`` defaults
-    to the rule recorded in the catalogue's settings.
+    The vectorised form of :func:`chitah.method.decision.decide`, on the recorded chi2,
+    kind and status of both attempts (a vetoed attempt keeps its fit); ``quad_over_double``
+    defaults to the rule recorded in the catalogue's settings.
+
+    Parameters
+    ----------
+    cat : astropy.table.Table
+        A catalogue (:func:`chitah.io.catalog.read_catalog`).
+    chi2_quad, chi2_double : float
+        The thresholds.
+    quad_over_double : bool, optional
+    allow : sequence of str
+        Vetoes (statuses of :data:`ALLOWABLE`) to switch off: an attempt with that status
+        is decided by its chi2 as if it were "ok".
 
     Returns
     -------
     kind : ndarray of str
         The accepted attempt's kind (``"none"`` when no attempt was fitted).
     is_lens : ndarray of bool
+    take2 : ndarray of bool
+        Where the accepted attempt is the second.
     """
+    bad = sorted(set(allow) - set(ALLOWABLE))
+    if bad:
+        raise ValueError(f"cannot switch off {bad}: the vetoes whose fit is recorded are "
+                         f"{list(ALLOWABLE)}")
     if quad_over_double is None:
         quad_over_double = quad_over_double_of(cat)
+    good = ("ok", *allow)
     out = []
     for k in (1, 2):
         kind, chi2, status = _col(cat, f"kind_{k}"), _col(cat, f"chi2_{k}"), \
             _col(cat, f"status_{k}")
         th = np.where(kind == "quad", chi2_quad, chi2_double)
-        ok = (status == "ok") & np.isfinite(chi2)
+        ok = np.isin(status, good) & np.isfinite(chi2)
         lens = ok & (chi2 < th)
         score = np.where(ok, chi2 / th, np.inf)
         out.append((kind, lens, score, status != ""))
@@ -76,7 +100,10 @@ def accepted(cat, chi2_quad=4.0, chi2_double=1.0, *, quad_over_double=None):
     if quad_over_double:
         take2 |= ran2 & l1 & l2 & (k1 == "double") & (k2 == "quad")
     kind = np.where(take2, k2, k1)
-    return np.where(kind == "", "none", kind), np.where(take2, l2, l1)
+    is_lens = np.where(take2, l2, l1)
+    if "status" in cat.colnames and "underluminous" not in allow:
+        is_lens &= _col(cat, "status") != "underluminous"
+    return np.where(kind == "", "none", kind), is_lens, take2
 
 
 def rates(truth, cat, kind, thresholds=DEFAULT_THRESHOLDS, *, other=None):
@@ -101,7 +128,7 @@ def rates(truth, cat, kind, thresholds=DEFAULT_THRESHOLDS, *, other=None):
     hits = []
     for t in thresholds:
         th = (t, other) if kind == "quad" else (other, t)
-        k, lens = accepted(cat, *th)
+        k, lens, _ = accepted(cat, *th)
         hits.append(lens & (k == kind))
     hits = np.array(hits)
     out = {}
@@ -120,7 +147,7 @@ def tpr_vs_theta_e(truth, cat, kind, bins, chi2_quad=4.0, chi2_double=1.0):
     """TPR of ``kind`` in theta_e bins per brightness group, at the given thresholds."""
     ttype, group = _col(truth, "type"), _col(truth, "group")
     te = np.asarray(truth["theta_e"], dtype=float)
-    k, lens = accepted(cat, chi2_quad, chi2_double)
+    k, lens, _ = accepted(cat, chi2_quad, chi2_double)
     hit = lens & (k == kind)
     out = {}
     for g in BRIGHTNESS_GROUPS:
@@ -149,7 +176,7 @@ def diagnose(truth, cat, *, chi2_quad=4.0, chi2_double=1.0, match=0.2):
     ndarray of str
     """
     ttype = _col(truth, "type")
-    k, lens = accepted(cat, chi2_quad, chi2_double)
+    k, lens, _ = accepted(cat, chi2_quad, chi2_double)
     out = np.full(ttype.size, "dud", dtype="U10")
     expected = np.asarray(truth["expected_case"])
     for i in np.flatnonzero(ttype != "dud"):
@@ -220,7 +247,7 @@ def evaluate(truth, cat, *, thresholds=DEFAULT_THRESHOLDS, theta_bins=None):
     res["failures"] = {kind: {s: int(np.sum((stage == s) & (ttype == kind)))
                               for s in ("found", "status", "case", "kind", "positions",
                                         "centre", "model")} for kind in ("quad", "double")}
-    k, lens = accepted(cat)
+    k, lens, _ = accepted(cat)
     dk = _col(truth, "dud_kind")
     res["false_positives"] = {
         d: {"n": int(np.sum(dk == d)), "as_quad": int(np.sum((dk == d) & lens & (k == "quad"))),

@@ -140,6 +140,7 @@ class Attempt:
 
     hypothesis: str
     status: str = "ok"
+    note: str = ""  # why a check rejected it (the catalogue's note)
     case: int = 0
     kind: str = "none"
     images: ImageFit = field(default_factory=ImageFit)  # positions in arcsec

@@ -23,8 +23,9 @@ import numpy as np
 from .pointsources import extended_fraction, fifth_source
 from .step import Step
 
-__all__ = ["CHECKS", "CaseConflict", "Check", "ExtendedLight", "FaintImages", "FifthSource",
-           "FluxExcess", "OneColour", "Underluminous", "Unresolved", "run_checks"]
+__all__ = ["CHECKS", "VETOES", "CaseConflict", "Check", "ExtendedLight", "FaintImages",
+           "FifthSource", "FluxExcess", "OneColour", "Underluminous", "Unresolved",
+           "run_checks"]
 
 
 def in_pixels(a, k):
@@ -98,6 +99,10 @@ class Check(Step):
         """True if ``a`` is not a lens by this check."""
         return False
 
+    def note(self, a, settings):
+        """Why it rejected ``a``, for the catalogue's ``note`` (at most 80 characters)."""
+        return self.status or ""
+
 
 class ExtendedLight(Check):
     """Quads whose quasar image keeps more extended flux about the lens than
@@ -116,6 +121,10 @@ class ExtendedLight(Check):
 
     def rejects(self, a, value, settings):
         return a.ext_frac > settings.max_extended
+
+    def note(self, a, settings):
+        return (f"extended light {a.ext_frac:.2f} of the images' flux (limit "
+                f"{settings.max_extended:g})")
 
 
 class FifthSource(Check):
@@ -145,6 +154,10 @@ class FifthSource(Check):
         snr_ok = not settings.use_variance or snr > settings.fifth_min_snr
         return bool(settings.max_fifth < a.fifth_frac and snr_ok)
 
+    def note(self, a, settings):
+        return (f"a fifth source {a.fifth_frac:.2f} of the faintest image (limit "
+                f"{settings.max_fifth:g})")
+
 
 class FaintImages(Check):
     """Potential lenses with an image that enters the lens model (all four of a quad,
@@ -168,6 +181,10 @@ class FaintImages(Check):
     def rejects(self, a, value, settings):
         least = self._least(a, settings)
         return bool(least > 0 and np.any(a.snr[:_k(a)] < least))
+
+    def note(self, a, settings):
+        return (f"faintest image {np.nanmin(a.snr[:_k(a)]):.1f} sigma (limit "
+                f"{self._least(a, settings):g})")
 
 
 class CaseConflict(Check):
@@ -200,6 +217,10 @@ class Unresolved(Check):
 
     def rejects(self, a, value, settings):
         return bool(a.fit.theta_e < settings.theta_e_min_fwhm * a.fwhm)
+
+    def note(self, a, settings):
+        return (f"theta_e {a.fit.theta_e:.2f}\" is {a.fit.theta_e / a.fwhm:.2f} FWHM (limit "
+                f"{settings.theta_e_min_fwhm:g})")
 
 
 class FluxExcess(Check):
@@ -308,6 +329,12 @@ CHECKS = {
     "after_fit": (Unresolved(), FluxExcess()),
 }
 
+#: The statuses of the checks that reject an attempt before its lens model: such an
+#: attempt is still fitted (its numbers recorded, so that a catalogue can be re-decided
+#: with the check off: :func:`chitah.evaluation.evaluate.accepted`), never a lens.
+VETOES = tuple(c.status for when in ("configured", "before_fit") for c in CHECKS[when]
+               if c.status)
+
 
 def run_checks(attempts, settings, when, checks=None):
     """Apply the checks of stage ``when`` to the attempts that are "ok", in place.
@@ -331,3 +358,4 @@ def run_checks(attempts, settings, when, checks=None):
             value = check.measure(a, settings)
             if on and a.status == "ok" and check.rejects(a, value, settings):
                 a.status = check.status
+                a.note = check.note(a, settings)[:80]

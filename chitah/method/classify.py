@@ -268,6 +268,7 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     for i in range(n):
         if first[i] is not None:
             _fill_row(rows[i], first[i], second[i], settings)
+    _flag_unphysical(rows, settings, (min(g.shape[1:]) - 1) / 2 * pixel_scale)
     rows["time_ms"] = t0 * 1e3
     return UNDERLUMINOUS.apply(rows, mag, settings)
 
@@ -352,6 +353,17 @@ def _object_status(g, z, bad, settings, pixel_scale):
     return "ok", ""
 
 
+def _flag_unphysical(rows, settings, half):
+    """Flag the fits that no lens in the cutout can have: ``theta_e_beyond`` (theta_e
+    beyond ``half``, the cutout's half-side in arcsec) and ``at_bound`` (q at ``q_min`` or
+    the shear at ``gamma_max``, within 0.1%)."""
+    with np.errstate(invalid="ignore"):
+        rows["flags"][rows["theta_e"] > half] |= FLAGS["theta_e_beyond"]
+        shear = np.hypot(rows["gamma1"], rows["gamma2"])
+        bound = (rows["q"] <= settings.q_min * 1.001) | (shear >= settings.gamma_max * 0.999)
+    rows["flags"][bound] |= FLAGS["at_bound"]
+
+
 def _fill_row(row, first, second, settings):
     which = decide(first, second, settings)
     acc = (first, second)[which]
@@ -364,6 +376,7 @@ def _fill_row(row, first, second, settings):
         row[f"status_{k}"] = a.status
     row["attempt"] = which + 1
     row["status"] = acc.status
+    row["note"] = acc.note
     row["kind"] = acc.kind
     row["case"] = acc.case
     row["chi2"] = acc.chi2

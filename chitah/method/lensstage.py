@@ -21,11 +21,16 @@ from ..columns import FLAGS
 from ..lensmodel import fit_sie_batch, fit_sie_double_batch, fit_sis_batch
 from ..lensmodel.imageplane import refine_image_plane
 from .attempt import ImageFit
-from .checks import run_checks
+from .checks import VETOES, run_checks
 from .pointsources import fit_point_sources, forced_fluxes
 from .step import Step
 
-__all__ = ["FluxTerm", "ImagePlane", "RefitAtModel", "TensorRestart", "lens_stage"]
+__all__ = ["FITTED", "FluxTerm", "ImagePlane", "RefitAtModel", "TensorRestart", "lens_stage"]
+
+#: The statuses of the attempts the lens stage fits: those still "ok", and those a check
+#: rejected before the fit (recorded, not erased: never lenses, but their chi2, theta_e
+#: and model are the catalogue's, so that it can be re-decided with the check off).
+FITTED = ("ok", *VETOES)
 
 
 def lens_stage(attempts, settings, *, again=True):
@@ -45,7 +50,7 @@ def lens_stage(attempts, settings, *, again=True):
     """
     run_checks(attempts, settings, "before_fit")
     for kind in ("quad", "double"):
-        todo = [a for a in attempts if a is not None and a.status == "ok" and a.kind == kind]
+        todo = [a for a in attempts if a is not None and a.status in FITTED and a.kind == kind]
         if not todo:
             continue
         k = 4 if kind == "quad" else 2
@@ -64,7 +69,8 @@ def lens_stage(attempts, settings, *, again=True):
             fits = fit_sis_batch(x, y, c, **common)
         for i, a in enumerate(todo):
             if fits.error[i]:
-                a.status = "bad_fit"
+                if a.status == "ok":
+                    a.status = "bad_fit"
                 continue
             a.fit = fits[i]
             a.chi2 = a.chi2_source_fit = a.fit.chi2
@@ -122,15 +128,18 @@ class ImagePlane(Step):
     """The fits with source-plane chi^2 below ``image_plane_below`` refined in the image
     plane (:func:`chitah.lensmodel.imageplane.refine_image_plane`): the chi^2 is then the
     image-plane chi^2 plus Eq. (9), infinite when the model cannot put an image at every
-    observed one (the Einstein-ring degeneracy of Eq. 7 removed).  Fills
-    ``chi2_image`` and ``n_model_images``."""
+    observed one (the Einstein-ring degeneracy of Eq. 7 removed; ``status = "no_model"``
+    then, with the source-plane chi2 in the note).  Fills ``chi2_image`` and
+    ``n_model_images``."""
 
     settings, columns = ("image_plane", "image_plane_below"), ("chi2_image", "n_model_images")
+    #: The status of an attempt it finds no model for (chi2 infinite).
+    status = "no_model"
 
     def run(self, todo, fits, x, y, c, settings):
         """Refine the fits ``fits`` of the attempts ``todo`` (images ``x, y``, lens
         centres ``c``, arcsec) in place."""
-        sel = [i for i, a in enumerate(todo) if a.fit is not None and a.status == "ok"
+        sel = [i for i, a in enumerate(todo) if a.fit is not None and a.status in FITTED
                and a.chi2_source_fit < settings.image_plane_below]
         if not sel:
             return
@@ -160,6 +169,11 @@ class ImagePlane(Step):
                 a.chi2_flux = FLUX_TERM.chi2_of(a, x.shape[1], mx[j], my[j], mu[j],
                                                settings)
                 a.chi2 = a.chi2 + a.chi2_flux
+            if a.status == "ok" and not np.isfinite(a.chi2):
+                a.status = self.status
+                a.note = (f"no model has an image at every observed one (source-plane chi2 "
+                          f"{a.chi2_source_fit:.2f})" if not np.isfinite(a.chi2_image) else
+                          "a model image's flux is not positive")
 
 
 class TensorRestart(Step):

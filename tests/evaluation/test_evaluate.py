@@ -98,7 +98,7 @@ def test_accepted_is_the_classifier_decision():
     for rule in (False, True):
         for th in ((4.0, 1.0), (2.0, 0.5), (7.0, 3.0)):
             s = Settings(chi2_quad=th[0], chi2_double=th[1], quad_over_double=rule)
-            kind, lens = accepted(cat, *th, quad_over_double=rule)
+            kind, lens, _ = accepted(cat, *th, quad_over_double=rule)
             for i, (a, b) in enumerate(attempts):
                 pick = (a, b)[decide(a, b, s)]
                 assert kind[i] == pick.kind
@@ -149,3 +149,18 @@ def test_study_catalogues_are_keyed_by_the_classifier_code(tmp_path):
     (pkg / "lensmodel" / "fit.py").write_text("y = 3\n")
     assert code_digest(pkg) != before
     assert len(code_digest()) == 8
+
+
+def test_a_recorded_veto_can_be_switched_off_and_the_light_limit_holds():
+    cat = _cat([("quad", 1.3, "fifth_source", "quad", 9.0, "ok"),
+                ("double", 0.4, "ok", "", np.nan, "")])
+    kind, lens, take2 = accepted(cat)
+    assert kind.tolist() == ["quad", "double"] and lens.tolist() == [False, True]
+    assert take2.tolist() == [True, False]  # the fitted attempt 2 scores better than a veto
+    kind, lens, take2 = accepted(cat, allow=("fifth_source",))
+    assert lens.tolist() == [True, True] and not take2.any()
+    cat["status"] = ["ok", "underluminous"]
+    assert accepted(cat)[1].tolist() == [False, False]
+    assert accepted(cat, allow=("underluminous",))[1].tolist() == [False, True]
+    with pytest.raises(ValueError, match="cannot switch off"):
+        accepted(cat, allow=("bad_fit",))

@@ -40,8 +40,14 @@ def test_quads_doubles_and_non_lenses():
     assert np.allclose(q["theta_e"], [0.9, 1.3, 1.8], rtol=0.1)
     assert (q["case"] == 1).all() and (q["attempt"] == 1).all()
     assert (d["kind"] == "double").all() and (d["chi2"] < 1).all() and d["is_lens"].all()
-    # random points fitted as a quad leave the others of a crowded field behind
-    assert np.isin(n["status"], ["ok", "fifth_source"]).all()
+    # random points fitted as a quad leave the others of a crowded field behind; where no
+    # model has their images the status says so (never "ok" with an infinite chi2)
+    assert np.isin(n["status"], ["ok", "fifth_source", "no_model"]).all()
+    assert np.all(np.isfinite(n["chi2"][n["status"] == "ok"]))
+    assert all(r["note"].startswith("no model has an image") and np.isinf(r["chi2"])
+               for r in n[n["status"] == "no_model"])
+    # a vetoed row keeps its fit (recorded, not erased)
+    assert all(np.isfinite(r["theta_e"]) and r["note"] for r in n[n["status"] == "fifth_source"])
     # chance alignments can fit (paper Fig. 6 e, f); the SIE of doubles, whose ellipticity
     # bends a pair off the line through the centre, accepts one more of these eight
     assert n["is_lens"].sum() <= 3
@@ -326,6 +332,9 @@ def test_a_fifth_point_source_rejects_a_ring_of_knots():
     r = classify_object(*args, 0.186, **var, settings=Settings(max_fifth=0.45, fifth_min_snr=3.0))
     assert r["status"] == "fifth_source" and not r["is_lens"]
     assert r["fifth_frac"] > 0.6  # of the template attempt, which kept the knot
+    # the veto is recorded, not written over the fit: its numbers stay, with the reason
+    assert r["kind"] == "quad" and r["chi2"] < 4 and np.isfinite(r["theta_e"])
+    assert r["chi2_1"] == r["chi2"] and r["note"].startswith("a fifth source 0.")
     # the knot is a 5.6 sigma source; a limit above that lets the quad through again
     assert classify_object(*args, 0.186, **var, settings=Settings(fifth_min_snr=8.0))["is_lens"]
     with pytest.raises(ValueError, match="max_fifth"):

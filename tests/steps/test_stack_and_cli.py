@@ -156,3 +156,26 @@ def test_show_draws_several_objects_and_names_an_unknown_id(stack, tmp_path, cap
     assert main(["show", str(cat), "obj-3", "--stack", str(stack), "-o", str(one)]) == 0
     with Image.open(one) as im:
         assert im.size == (2000, 380)
+
+
+def test_redecide_changes_only_the_decision_and_names_what_it_did(stack, tmp_path, capsys):
+    cat = tmp_path / "cat.h5"
+    assert main(["classify", str(stack), "-o", str(cat)]) == 0
+    c = read_catalog(cat)
+    lenses = c["is_lens"].copy()
+    same = tmp_path / "same.h5"
+    assert main(["redecide", str(cat), "-o", str(same)]) == 0  # its own thresholds
+    s = read_catalog(same)
+    assert s["is_lens"].tolist() == lenses.tolist() and s["kind"].tolist() == c["kind"].tolist()
+    strict = tmp_path / "strict.h5"
+    assert main(["redecide", str(cat), "-o", str(strict), "--chi2-quad", "1e-9",
+                 "--chi2-double", "1e-9"]) == 0
+    assert "rows changed" in capsys.readouterr().err
+    t = read_catalog(strict)
+    assert not t["is_lens"].any() and t.meta["chi2_quad"] == 1e-9
+    assert t.meta["redecided"]["from"] == "cat.h5"
+    for col in ("chi2", "theta_e", "img_x", "status", "ra"):  # the numbers stay
+        np.testing.assert_array_equal(np.asarray(t[col]), np.asarray(c[col]))
+    assert main(["redecide", str(cat), "-o", str(strict), "--allow", "magic"]) == 1
+    assert "cannot switch off ['magic']" in capsys.readouterr().err
+    assert main(["redecide", str(cat), "-o", str(cat)]) == 1  # never over its input

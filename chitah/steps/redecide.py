@@ -1,0 +1,73 @@
+"""Re-decide a catalogue at other thresholds or with vetoes off, without re-fitting.
+
+Every row records the chi2, kind and status of both attempts, and a vetoed attempt keeps
+its fit, so the decision of Section 4 (and the Case 3/4 retry's) can be made again
+(:func:`chitah.evaluation.evaluate.accepted`).  Where the accepted attempt changes, the
+row's other numbers (theta_e, positions, ...) are still those of the attempt first
+accepted; the column ``attempt`` and the root attribute ``redecided`` say so.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..evaluation.evaluate import accepted
+from ..io.catalog import read_catalog
+
+__all__ = ["redecide_catalogue"]
+
+
+def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allow=()):
+    """Write a copy of a catalogue with ``is_lens``, ``kind`` and ``attempt`` re-decided.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A catalogue (per tile or per release; its ``/cutouts`` are copied as they are).
+    out_path : str or path-like
+        Where to write the copy (atomically; may not be ``path``).
+    chi2_quad, chi2_double : float, optional
+        Thresholds (default: those the catalogue was decided with).
+    allow : sequence of str
+        Vetoes to switch off (:data:`chitah.evaluation.evaluate.ALLOWABLE`).
+
+    Returns
+    -------
+    dict
+        Lenses before and after, per kind, and the rows whose decision changed.
+    """
+    path, out_path = Path(path), Path(out_path)
+    if path.resolve() == out_path.resolve():
+        raise ValueError(f"{out_path}: write the re-decided catalogue to another file")
+    cat = read_catalog(path)
+    q = float(chi2_quad if chi2_quad is not None else cat.meta.get("chi2_quad", 4.0))
+    d = float(chi2_double if chi2_double is not None else cat.meta.get("chi2_double", 1.0))
+    kind, is_lens, take2 = accepted(cat, q, d, allow=tuple(allow))
+    before = np.asarray(cat["is_lens"], bool)
+    tmp = out_path.with_name(out_path.name + ".tmp")
+    shutil.copyfile(path, tmp)
+    try:
+        with h5py.File(tmp, "r+") as f:
+            rows = f["candidates"][()]
+            ran = np.asarray(cat["attempt"]) > 0  # (0: no attempt: left as it is)
+            rows["is_lens"] = is_lens
+            rows["kind"][ran] = np.char.encode(kind[ran].astype(str), "ascii")
+            rows["attempt"][ran] = np.where(take2, 2, 1)[ran]
+            f["candidates"][...] = rows
+            f.attrs["chi2_quad"], f.attrs["chi2_double"] = q, d
+            f.attrs["redecided"] = json.dumps({"from": os.path.basename(path), "chi2_quad": q,
+                                               "chi2_double": d, "allow": list(allow)})
+        os.replace(tmp, out_path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    old_kind = np.asarray(cat["kind"]).astype(str)
+    return {"before": {k: int(np.sum(before & (old_kind == k))) for k in ("quad", "double")},
+            "after": {k: int(np.sum(is_lens & (kind == k))) for k in ("quad", "double")},
+            "changed": [str(i) for i in np.asarray(cat["id"])[before != is_lens]]}
