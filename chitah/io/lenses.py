@@ -1,4 +1,5 @@
-"""Readers of published lensed-quasar astrometry (CASTLES, Anguita et al. 2009).
+"""Readers of published lensed-quasar astrometry (CASTLES, Anguita et al. 2009) and of
+space-based images of known lenses (``real_lenses/``).
 
 Positions are converted to the frame used throughout chitah: ``x = -dRA`` (arcsec, West,
 i.e. to the right on a North-up East-left image) and ``y = dDec`` (arcsec, North).
@@ -11,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from astropy.table import Table
 
-__all__ = ["KnownLens", "read_known_lenses"]
+__all__ = ["KnownLens", "RealLensImage", "read_known_lenses", "read_real_lenses"]
 
 
 @dataclass(frozen=True)
@@ -102,4 +103,100 @@ def read_known_lenses(path):
             lens_y=np.asarray(lens["DEC"], dtype=float),
             lens_mags=mags(lens), photometric_system=str(system),
         )
+    return out
+
+
+@dataclass(frozen=True)
+class RealLensImage:
+    """A space-based image of a known lensed quasar with its lens and image pixels.
+
+    Attributes
+    ----------
+    file : str
+        File name (in the folder read).
+    name : str
+        The lens system.
+    kind : str
+        "quad" or "double".
+    image : ndarray, (ny, nx)
+        The science image (NaN where not finite).
+    pixel_scale : float
+        Arcsec per pixel.
+    lens_xy : tuple of float
+        Pixel (x = column, y = row, 0-based) of the main lens galaxy.
+    images_xy : ndarray, (n, 2)
+        Pixels of the quasar images.
+    """
+
+    file: str
+    name: str
+    kind: str
+    image: np.ndarray
+    pixel_scale: float
+    lens_xy: tuple
+    images_xy: np.ndarray
+
+
+def _pixel_scale(hdul):
+    import warnings
+
+    from astropy.wcs import WCS, FITSFixedWarning
+    from astropy.wcs.utils import proj_plane_pixel_scales
+
+    for h in (hdul[0], hdul["SCI"]):
+        if h.header.get("PIXSCALE"):
+            return float(h.header["PIXSCALE"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FITSFixedWarning)
+        w = WCS(hdul["SCI"].header)
+    if not w.has_celestial:
+        return None
+    return float(np.mean(proj_plane_pixel_scales(w.celestial)) * 3600.0)
+
+
+def read_real_lenses(folder):
+    """The images of ``folder/positions.csv`` (one per file) as :class:`RealLensImage`.
+
+    The kind of a system is "quad" with four images listed, "double" with two; the main
+    lens is the first lens row of the file.
+
+    Parameters
+    ----------
+    folder : str or path-like
+        ``real_lenses/`` of the real-data folder.
+
+    Returns
+    -------
+    list of RealLensImage
+
+    Raises
+    ------
+    ValueError
+        Naming the file whose positions or pixel scale are missing.
+    """
+    from pathlib import Path
+
+    from astropy.io import fits
+
+    folder = Path(folder)
+    table = Table.read(folder / "positions.csv", format="ascii.csv")
+    out = []
+    for file in dict.fromkeys(str(f) for f in table["file"]):
+        rows = table[table["file"] == file]
+        lens = rows[rows["type"] == "lens"]
+        ima = rows[rows["type"] == "ima"]
+        if not len(lens) or len(ima) not in (2, 4):
+            raise ValueError(f"{folder / 'positions.csv'}: {file} needs a lens and 2 or 4 "
+                             f"images, has {len(lens)} and {len(ima)}")
+        with fits.open(folder / file) as hdul:
+            image = np.asarray(hdul["SCI"].data, dtype=float)
+            scale = _pixel_scale(hdul)
+        if scale is None:
+            raise ValueError(f"{folder / file}: no PIXSCALE and no celestial WCS")
+        out.append(RealLensImage(file, str(rows["object"][0]),
+                                 "quad" if len(ima) == 4 else "double",
+                                 np.where(np.isfinite(image), image, np.nan), scale,
+                                 (float(lens["x_pix"][0]), float(lens["y_pix"][0])),
+                                 np.column_stack([np.asarray(ima["x_pix"], float),
+                                                  np.asarray(ima["y_pix"], float)])))
     return out

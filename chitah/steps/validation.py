@@ -180,6 +180,55 @@ def _real_skies(data, out, settings):
     return report
 
 
+def _real_lenses(data, out, settings):
+    """The space-based images of ``real_lenses/`` degraded to CFHTLS-like g and z
+    (:func:`chitah.evaluation.realpix.degrade_real_lens`), classified, one figure each."""
+    from ..evaluation.realpix import degrade_real_lens
+    from ..io.lenses import read_real_lenses
+
+    lenses = read_real_lenses(data / "real_lenses")
+    renders = [degrade_real_lens(lens, seed=i) for i, lens in enumerate(lenses)]
+    ids = [lens.file.removesuffix(".fits") for lens in lenses]
+    r0 = renders[0]
+    rows = classify_batch(np.array([r["g"] for r in renders]), np.array([r["z"] for r in renders]),
+                          r0["psf_g"], r0["psf_z"], r0["pixel_scale"],
+                          var_g=np.array([r["var_g"] for r in renders]),
+                          var_z=np.array([r["var_z"] for r in renders]), ids=ids,
+                          settings=settings)
+    half = (r0["g"].shape[0] - 1) / 2 * r0["pixel_scale"]
+    inside = [bool(np.all(np.maximum(np.abs(r["x"]), np.abs(r["y"])) < half)) for r in renders]
+    sep = [float(np.max(np.hypot(r["x"][:, None] - r["x"][None], r["y"][:, None] - r["y"][None])))
+           for r in renders]
+    table = Table({"file": ids, "object": [lens.name for lens in lenses],
+                   "true_kind": [lens.kind for lens in lenses],
+                   "max_separation": sep,
+                   "in_cutout": inside, "kind": rows["kind"], "case": rows["case"],
+                   "chi2": rows["chi2"], "theta_e": rows["theta_e"], "q": rows["q"],
+                   "is_lens": rows["is_lens"], "status": rows["status"],
+                   "note": rows["note"]})
+    write_table(table, out / "real_lenses.ecsv")
+    figs = out / "real_lenses"
+    figs.mkdir(exist_ok=True)
+    for r, row in zip(renders, rows, strict=True):
+        candidate_figure(figs / f"{row['id']}.png", r["g"], r["z"], row,
+                         pixel_scale=r["pixel_scale"], psf_g=r["psf_g"], psf_z=r["psf_z"],
+                         var_g=r["var_g"], var_z=r["var_z"], settings=settings,
+                         title=f"{row['id']} (degraded to CFHTLS-like seeing)")
+    summary = {"degraded_to": "CFHTLS-like g, z (0.186\"/px, 0.8\"/0.7\" Gaussian seeing); "
+                              "blue band a colour-shifted copy (quasar g-z 0.3, lens 1.8)"}
+    found = (table["is_lens"] & (table["kind"] == table["true_kind"]))
+    for k in ("quad", "double"):
+        sel = (table["true_kind"] == k) & table["in_cutout"]
+        summary[k] = {"n": int(sel.sum()), "found": int(np.sum(found & sel)),
+                      "missed": {str(f): f"{kind} {st} chi2 {c:.2f}" for f, kind, st, c, ok
+                                 in zip(table["file"][sel], table["kind"][sel],
+                                        table["status"][sel], table["chi2"][sel],
+                                        found[sel], strict=True) if not ok}}
+    summary["outside_cutout"] = [str(f) for f, i in zip(ids, inside, strict=True) if not i]
+    write_json(summary, out / "real_lenses.json")
+    return summary
+
+
 def run_validation(data_dir, out_dir, *, settings=None, cosmos_cutouts=None):
     """Run every validation; returns a dict of their results (also written to files)."""
     data = Path(data_dir)
@@ -193,6 +242,8 @@ def run_validation(data_dir, out_dir, *, settings=None, cosmos_cutouts=None):
     if (data / "real_imaging").is_dir():
         res["h1413"] = _h1413(data, out)
         res["real_skies"] = _real_skies(data, out, settings)
+    if (data / "real_lenses").is_dir():
+        res["real_lenses"] = _real_lenses(data, out, settings)
     with open(out / "validation.json", "w") as fh:
         json.dump(res, fh, indent=1, default=float)
     return res

@@ -63,3 +63,16 @@ def test_real_non_lens_skies(validation):
     assert s["bass_mzls"]["classified"] >= 3 and s["bass_mzls"]["candidates"] <= 1
     assert set(s["bass_mzls"]["kinds_of_candidates"]) <= {"double"}
     assert not s["hsc_cosmos"]["is_lens"]
+
+
+def test_real_lens_pixels_degraded_to_ground_seeing(validation):
+    """The space-based images of real_lenses/ degraded to CFHTLS-like g, z: every system
+    whose images fit in the cutout is classified, each miss with its kind, status and
+    chi2, and a figure per lens (docs/validation.md quotes the counts)."""
+    r = validation[0]["real_lenses"]
+    assert r["quad"]["n"] + r["double"]["n"] + len(r["outside_cutout"]) == 12
+    assert r["outside_cutout"] == ["Q0957+561_HST-NICMOS2_F160W"]  # B is 5" from the lens
+    for k in ("quad", "double"):
+        assert r[k]["found"] + len(r[k]["missed"]) == r[k]["n"]
+    assert "J0607-2152_HST-WFC3IR_F160W" not in r["quad"]["missed"]
+    assert len(list((validation[1] / "real_lenses").glob("*.png"))) == 12
