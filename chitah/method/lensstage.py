@@ -218,9 +218,10 @@ class TensorRestart(Step):
 
 class FluxTerm(Step):
     """With :class:`ImagePlane`, for quads: the chi^2 of the image magnitudes against
-    the model's magnifications (source flux free) with a scatter of ``flux_sigma`` mag,
-    added to the chi^2.  With ``flux_at_model`` the fluxes are measured by point sources
-    at the model's image positions (:meth:`model_fluxes`); images closer than
+    the model's magnifications (source flux free, one faint saddle image allowed to be
+    anomalous: :meth:`chi2`) with a scatter of ``flux_sigma`` mag, added to the chi^2.  With
+    ``flux_at_model`` the fluxes are measured by point sources at the model's image
+    positions (:meth:`model_fluxes`); images closer than
     ``flux_pair_fwhm`` PSF FWHM are compared as one (an unresolved fold or cusp pair
     shares its flux badly).  Fills ``chi2_flux``."""
 
@@ -247,14 +248,22 @@ class FluxTerm(Step):
     @staticmethod
     def chi2(flux, mu, sigma_mag, x=None, y=None, pair=0.0):
         """chi^2 of the image magnitudes against the model magnifications (source flux
-        free).
+        free), one faint saddle image allowed to be anomalous.
 
         Images closer than ``pair`` (arcsec; positions ``x, y``) are compared as one:
-        their summed flux against their summed |magnification|.
+        their summed flux against their summed |magnification|.  Of three or more
+        measurements, a saddle image (negative magnification) fainter than the others say
+        is left out where that lowers the chi^2: microlensing by the lens's stars and
+        millilensing by its substructure make about a third of real quads' flux ratios
+        0.5 mag or more off a smooth model's, most often by demagnifying a saddle image
+        (Schechter & Wambsganss 2002).
         """
+        saddle = np.asarray(mu) < 0
         mu = np.abs(mu)
         if pair > 0 and x is not None:
             group = _groups(np.asarray(x), np.asarray(y), pair)
+            alone = np.bincount(group) == 1
+            saddle = alone & (np.bincount(group, weights=saddle) > 0)
             flux = np.bincount(group, weights=flux)
             mu = np.bincount(group, weights=mu)
             if flux.size < 2:
@@ -262,7 +271,14 @@ class FluxTerm(Step):
         if np.any(flux <= 0):
             return np.inf
         d = 2.5 * np.log10(flux / mu)
-        return float(np.sum((d - d.mean()) ** 2) / sigma_mag**2)
+        best = d
+        if d.size >= 3:
+            for k in np.flatnonzero(saddle):
+                rest = np.delete(d, k)
+                if d[k] < rest.mean() and np.sum((rest - rest.mean()) ** 2) < \
+                        np.sum((best - best.mean()) ** 2):
+                    best = rest
+        return float(np.sum((best - best.mean()) ** 2) / sigma_mag**2)
 
 
 def _groups(x, y, dmax):

@@ -54,8 +54,10 @@ class Settings:
         usually has the right image topology.  Beyond the paper.
     flux_sigma : float
         With ``image_plane``: add the chi^2 of the image magnitudes against the model
-        magnifications, with this scatter (mag) for microlensing, dust and time delays;
-        0 leaves fluxes out (the paper).  Beyond the paper (its Section 6 suggests it).
+        magnifications, with this scatter (mag) for microlensing, dust and time delays,
+        a saddle image fainter than the others say left out (microlensing and
+        millilensing most often demagnify a saddle); 0 leaves fluxes out (the paper).
+        Beyond the paper (its Section 6 suggests it).
     flux_at_model : bool
         For the flux term, measure the image fluxes by point sources at the model's image
         positions (the rest of the point-source fit subtracted) rather than take the

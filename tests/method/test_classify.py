@@ -225,21 +225,27 @@ def test_a_narrow_miss_is_refitted_from_the_model_images():
     assert np.all(d < 0.3), d
 
 
-def test_flux_term_compares_an_unresolved_pair_by_its_sum():
+def test_flux_term_allows_one_faint_saddle_and_compares_an_unresolved_pair_by_its_sum():
     from chitah.method.lensstage import FluxTerm
 
-    _flux_chi2 = FluxTerm.chi2
-
-    mu = np.array([20.0, -19.0, 4.0, -2.0])
+    chi2 = FluxTerm.chi2
+    mu = np.array([20.0, -19.0, 4.0, -2.0])  # images 2 and 4 are saddles
     x, y = np.array([1.0, 1.1, -1.2, 0.3]), np.array([0.5, 0.35, -0.4, -1.3])
     good = 3.0 * np.abs(mu)
-    split = good.copy()
-    split[:2] = good[:2].sum() * np.array([6.0, 1.0]) / 7.0  # a fold pair shared 6:1
-    assert _flux_chi2(good, mu, 0.7) < 1e-20
-    assert _flux_chi2(split, mu, 0.7) > 3.9  # image by image: the pair is most of chi2_th
-    assert _flux_chi2(split, mu, 0.7, x, y, 0.4) < 1e-20  # compared as one it fits
-    assert _flux_chi2(good * np.array([1, 1, 3, 1]), mu, 0.7, x, y, 0.4) > 1  # still a test
-    assert _flux_chi2(split, mu, 0.7, x, y, 0.1) == _flux_chi2(split, mu, 0.7)  # too far
+    assert chi2(good, mu, 0.7) < 1e-20
+    # a saddle 1.2 mag fainter than the model (microlensing, millilensing) is left out;
+    # a minimum as faint, or a saddle as much brighter, is not
+    assert chi2(good * np.array([1, 1 / 3, 1, 1]), mu, 0.7) < 1e-20
+    assert chi2(good * np.array([1, 1, 1 / 3, 1]), mu, 0.7) > 1.5
+    assert chi2(good * np.array([1, 3, 1, 1]), mu, 0.7) > 1.5
+    assert chi2(good * np.array([1 / 5, 1, 1, 1 / 5]), mu, 0.7) > 3.9  # and only one
+    # a fold pair shared 1:6 (its fluxes swapped between the two images) and a faint
+    # saddle: image by image the pair is off, compared as one only the saddle (left out)
+    split = good * np.array([1, 1, 1, 1 / 8])
+    split[:2] = good[:2].sum() * np.array([1.0, 6.0]) / 7.0
+    assert chi2(split, mu, 0.7) > 3.9
+    assert chi2(split, mu, 0.7, x, y, 0.4) < 1e-20
+    assert chi2(split, mu, 0.7, x, y, 0.1) == chi2(split, mu, 0.7)  # too far to be one
 
 
 def test_flux_excess_of_a_double_is_measured_against_its_model():

@@ -220,9 +220,10 @@ properties:
     type: number
     minimum: 0
     description: '[lens model (Section 2.4)] With ``image_plane``: add the chi^2 of the image magnitudes
-      against the model magnifications, with this scatter (mag) for microlensing, dust and time delays;
-      0 leaves fluxes out (the paper).  Beyond the paper (its Section 6 suggests it). Default 0.7, paper
-      0.0.'
+      against the model magnifications, with this scatter (mag) for microlensing, dust and time delays,
+      a saddle image fainter than the others say left out (microlensing and millilensing most often demagnify
+      a saddle); 0 leaves fluxes out (the paper). Beyond the paper (its Section 6 suggests it). Default
+      0.7, paper 0.0.'
   flux_at_model:
     type: boolean
     description: '[lens model (Section 2.4)] For the flux term, measure the image fluxes by point sources
