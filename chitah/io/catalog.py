@@ -12,7 +12,7 @@ from astropy.table import Table
 
 from ..columns import DESCRIPTIONS, to_storage
 
-__all__ = ["CatalogWriter", "read_catalog", "read_rows"]
+__all__ = ["CatalogWriter", "read_catalog", "read_catalog_meta", "read_rows"]
 
 
 class CatalogWriter:
@@ -85,6 +85,22 @@ def read_catalog(path):
     Root attributes are in ``table.meta`` (JSON values decoded).
     """
     table = Table.read(path, path="candidates", character_as_bytes=False)
+    table.meta.update(read_catalog_meta(path))
+    return table
+
+
+def read_catalog_meta(path):
+    """The root attributes of a catalogue file (JSON values decoded), without its rows.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    dict
+    """
+    meta = {}
     with h5py.File(path, "r") as f:
         for k, v in f.attrs.items():
             v = v.decode() if isinstance(v, bytes) else v
@@ -93,8 +109,8 @@ def read_catalog(path):
                     v = json.loads(v)
                 except json.JSONDecodeError:
                     pass
-            table.meta[k] = v.item() if isinstance(v, np.generic) else v
-    return table
+            meta[k] = v.item() if isinstance(v, np.generic) else v
+    return meta
 
 
 def read_rows(path, start=0, stop=None):

@@ -13,17 +13,20 @@ import json
 import os
 import shutil
 from pathlib import Path
+from types import SimpleNamespace
 
 import h5py
 import numpy as np
+from astropy.table import Table
 
-from ..evaluation.evaluate import accepted
-from ..io.catalog import read_catalog
+from ..evaluation.evaluate import accepted, quad_over_double_of
+from ..io.catalog import read_catalog_meta
 
 __all__ = ["redecide_catalogue"]
 
 
-def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allow=()):
+def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allow=(),
+                       chunk=100_000):
     """Write a copy of a catalogue with ``is_lens``, ``kind`` and ``attempt`` re-decided.
 
     Parameters
@@ -36,6 +39,8 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
         Thresholds (default: those the catalogue was decided with).
     allow : sequence of str
         Vetoes to switch off (:data:`chitah.evaluation.evaluate.ALLOWABLE`).
+    chunk : int
+        Rows read and written at a time (memory stays ~ chunk rows).
 
     Returns
     -------
@@ -45,21 +50,21 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
     path, out_path = Path(path), Path(out_path)
     if path.resolve() == out_path.resolve():
         raise ValueError(f"{out_path}: write the re-decided catalogue to another file")
-    cat = read_catalog(path)
-    q = float(chi2_quad if chi2_quad is not None else cat.meta.get("chi2_quad", 4.0))
-    d = float(chi2_double if chi2_double is not None else cat.meta.get("chi2_double", 1.0))
-    kind, is_lens, take2 = accepted(cat, q, d, allow=tuple(allow))
-    before = np.asarray(cat["is_lens"], bool)
+    meta = read_catalog_meta(path)
+    q = float(chi2_quad if chi2_quad is not None else meta.get("chi2_quad", 4.0))
+    d = float(chi2_double if chi2_double is not None else meta.get("chi2_double", 1.0))
+    rule = quad_over_double_of(SimpleNamespace(meta=meta))
+    counts = {"before": dict.fromkeys(("quad", "double"), 0),
+              "after": dict.fromkeys(("quad", "double"), 0), "changed": []}
     tmp = out_path.with_name(out_path.name + ".tmp")
     shutil.copyfile(path, tmp)
     try:
         with h5py.File(tmp, "r+") as f:
-            rows = f["candidates"][()]
-            ran = np.asarray(cat["attempt"]) > 0  # (0: no attempt: left as it is)
-            rows["is_lens"] = is_lens
-            rows["kind"][ran] = np.char.encode(kind[ran].astype(str), "ascii")
-            rows["attempt"][ran] = np.where(take2, 2, 1)[ran]
-            f["candidates"][...] = rows
+            dset = f["candidates"]
+            for start in range(0, dset.shape[0], chunk):
+                rows = dset[start:start + chunk]
+                _redecide_rows(rows, q, d, rule, tuple(allow), counts)
+                dset[start:start + chunk] = rows
             f.attrs["chi2_quad"], f.attrs["chi2_double"] = q, d
             f.attrs["redecided"] = json.dumps({"from": os.path.basename(path), "chi2_quad": q,
                                                "chi2_double": d, "allow": list(allow)})
@@ -67,7 +72,24 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    old_kind = np.asarray(cat["kind"]).astype(str)
-    return {"before": {k: int(np.sum(before & (old_kind == k))) for k in ("quad", "double")},
-            "after": {k: int(np.sum(is_lens & (kind == k))) for k in ("quad", "double")},
-            "changed": [str(i) for i in np.asarray(cat["id"])[before != is_lens]]}
+    return counts
+
+
+def _text(col):
+    return np.char.decode(col, "ascii") if col.dtype.kind == "S" else col.astype(str)
+
+
+def _redecide_rows(rows, q, d, rule, allow, counts):
+    """Re-decide the stored rows ``rows`` (a structured array) in place; add to ``counts``."""
+    names = ("kind_1", "chi2_1", "status_1", "kind_2", "chi2_2", "status_2", "status")
+    cat = Table({n: _text(rows[n]) if rows[n].dtype.kind in "SU" else rows[n] for n in names})
+    kind, is_lens, take2 = accepted(cat, q, d, quad_over_double=rule, allow=allow)
+    before, old_kind = rows["is_lens"].astype(bool), _text(rows["kind"])
+    ran = rows["attempt"] > 0  # (0: no attempt: left as it is)
+    rows["is_lens"] = is_lens
+    rows["kind"][ran] = np.char.encode(kind[ran].astype(str), "ascii")
+    rows["attempt"][ran] = np.where(take2, 2, 1)[ran]
+    for k in ("quad", "double"):
+        counts["before"][k] += int(np.sum(before & (old_kind == k)))
+        counts["after"][k] += int(np.sum(is_lens & (kind == k)))
+    counts["changed"] += [str(i) for i in _text(rows["id"])[before != is_lens]]

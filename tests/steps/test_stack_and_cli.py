@@ -179,3 +179,12 @@ def test_redecide_changes_only_the_decision_and_names_what_it_did(stack, tmp_pat
     assert main(["redecide", str(cat), "-o", str(strict), "--allow", "magic"]) == 1
     assert "cannot switch off ['magic']" in capsys.readouterr().err
     assert main(["redecide", str(cat), "-o", str(cat)]) == 1  # never over its input
+    from chitah.steps.redecide import redecide_catalogue
+
+    whole = redecide_catalogue(cat, tmp_path / "a.h5", chi2_quad=0.5, chi2_double=0.01)
+    chunked = redecide_catalogue(cat, tmp_path / "b.h5", chi2_quad=0.5, chi2_double=0.01,
+                                 chunk=2)  # rows read and written two at a time
+    assert whole == chunked
+    a, b = read_catalog(tmp_path / "a.h5"), read_catalog(tmp_path / "b.h5")
+    assert a["is_lens"].tolist() == b["is_lens"].tolist() and a["kind"].tolist() == \
+        b["kind"].tolist()
