@@ -173,6 +173,11 @@ def _cmd_validate(args):
     if "h1413" in r:
         print(f"H1413+117 (PS1 z): image positions vs CASTLES rms {r['h1413']['rms']:.3f}\" "
               f"(flipped parity: {r['h1413']['rms_flipped']:.3f}\")", file=sys.stderr)
+    if "real_lenses" in r:
+        q, d = r["real_lenses"]["quad"], r["real_lenses"]["double"]
+        print(f"HST/JWST lenses degraded to CFHTLS-like seeing: quads {q['found']}/{q['n']}, "
+              f"doubles {d['found']}/{d['n']} found (real_lenses.ecsv, real_lenses/*.png)",
+              file=sys.stderr)
     print(f"-> {args.output}", file=sys.stderr)
     return 0
 
