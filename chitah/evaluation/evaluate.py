@@ -20,6 +20,7 @@ import json
 
 import numpy as np
 
+from ..method.checks import VETOES
 from ..sim.simulate import BRIGHTNESS_GROUPS
 
 __all__ = ["DEFAULT_THRESHOLDS", "accepted", "diagnose", "evaluate", "quad_over_double_of",
@@ -50,7 +51,7 @@ def quad_over_double_of(cat):
 
 #: The vetoes :func:`accepted` can switch off: the checks that reject an attempt before
 #: its lens model (whose fit the catalogue records) and the light limit of the row.
-ALLOWABLE = ("faint_images", "extended", "fifth_source", "case_conflict", "underluminous")
+ALLOWABLE = (*VETOES, "underluminous")
 
 
 def accepted(cat, chi2_quad=4.0, chi2_double=1.0, *, quad_over_double=None, allow=()):

@@ -75,7 +75,7 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
             if templates else None
         options = {"weights": w, "min_separation": MERGING.min_separation(settings, fwhm),
                    "templates": tpl, "template_exclusion": TEMPLATES.exclusion * fwhm}
-        q = np.where(bad, np.nan, sep.q)
+        q = att.separated[0]
         ps = fit_point_sources(q, shifted, settings.n_sources, **options)
     except ValueError:
         att.status = "bad_fit"

@@ -75,21 +75,30 @@ def _cosmos(data, out, settings, cutouts=None):
     return rec
 
 
+def _classify_renders(renders, ids, settings):
+    """Classify renderings (dicts of g, z, var_g, var_z, one psf_g, psf_z, pixel_scale)."""
+    r0 = renders[0]
+    return classify_batch(np.array([r["g"] for r in renders]), np.array([r["z"] for r in renders]),
+                          r0["psf_g"], r0["psf_z"], r0["pixel_scale"],
+                          var_g=np.array([r["var_g"] for r in renders]),
+                          var_z=np.array([r["var_z"] for r in renders]), ids=ids,
+                          settings=settings)
+
+
+def _max_separation(x, y):
+    """The largest distance between two of the images ``x, y`` (arcsec)."""
+    return float(np.max(np.hypot(x[:, None] - x[None], y[:, None] - y[None])))
+
+
 def _known(data, out, settings):
     systems = read_known_lenses(data / "lensed_quasars" / "castles.csv")
     table = known_lens_table(systems, settings)
     write_table(table, out / "known_lenses.ecsv")
     fitted = [n for n, k in zip(table["name"], table["kind"], strict=True) if k != "other"]
     renders = [render_known_lens(systems[n], seed=i) for i, n in enumerate(fitted)]
-    rows = classify_batch(np.array([r["g"] for r in renders]), np.array([r["z"] for r in renders]),
-                          renders[0]["psf_g"], renders[0]["psf_z"], renders[0]["pixel_scale"],
-                          var_g=np.array([r["var_g"] for r in renders]),
-                          var_z=np.array([r["var_z"] for r in renders]), ids=fitted,
-                          settings=settings)
+    rows = _classify_renders(renders, fitted, settings)
     kinds = dict(zip(table["name"], table["kind"], strict=True))
-    sep = {n: float(np.max(np.hypot(systems[n].x[:, None] - systems[n].x[None],
-                                    systems[n].y[:, None] - systems[n].y[None])))
-           for n in fitted}
+    sep = {n: _max_separation(systems[n].x, systems[n].y) for n in fitted}
     rt = Table({"name": fitted, "true_kind": [kinds[n] for n in fitted],
                 "max_separation": [sep[n] for n in fitted], "kind": rows["kind"],
                 "case": rows["case"], "chi2": rows["chi2"], "theta_e": rows["theta_e"],
@@ -190,15 +199,10 @@ def _real_lenses(data, out, settings):
     renders = [degrade_real_lens(lens, seed=i) for i, lens in enumerate(lenses)]
     ids = [lens.file.removesuffix(".fits") for lens in lenses]
     r0 = renders[0]
-    rows = classify_batch(np.array([r["g"] for r in renders]), np.array([r["z"] for r in renders]),
-                          r0["psf_g"], r0["psf_z"], r0["pixel_scale"],
-                          var_g=np.array([r["var_g"] for r in renders]),
-                          var_z=np.array([r["var_z"] for r in renders]), ids=ids,
-                          settings=settings)
+    rows = _classify_renders(renders, ids, settings)
     half = (r0["g"].shape[0] - 1) / 2 * r0["pixel_scale"]
     inside = [bool(np.all(np.maximum(np.abs(r["x"]), np.abs(r["y"])) < half)) for r in renders]
-    sep = [float(np.max(np.hypot(r["x"][:, None] - r["x"][None], r["y"][:, None] - r["y"][None])))
-           for r in renders]
+    sep = [_max_separation(r["x"], r["y"]) for r in renders]
     table = Table({"file": ids, "object": [lens.name for lens in lenses],
                    "true_kind": [lens.kind for lens in lenses],
                    "max_separation": sep,
