@@ -76,17 +76,16 @@ def _cmd_simulate(args):
 def _cmd_evaluate(args):
     from pathlib import Path
 
-    from astropy.table import Table
-
-    from .evaluation.evaluate import evaluate
+    from .evaluation.evaluate import TRUTH_COLUMNS, evaluate
     from .evaluation.plots import roc_figure, tpr_theta_e_figure
     from .evaluation.study import write_tables
     from .io.catalog import read_catalog
+    from .io.files import read_truth
 
+    truth = read_truth(args.truth, ("id", *TRUTH_COLUMNS))
+    cat = read_catalog(args.catalogue)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    truth = Table.read(args.truth, format="ascii.ecsv")
-    cat = read_catalog(args.catalogue)
     if len(truth) != len(cat) or list(truth["id"]) != list(cat["id"]):
         raise ValueError(f"{args.truth} and {args.catalogue} do not list the same objects")
     result = evaluate(truth, cat)

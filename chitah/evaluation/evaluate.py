@@ -23,11 +23,15 @@ import numpy as np
 from ..method.checks import VETOES
 from ..sim.simulate import BRIGHTNESS_GROUPS
 
-__all__ = ["DEFAULT_THRESHOLDS", "accepted", "diagnose", "evaluate", "quad_over_double_of",
-           "rates"]
+__all__ = ["DEFAULT_THRESHOLDS", "TRUTH_COLUMNS", "accepted", "diagnose", "evaluate",
+           "quad_over_double_of", "rates"]
 
 DEFAULT_THRESHOLDS = np.unique(np.concatenate([np.geomspace(0.01, 1000.0, 121), [1, 4, 7]]))
 MARKED = (1.0, 4.0, 7.0)
+#: Columns of the mock truth table that the evaluation reads (:func:`chitah.sim.simulate.
+#: truth_table` writes them all; ``chitah evaluate`` also matches ``id``).
+TRUTH_COLUMNS = ("type", "group", "sep", "theta_e", "expected_case", "n_images",
+                 "img_x", "img_y", "light_x", "light_y", "dud_kind")
 SEPARATIONS = ("large", "small")
 
 
@@ -225,6 +229,9 @@ def evaluate(truth, cat, *, thresholds=DEFAULT_THRESHOLDS, theta_bins=None):
         ``tpr_theta_e[kind][group]``; ``headline`` (the paper's quoted numbers);
         ``failures`` (counts per stage and kind) and ``false_positives`` per dud kind.
     """
+    from ..io.files import check_columns
+
+    check_columns(truth, TRUTH_COLUMNS, "truth table")
     theta_bins = np.arange(0.3, 2.51, 0.2) if theta_bins is None else theta_bins
     res = {"thresholds": np.asarray(thresholds).tolist(), "roc": {}, "tpr_theta_e": {},
            "theta_bins": np.asarray(theta_bins).tolist()}

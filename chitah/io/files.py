@@ -12,8 +12,8 @@ import numpy as np
 from astropy.io import fits
 from astropy.table import Table
 
-__all__ = ["CATALOGUE_COLUMNS", "read_catalogue", "sha256", "write_image", "write_json",
-           "write_table"]
+__all__ = ["CATALOGUE_COLUMNS", "check_columns", "read_catalogue", "read_truth", "sha256",
+           "write_image", "write_json", "write_table"]
 
 
 def _tmp(path):
@@ -83,3 +83,24 @@ def read_catalogue(path):
         raise ValueError(f"{path}: {int(bad.sum())} row(s) have no finite ra/dec (first: row "
                          f"{int(np.flatnonzero(bad)[0])})")
     return out
+
+
+def check_columns(table, columns, what):
+    """Raise a ValueError naming ``what`` (a file, or "truth table") and every one of
+    ``columns`` that ``table`` lacks."""
+    missing = [c for c in columns if c not in table.colnames]
+    if missing:
+        raise ValueError(f"{what}: no column(s) {', '.join(map(repr, missing))} (needs "
+                         f"{', '.join(columns)}; has {', '.join(table.colnames) or 'none'})")
+
+
+def read_truth(path, columns):
+    """A truth table of injected or mock objects (ECSV or FITS) with at least ``columns``;
+    an unreadable file or a missing column raises a ValueError naming the file and the
+    column(s)."""
+    try:
+        table = Table.read(path)
+    except Exception as exc:  # astropy raises many kinds for a bad table
+        raise ValueError(f"{path}: cannot read the truth table ({exc})") from exc
+    check_columns(table, columns, f"{path}: truth table")
+    return table

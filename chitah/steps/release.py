@@ -15,11 +15,15 @@ from astropy.table import Table
 from .. import __version__
 from ..columns import to_storage
 from ..io.catalog import read_catalog, read_rows
-from ..io.files import sha256, write_json, write_table
+from ..io.files import read_truth, sha256, write_json, write_table
 from ..io.stack import CutoutStack
 
-__all__ = ["aggregate_release", "compare_releases", "export_candidates", "gallery",
-           "load_candidate", "summarize_release"]
+__all__ = ["TRUTH_COLUMNS", "aggregate_release", "compare_releases", "export_candidates",
+           "gallery", "load_candidate", "summarize_release"]
+
+#: Columns of a release's truth table (``truth:`` in the workflow config) that the summary
+#: reads.
+TRUTH_COLUMNS = ("id", "type", "group", "sep", "expected_case", "ra", "dec")
 
 
 def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
@@ -264,8 +268,8 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
                         "attempt", "status") if c in cands.colnames]
     table = cands[cols]
     fates = []
-    if truth is not None and os.path.exists(truth):
-        t = Table.read(truth)
+    if truth is not None:  # a truth file that is not there is an error, not "no truth"
+        t = read_truth(truth, TRUTH_COLUMNS)
         pre = vstack([x[[c for c in ("ra", "dec", "ra_det", "dec_det", "cut") if c in
                          x.colnames]] for x in tables], metadata_conflicts="silent") \
             if tables else Table(names=("ra", "dec", "ra_det", "dec_det", "cut"))

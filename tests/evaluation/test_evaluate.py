@@ -1,6 +1,7 @@
 """TPR / FPR / ROC and the decision logic on hand-built catalogues."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -164,3 +165,39 @@ def test_a_recorded_veto_can_be_switched_off_and_the_light_limit_holds():
     assert accepted(cat, allow=("underluminous",))[1].tolist() == [False, True]
     with pytest.raises(ValueError, match="cannot switch off"):
         accepted(cat, allow=("bad_fit",))
+
+
+@pytest.mark.parametrize("column", ["type", "group", "theta_e", "expected_case"])
+def test_a_truth_table_without_a_column_is_named(column):
+    truth = TRUTH.copy()
+    del truth[column]
+    with pytest.raises(ValueError, match=rf"truth table: no column\(s\) '{column}'"):
+        evaluate(truth, CAT)
+
+
+def test_chitah_evaluate_names_the_truth_file_and_the_missing_column(tmp_path, capsys):
+    from chitah.cli import main
+
+    truth = TRUTH.copy()
+    truth["id"] = [str(i) for i in range(len(truth))]
+    del truth["type"]
+    path = tmp_path / "truth.ecsv"
+    truth.write(path)
+    assert main(["evaluate", str(tmp_path / "cat.h5"), "--truth", str(path),
+                 "-o", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert f"{path}: truth table: no column(s) 'type'" in err, err
+    assert not (tmp_path / "out").exists()  # nothing written before the check
+
+
+def test_a_release_truth_table_without_ra_dec_or_that_is_not_there_is_named(tmp_path):
+    from chitah.io.files import read_truth
+    from chitah.steps.release import TRUTH_COLUMNS
+
+    path = tmp_path / "truth.ecsv"
+    Table({"id": ["a"], "type": ["quad"], "group": ["bright"], "sep": ["large"],
+           "expected_case": [1], "ra": [150.0]}).write(path)
+    with pytest.raises(ValueError, match=re.escape(f"{path}: truth table: no column(s) 'dec'")):
+        read_truth(path, TRUTH_COLUMNS)
+    with pytest.raises(ValueError, match=r"nowhere\.ecsv: cannot read the truth table"):
+        read_truth(tmp_path / "nowhere.ecsv", TRUTH_COLUMNS)
