@@ -11,13 +11,70 @@ from . import __version__
 __all__ = ["build_parser", "main"]
 
 
+def _json_object(text, what):
+    """A JSON object from ``text``; bad JSON or another kind of value names ``what``."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{what}: not valid JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{what}: must be a JSON object ({{\"key\": value, ...}}), got "
+                         f"{type(value).__name__}")
+    return value
+
+
+def _json_file(path, option):
+    """The JSON object in the file ``path`` given to ``option``, the file named on error."""
+    try:
+        with open(path) as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise ValueError(f"{option} {path}: cannot read ({exc.strerror})") from None
+    return _json_object(text, f"{option} {path}")
+
+
+def _count(text):
+    """An argparse type: an integer >= 0 (argparse names the option on error)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+    return value
+
+
+def _positive_int(text):
+    """An argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
+
+
+def _pixel_scale(text):
+    """An argparse type: a pixel scale in :data:`chitah._checks.PIXEL_SCALE_RANGE`."""
+    from ._checks import check_pixel_scale
+
+    try:
+        return check_pixel_scale(float(text), "the pixel scale")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _settings_from(args):
     from .method.settings import Settings
 
     base = {}
     if getattr(args, "settings", None):
-        with open(args.settings) as fh:
-            base.update(json.load(fh))
+        text = args.settings.strip()
+        if text.startswith("{"):  # given inline
+            base.update(_json_object(text, "--settings"))
+        else:
+            base.update(_json_file(args.settings, "--settings"))
     if getattr(args, "preset", None) == "paper":  # asked for on the command line: it wins
         base["preset"] = "paper"
     for key in ("chi2_quad", "chi2_double", "chi2_kind", "quad_model"):
@@ -52,18 +109,18 @@ def _cmd_redecide(args):
 
 
 def _cmd_simulate(args):
+    from ._checks import from_mapping
     from .evaluation.study import write_mocks
     from .sim.simulate import PopulationConfig, SurveyConfig
 
-    cfg = {}
-    if args.config:
-        with open(args.config) as fh:
-            cfg = json.load(fh)
+    cfg = _json_file(args.config, "--config") if args.config else {}
     unknown = set(cfg) - {"survey", "population"}
     if unknown:
         raise ValueError(f"simulation config {args.config}: unknown section(s) {sorted(unknown)}")
-    survey = SurveyConfig(**{**cfg.get("survey", {}), "psf": args.psf})
-    population = PopulationConfig(**cfg.get("population", {}))
+    survey = from_mapping(SurveyConfig, {**cfg.get("survey", {}), "psf": args.psf},
+                          f"simulation config {args.config}: survey")
+    population = from_mapping(PopulationConfig, cfg.get("population", {}),
+                              f"simulation config {args.config}: population")
     truth = args.truth or str(args.output).removesuffix(".h5") + "_truth.ecsv"
     write_mocks(args.output, truth, n_quads=args.n_quads, n_doubles=args.n_doubles,
                 n_duds=args.n_duds, survey=survey, population=population, seed=args.seed,
@@ -182,10 +239,12 @@ def _cmd_validate(args):
 
 
 def _add_mock_options(p):
-    p.add_argument("--n-quads", type=int, default=2000, help="mock quads (default 2000)")
-    p.add_argument("--n-doubles", type=int, default=3000, help="mock doubles (default 3000)")
-    p.add_argument("--n-duds", type=int, default=400, help="duds (default 400)")
-    p.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
+    p.add_argument("--n-quads", type=_count, default=2000, help="mock quads (default 2000)")
+    p.add_argument("--n-doubles", type=_count, default=3000,
+                   help="mock doubles (default 3000)")
+    p.add_argument("--n-duds", type=_count, default=400, help="duds (default 400)")
+    p.add_argument("--seed", type=_count, default=1,
+                   help="seed of every random draw (default 1)")
 
 
 def _add_settings_options(p):
@@ -201,8 +260,9 @@ def _add_settings_options(p):
     p.add_argument("--no-retry", action="store_true",
                    help="do not retry failed objects as Cases 3/4 (quasar redder)")
     p.add_argument("--settings", metavar="JSON",
-                   help="a JSON file of chitah.method.settings.Settings values (options "
-                        "override it)")
+                   help="chitah.method.settings.Settings values: a JSON file, or a JSON "
+                        "object given inline ('{\"retry\": false}'); options override it. "
+                        "Types are strict: true/false, not \"false\"; 3, not \"3\"")
     p.add_argument("--preset", choices=["default", "paper"], default="default",
                    help="'paper': the method exactly as published (the reference); the "
                         "settings file and options apply on top")
@@ -224,8 +284,8 @@ def build_parser():
     p.add_argument("stack", help="cutout stack (HDF5, Contract 1)")
     p.add_argument("-o", "--output", required=True, help="catalogue to write (HDF5)")
     _add_settings_options(p)
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
-    p.add_argument("--chunk-size", type=int, default=64,
+    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
+    p.add_argument("--chunk-size", type=_positive_int, default=64,
                    help="objects per work unit (default 64)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_classify)
@@ -256,7 +316,8 @@ def build_parser():
     p.add_argument("--cosmos-red", help="real z' cutout (FITS, same grid)")
     p.add_argument("--cosmos-psf-blue", help="PSF stamp of the blue cutout (FITS)")
     p.add_argument("--cosmos-psf-red", help="PSF stamp of the red cutout (FITS)")
-    p.add_argument("--cosmos-pixel-scale", type=float, help="arcsec per pixel of the cutouts")
+    p.add_argument("--cosmos-pixel-scale", type=_pixel_scale,
+                   help="arcsec per pixel of the cutouts (0.01-5)")
     _add_settings_options(p)
     p.set_defaults(func=_cmd_validate)
 
@@ -308,7 +369,7 @@ def build_parser():
                    default=["gaussian", "moffat"])
     _add_mock_options(p)
     _add_settings_options(p)
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
     p.add_argument("--label", default="", help="prefix of the result files")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_study)

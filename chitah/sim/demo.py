@@ -33,6 +33,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from astropy.wcs import WCS
 
+from .._checks import PIXEL_SCALE_RANGE, check_fields
 from ..method.psf import moffat_alpha_from_fwhm, moffat_psf
 from .duds import render_dud
 from .field import FieldConfig, draw_galaxies, draw_stars, render_galaxy
@@ -40,6 +41,19 @@ from .render import mag_to_flux, point_sources
 from .simulate import PopulationConfig, SurveyConfig, render_lens, truth_row
 
 __all__ = ["DemoConfig", "simulate_release", "tile_layout", "tile_names"]
+
+_POSITIVE = (0, None, True)
+#: The range of every number of :class:`DemoConfig` (see :func:`chitah._checks.check_fields`).
+_DEMO_BOUNDS = {
+    "n_tiles": (1, None), "size": (100, None), "overlap": (0, None),
+    "pixel_scale": PIXEL_SCALE_RANGE, "ra0": (0, 360), "dec0": (-90, 90),
+    "n_quads": (0, None), "n_doubles": (0, None), "n_duds": (0, None),
+    "galaxy_density": (0, None), "star_density": (0, None), "saturation": _POSITIVE,
+    "fwhm_g": _POSITIVE, "fwhm_z": _POSITIVE, "fwhm_scatter": (0, None),
+    "fwhm_gradient": (0, None), "moffat_beta": (1, None, True), "psf_size": (3, 501),
+    "seed": (0, None),
+}
+
 
 @dataclass(frozen=True)
 class DemoConfig:
@@ -66,9 +80,9 @@ class DemoConfig:
     seed: int = 1
 
     def __post_init__(self):
-        if self.n_tiles < 1 or self.size < 100:
-            raise ValueError(f"DemoConfig: n_tiles >= 1 and size >= 100 needed, got "
-                             f"{self.n_tiles}, {self.size}")
+        check_fields(self, _DEMO_BOUNDS)
+        if self.psf_size % 2 == 0:
+            raise ValueError(f"DemoConfig.psf_size must be odd, got {self.psf_size}")
         if not 0 <= self.overlap < self.size // 2:
             raise ValueError(f"DemoConfig.overlap must be in [0, size/2), got {self.overlap}")
 

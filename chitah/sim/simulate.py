@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .._checks import PIXEL_SCALE_RANGE, check_fields, check_number
 from ..lensmodel.solve import solve_lens_equation
 from ..method.psf import gaussian_psf, moffat_psf
 from .duds import DUD_KINDS, render_dud
@@ -45,6 +46,16 @@ BRIGHTNESS_GROUPS = {"bright": (20.0, 22.5), "faint": (22.5, 24.0), "ultrafaint"
 #: theta_e (arcsec) separating the "small" and "large" separation classes
 SEPARATION_SPLIT = 1.1
 _TYPE_CODE = {"quad": 1, "double": 2, "dud": 3}
+
+
+_POSITIVE = (0, None, True)
+#: The range of every number of :class:`SurveyConfig` (see :func:`chitah._checks.check_fields`).
+_SURVEY_BOUNDS = {
+    "pixel_scale": PIXEL_SCALE_RANGE, "size": (11, 1001), "zeropoint": (0, 40),
+    "depth_g": (0, 40), "depth_z": (0, 40), "gain": _POSITIVE, "fwhm_g": _POSITIVE,
+    "fwhm_z": _POSITIVE, "moffat_beta": (1, None, True), "moffat_alpha_g": _POSITIVE,
+    "moffat_alpha_z": _POSITIVE, "psf_size": (3, 501),
+}
 
 
 @dataclass(frozen=True)
@@ -66,6 +77,7 @@ class SurveyConfig:
     psf_size: int = 31
 
     def __post_init__(self):
+        check_fields(self, _SURVEY_BOUNDS)
         if self.psf not in ("gaussian", "moffat"):
             msg = f"SurveyConfig.psf must be 'gaussian' or 'moffat', got {self.psf!r}"
             raise ValueError(msg)
@@ -300,6 +312,9 @@ def simulate(n_quads=2000, n_doubles=3000, n_duds=400, *, survey=None, populatio
         likewise, ``psfs`` {"g", "z"}, ``truth`` (list of dicts, one per object: see
         :func:`truth_table`), ``pixel_scale``, ``config`` (the settings used).
     """
+    for name, n in (("n_quads", n_quads), ("n_doubles", n_doubles), ("n_duds", n_duds)):
+        check_number(n, name, integer=True, low=0)
+    check_number(seed, "seed", integer=True, low=0)
     survey = survey or SurveyConfig()
     population = population or PopulationConfig()
     psfs = survey.psfs()

@@ -30,10 +30,11 @@ __all__ = ["cutout_step", "detect_step", "make_demo_release", "preselect_step", 
 def make_demo_release(out_dir, options):
     """Simulate the demo release: tiles ``{tile}_{g,z}.fits`` (``VARIANCE`` and ``MASK``
     extensions) and ``truth.ecsv`` in ``out_dir``."""
+    from .._checks import from_mapping
     from ..sim.demo import DemoConfig, simulate_release
     from ..sim.simulate import truth_table
 
-    cfg = DemoConfig(**options)
+    cfg = from_mapping(DemoConfig, dict(options), "demo options")
     out = Path(out_dir)
     truths = []
     for t in simulate_release(cfg):

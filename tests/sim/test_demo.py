@@ -73,3 +73,24 @@ def test_field_population_follows_its_counts_and_colours():
     assert red[bright].mean() > red[z > 23].mean()  # early types dominate the bright end
     zs, gzs = draw_stars(rng, 3000, cfg)
     assert zs.min() >= 14 and zs.max() <= 24 and gzs.max() > 3.0
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"n_quads": -1}, "DemoConfig.n_quads must be >= 0"),
+    ({"n_tiles": 0}, "DemoConfig.n_tiles must be >= 1"),
+    ({"size": 1500.0}, "DemoConfig.size must be an integer"),
+    ({"pixel_scale": 1e6}, "DemoConfig.pixel_scale must be >= 0.01 and <= 5.0"),
+    ({"star_density": -1.0}, "DemoConfig.star_density must be >= 0"),
+    ({"overlap": 800}, "DemoConfig.overlap must be in"),
+    ({"psf_size": 30}, "DemoConfig.psf_size must be odd")])
+def test_demo_options_are_checked_by_name(change, message):
+    with pytest.raises(ValueError, match=message):
+        DemoConfig(**change)
+
+
+def test_make_demo_release_names_an_unknown_option(tmp_path):
+    from chitah.steps.tile import make_demo_release
+
+    with pytest.raises(ValueError, match=r"demo options: unknown key\(s\) \['n_quad'\]"):
+        make_demo_release(tmp_path, {"n_quad": 3})
+    assert not list(tmp_path.iterdir())

@@ -96,3 +96,21 @@ def test_object_i_does_not_depend_on_the_run_size():
     b = simulate(2, 4, 2, seed=4)
     assert np.array_equal(a["images"]["z"][1], b["images"]["z"][1])  # quad00001
     assert np.array_equal(a["images"]["z"][6], b["images"]["z"][3])  # double00001
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"n_quads": -1}, "n_quads must be >= 0"), ({"n_doubles": 2.5}, "n_doubles must be an integer"),
+    ({"n_duds": True}, "n_duds must be an integer"), ({"seed": -3}, "seed must be >= 0")])
+def test_simulate_counts_are_checked_by_name(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        simulate(**{"n_quads": 0, "n_doubles": 0, "n_duds": 0, **kwargs})
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"pixel_scale": 1e6}, "SurveyConfig.pixel_scale must be >= 0.01 and <= 5.0"),
+    ({"pixel_scale": 0.0}, "SurveyConfig.pixel_scale must be >= 0.01"),
+    ({"size": 5}, "SurveyConfig.size must be >= 11"), ({"fwhm_z": 0.0}, "fwhm_z must be > 0"),
+    ({"psf_size": 31.0}, "SurveyConfig.psf_size must be an integer")])
+def test_survey_config_numbers_are_checked_by_name(change, message):
+    with pytest.raises(ValueError, match=message):
+        SurveyConfig(**change)
