@@ -12,10 +12,14 @@ Layout::
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+from .._checks import check_pixel_scale
+from ..method.psf import check_psf
 
 __all__ = ["FORMAT", "VERSION", "CutoutStack", "StackError", "write_stack"]
 
@@ -86,7 +90,7 @@ def write_stack(path, objects, images, psfs, pixel_scale, blue_band, red_band, *
         with h5py.File(tmp, "w") as f:
             f.attrs["chitah_format"] = FORMAT
             f.attrs["format_version"] = VERSION
-            f.attrs["pixel_scale"] = float(pixel_scale)
+            f.attrs["pixel_scale"] = check_pixel_scale(pixel_scale)
             f.attrs["blue_band"] = blue_band
             f.attrs["red_band"] = red_band
             for k, v in (attrs or {}).items():
@@ -156,9 +160,11 @@ class CutoutStack:
         for key in ("pixel_scale", "blue_band", "red_band"):
             if key not in f.attrs:
                 self._fail(f"root attribute {key!r} is missing")
-        self.pixel_scale = float(f.attrs["pixel_scale"])
-        if not (np.isfinite(self.pixel_scale) and self.pixel_scale > 0):
-            self._fail(f"pixel_scale must be positive, got {self.pixel_scale}")
+        try:
+            self.pixel_scale = check_pixel_scale(f.attrs["pixel_scale"], "root attribute "
+                                                 "pixel_scale")
+        except (TypeError, ValueError) as exc:
+            self._fail(str(exc))
         self.blue, self.red = (str(v.decode() if isinstance(v, bytes) else v)
                                for v in (f.attrs["blue_band"], f.attrs["red_band"]))
         if "objects" not in f:
@@ -186,7 +192,14 @@ class CutoutStack:
         if s[1] % 2 == 0 or s[2] % 2 == 0:
             self._fail(f"cutouts must have odd sides (object on the centre pixel), got {s[1:]}")
         self.shape = s[1:]
-        self.has_variance = all(f"variance/{b}" in f for b in (self.blue, self.red))
+        present = [b for b in (self.blue, self.red) if f"variance/{b}" in f]
+        self.has_variance = len(present) == 2
+        if len(present) == 1:
+            other = self.red if present[0] == self.blue else self.blue
+            warnings.warn(f"{self.path}: /variance/{present[0]} is given but /variance/"
+                          f"{other} is not: no variance is used for either band (the quasar "
+                          f"image mixes both), the point-source fit weights pixels "
+                          f"uniformly", UserWarning, stacklevel=3)
         if self.has_variance:
             for b in (self.blue, self.red):
                 if f[f"variance/{b}"].shape != s:
@@ -201,6 +214,10 @@ class CutoutStack:
                 total = float(np.sum(f[f"psf/{b}"][()], dtype=float))
                 if abs(total - 1.0) > 1e-3:
                     self._fail(f"/psf/{b} must sum to 1, sums to {total:.6g}")
+                try:  # a shared PSF: checked here, the file and band named
+                    check_psf(f[f"psf/{b}"][()], f"/psf/{b} (band {b})")
+                except ValueError as exc:
+                    self._fail(str(exc))
 
     def chunk(self, start, stop):
         """Arrays of objects ``start:stop``: g, z, var_g, var_z, psf_g, psf_z, ids."""

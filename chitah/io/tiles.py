@@ -20,6 +20,8 @@ import numpy as np
 from astropy.io import fits
 from astropy.wcs import WCS, FITSFixedWarning
 
+from .._checks import PIXEL_SCALE_RANGE
+
 __all__ = ["SIBLING_SUFFIXES", "Tile", "TileError", "find_tiles", "open_tile", "read_image",
            "read_wcs", "sibling_files"]
 
@@ -171,6 +173,10 @@ class Tile:
         self.pixel_scale = float(scales)
         if not (np.isfinite(self.pixel_scale) and self.pixel_scale > 0):
             raise TileError(f"{self.path}: the WCS has no pixel scale")
+        lo, hi = PIXEL_SCALE_RANGE
+        if not lo <= self.pixel_scale <= hi:
+            raise TileError(f"{self.path}: the WCS gives {self.pixel_scale:.4g} arcsec per "
+                            f"pixel, outside {lo}-{hi} (CD/CDELT in degrees?)")
         self.header = img.header
         self._image = _Plane(img, self.path)
         self._noise, self.noise = self._find_noise(hdul)

@@ -16,6 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .._checks import check_pixel_scale
 from ..columns import FLAGS, empty_rows
 from .alternatives import AGAIN, PROPOSALS, Merging, SourceFit
 from .attempt import Attempt, ImageFit, QuasarImage
@@ -150,7 +151,9 @@ def _check_inputs(g, z, var_g, var_z):
         msg = f"cutouts must have odd sides (object on the centre pixel), got {g.shape[1:]}"
         raise ValueError(msg)
     if (var_g is None) != (var_z is None):
-        msg = "give the variance of both bands or of neither"
+        given, missing = ("var_g", "var_z") if var_z is None else ("var_z", "var_g")
+        msg = (f"{given} is given but {missing} is not: give the variance of both bands or "
+               f"of neither (the quasar image mixes both bands)")
         raise ValueError(msg)
     if var_g is not None:
         var_g, var_z = np.asarray(var_g, dtype=float), np.asarray(var_z, dtype=float)
@@ -212,9 +215,7 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     settings = settings or Settings()
     g, z, var_g, var_z = _check_inputs(g, z, var_g, var_z)
     n = g.shape[0]
-    if not (np.isfinite(pixel_scale) and pixel_scale > 0):
-        msg = f"pixel_scale must be a positive number of arcsec, got {pixel_scale!r}"
-        raise ValueError(msg)
+    pixel_scale = check_pixel_scale(pixel_scale)
     matcher = matcher or PSFMatcher(settings)
     rows = empty_rows(n)
     rows["id"] = [str(i) for i in range(n)] if ids is None else [str(i) for i in ids]

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "PSF_NEGATIVE_PEAK",
+    "PSF_NEGATIVE_SUM",
     "PSF_SUM_TOL",
     "check_psf",
     "gaussian_psf",
@@ -21,6 +23,13 @@ __all__ = [
 
 #: Largest accepted deviation of a PSF's sum from one.
 PSF_SUM_TOL = 1e-3
+#: Most negative accepted sum of a PSF's negative pixels, as a fraction of its total, and
+#: lowest accepted pixel, as a fraction of its peak.  A PSF with negative lobes (a
+#: sharpened or badly background-subtracted stamp) that still sums to one makes every
+#: real lens look like a misfit; noise-level negative pixels (a real HSC PSF: 4e-7 of
+#: its total) pass.
+PSF_NEGATIVE_SUM = 0.01
+PSF_NEGATIVE_PEAK = 0.05
 
 
 def _pixel_integrated(profile, size, center, oversample):
@@ -105,7 +114,9 @@ def check_psf(psf, name="psf", *, tol=PSF_SUM_TOL):
     ------
     ValueError
         Naming ``name``, if the stamp is not 2-D, has an even side, is not finite, does not
-        sum to one within ``tol``, or does not peak within one pixel of its centre.
+        sum to one within ``tol``, has significant negative pixels (their sum below
+        ``-PSF_NEGATIVE_SUM`` of the total, or a pixel below ``-PSF_NEGATIVE_PEAK`` of the
+        peak), or does not peak within one pixel of its centre.
     """
     psf = np.asarray(psf, dtype=float)
     if psf.ndim != 2:
@@ -121,6 +132,14 @@ def check_psf(psf, name="psf", *, tol=PSF_SUM_TOL):
     if abs(total - 1.0) > tol:
         msg = (f"{name}: PSF stamp must sum to 1 (got {total:.6g}); "
                f"normalise it (chitah.method.psf.normalize_psf) if that is intended")
+        raise ValueError(msg)
+    negative, peak = float(psf[psf < 0].sum()), float(psf.max())
+    if negative < -PSF_NEGATIVE_SUM * total or psf.min() < -PSF_NEGATIVE_PEAK * peak:
+        msg = (f"{name}: PSF stamp has negative lobes (negative pixels sum to "
+               f"{negative / total:.2%} of the total, the lowest is {psf.min() / peak:.2%} of "
+               f"the peak; accepted: -{PSF_NEGATIVE_SUM:.0%} and -{PSF_NEGATIVE_PEAK:.0%}); "
+               f"they would veto real lenses. If they are noise, clip them "
+               f"(np.clip(psf, 0, None)) and normalise; else measure the PSF again")
         raise ValueError(msg)
     iy, ix = np.unravel_index(np.argmax(psf), psf.shape)
     cy, cx = psf.shape[0] // 2, psf.shape[1] // 2

@@ -185,7 +185,7 @@ def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31
             else:
                 psf = normalize_psf(read_image(user_psf)[0])
                 info = {"method": "file", "file": os.path.basename(user_psf)}
-            check_psf(psf, f"{user_psf}")
+            check_psf(psf, f"{user_psf} (PSF of tile {tile}, band {band})")
             from ..method.psf import psf_fwhm
 
             info.update({"n_stars": 0, "fwhm_pix": psf_fwhm(psf)})

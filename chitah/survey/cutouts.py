@@ -10,11 +10,24 @@ to the red pixel scale.  Objects whose cutout crosses a tile edge are padded wit
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from reproject import reproject_interp
 from scipy.ndimage import map_coordinates
 
-__all__ = ["make_cutouts", "resample_psf", "same_grid"]
+__all__ = ["make_cutouts", "one_band_noise_message", "resample_psf", "same_grid"]
+
+
+def one_band_noise_message(tile_blue, tile_red):
+    """What the cutouts do when only one band's tile has a noise map: no variance for
+    either band (the quasar image mixes both bands, so its variance needs both), the
+    point-source fit weighted uniformly, as the paper does."""
+    has, lacks = (tile_blue, tile_red) if tile_blue.noise is not None else (tile_red, tile_blue)
+    return (f"{has.path} has a noise map but {lacks.path} has none: the cutouts carry no "
+            f"variance for either band and the point-source fit weights pixels uniformly "
+            f"(the paper's weighting); give both bands a noise map (VARIANCE/WEIGHT "
+            f"extension or _var/_invvar sibling file) for inverse-variance weights")
 
 
 def same_grid(a, b, tol=1e-3):
@@ -73,7 +86,8 @@ def make_cutouts(tile_blue, tile_red, ra, dec, size):
     -------
     dict
         ``blue``, ``red`` (N, size, size) images with NaN where masked or off the tile;
-        ``var_blue``, ``var_red`` (or None); ``edge`` (N,) bool; ``x``, ``y`` (red-tile
+        ``var_blue``, ``var_red`` (or None: both None, with a warning, when only one
+        tile has a noise map); ``edge`` (N,) bool; ``x``, ``y`` (red-tile
         pixel of each cutout centre); ``pixel_scale`` (arcsec, red band); ``same_grid``.
     """
     if size % 2 == 0:
@@ -84,6 +98,8 @@ def make_cutouts(tile_blue, tile_red, ra, dec, size):
     n = ix.size
     shared = same_grid(tile_blue, tile_red)
     have_var = tile_blue.noise is not None and tile_red.noise is not None
+    if not have_var and (tile_blue.noise is not None or tile_red.noise is not None):
+        warnings.warn(one_band_noise_message(tile_blue, tile_red), UserWarning, stacklevel=2)
     out = {k: np.full((n, size, size), np.nan) for k in ("blue", "red")}
     vout = {k: np.full((n, size, size), np.inf) for k in ("blue", "red")} if have_var else None
     edge = np.zeros(n, dtype=bool)

@@ -60,3 +60,25 @@ def test_check_psf_names_the_band_and_finds_off_centre_peaks():
     with pytest.raises(ValueError, match="psf/z: PSF peak"):
         check_psf(p, "psf/z")
     assert_allclose(normalize_psf(np.ones((3, 3))).sum(), 1.0)
+
+
+def _lobed(depth):
+    """A Gaussian core with a negative ring (a sharpened stamp) that sums to 1."""
+    psf = (1 + depth) * gaussian_psf(21, 3.0) - depth * gaussian_psf(21, 6.0)
+    return psf / psf.sum()
+
+
+def test_check_psf_rejects_negative_lobes_and_keeps_noise_level_ones():
+    lobed = _lobed(0.6)
+    assert_allclose(lobed.sum(), 1.0)
+    with pytest.raises(ValueError, match=r"psf/z: PSF stamp has negative lobes \(negative "
+                                         r"pixels sum to -\d+\.\d+% of the total"):
+        check_psf(lobed, "psf/z")
+    one_pixel = gaussian_psf(21, 3.0)
+    one_pixel[0, 0] = -0.06 * one_pixel.max()  # a deep hole: below -5% of the peak
+    with pytest.raises(ValueError, match="negative lobes"):
+        check_psf(one_pixel / one_pixel.sum(), "psf/g")
+    rng = np.random.default_rng(0)  # noise of 1e-4 of the peak: accepted
+    noisy = gaussian_psf(21, 3.0)
+    noisy = noisy + rng.normal(0, 1e-4 * noisy.max(), noisy.shape)
+    check_psf(noisy / noisy.sum(), "psf/g")

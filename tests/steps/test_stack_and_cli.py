@@ -63,6 +63,15 @@ def test_jobs_give_identical_results(stack, tmp_path):
             assert same, col
 
 
+def _lobed_psf():
+    """A Gaussian core with a negative ring that still sums to 1 (a sharpened stamp)."""
+    from chitah.method.psf import gaussian_psf
+
+    core, wide = gaussian_psf(21, 3.0), gaussian_psf(21, 6.0)
+    psf = 1.6 * core - 0.6 * wide
+    return psf / psf.sum()
+
+
 def _copy_with(src, dst, edit):
     with h5py.File(src) as f, h5py.File(dst, "w") as g:
         for k, v in f.attrs.items():
@@ -90,6 +99,10 @@ def _copy_with(src, dst, edit):
                                                                 data=np.zeros((5, 43, 41)))),
          "both bands"),
         (lambda g: g.attrs.__setitem__("chitah_format", "other"), "not a cutout stack"),
+        (lambda g: g.attrs.__setitem__("pixel_scale", 1e6),
+         "root attribute pixel_scale must be >= 0.01 and <= 5.0"),
+        (lambda g: (g.__delitem__("psf/z"), g.create_dataset("psf/z", data=_lobed_psf())),
+         "PSF stamp has negative lobes"),
     ],
 )
 def test_bad_stacks_name_file_and_part(stack, tmp_path, edit, match, capsys):
@@ -188,3 +201,24 @@ def test_redecide_changes_only_the_decision_and_names_what_it_did(stack, tmp_pat
     a, b = read_catalog(tmp_path / "a.h5"), read_catalog(tmp_path / "b.h5")
     assert a["is_lens"].tolist() == b["is_lens"].tolist() and a["kind"].tolist() == \
         b["kind"].tolist()
+
+
+def test_variance_of_one_band_only_warns_naming_the_file_and_uses_none(stack, tmp_path):
+    one = tmp_path / "one.h5"
+    _copy_with(stack, one, lambda g: g.__delitem__("variance/z"))
+    with pytest.warns(UserWarning, match=r"one\.h5: /variance/g is given but /variance/z is "
+                                         r"not: no variance is used for either band"):
+        s = CutoutStack(one)
+    with s:
+        c = s.chunk(0, 2)
+        assert not s.has_variance and c["var_g"] is None and c["var_z"] is None
+
+
+def test_the_classifier_names_the_missing_variance():
+    from chitah.method.classify import classify_batch
+
+    sys_ = make_system("quad", seed=0)
+    with pytest.raises(ValueError, match="var_g is given but var_z is not"):
+        classify_batch(sys_.g, sys_.z, sys_.psf_g, sys_.psf_z, 0.186, var_g=sys_.var_g)
+    with pytest.raises(ValueError, match=r"pixel_scale must be >= 0\.01 and <= 5\.0"):
+        classify_batch(sys_.g, sys_.z, sys_.psf_g, sys_.psf_z, 1e6)
