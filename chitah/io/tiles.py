@@ -22,8 +22,14 @@ from astropy.wcs import WCS, FITSFixedWarning
 
 from .._checks import PIXEL_SCALE_RANGE
 
-__all__ = ["SIBLING_SUFFIXES", "Tile", "TileError", "find_tiles", "open_tile", "read_image",
-           "read_wcs", "sibling_files"]
+__all__ = ["SIBLING_SUFFIXES", "TILE_NAME_CHARACTERS", "TILE_NAME_PATTERN", "Tile",
+           "TileError", "check_tile_names", "find_tiles", "open_tile", "read_image", "read_wcs",
+           "sibling_files"]
+
+#: The characters of a tile name the workflow accepts (its ``tile`` wildcard): file names
+#: with others (spaces, commas as in HSC's ``9813-4,4``) must be renamed.
+TILE_NAME_CHARACTERS = "letters, digits, '_', '+', '-'"
+TILE_NAME_PATTERN = r"[A-Za-z0-9_+-]+"
 
 _IMAGE_NAMES = ("IMAGE", "SCI", "SCIENCE")
 _VAR_NAMES = ("VARIANCE", "VAR")
@@ -267,6 +273,27 @@ def find_tiles(release_dir, bands):
         raise TileError(f"{release_dir}: tile {t!r} has no image in band(s) {b} "
                         f"(expected {release_dir / f'{t}_{b[0]}.fits'})")
     return sorted(found)
+
+
+def check_tile_names(tiles, where, *, file_of=None):
+    """Raise TileError naming the first tile name with characters outside
+    :data:`TILE_NAME_CHARACTERS`, ``where`` it comes from (its folder or config key) and,
+    with ``file_of`` (a function of the name), its file."""
+    import re
+
+    bad = [t for t in tiles if not re.fullmatch(TILE_NAME_PATTERN, t)]
+    if bad:
+        file = f" (file {file_of(bad[0])})" if file_of else ""
+        more = f"; {len(bad) - 1} more such tile(s)" if len(bad) > 1 else ""
+        raise TileError(f"{where}: tile name {bad[0]!r}{file} has characters other than "
+                        f"{TILE_NAME_CHARACTERS} (the workflow's tile wildcard does not "
+                        f"allow them); rename its files, e.g. to {_renamed(bad[0])!r}{more}")
+
+
+def _renamed(name):
+    import re
+
+    return re.sub(r"[^A-Za-z0-9_+-]", "_", name)
 
 
 def read_image(path, hdu=0):

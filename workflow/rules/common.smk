@@ -3,7 +3,14 @@
 import os
 import sys
 
-from chitah.io.tiles import TileError, find_tiles, sibling_files
+from chitah.io.tiles import TILE_NAME_PATTERN, TileError, check_tile_names, find_tiles, sibling_files
+from chitah.steps.config import ConfigError, check_config
+
+
+try:  # what the schema cannot see: keys given twice, ordered pairs, bands, compare pairs
+    check_config(config, workflow.configfiles)
+except ConfigError as err:
+    sys.exit(f"chitah workflow: config: {err}")
 
 localrules:
     all,
@@ -14,7 +21,7 @@ localrules:
 
 wildcard_constraints:
     release=r"[A-Za-z0-9_-]+",
-    tile=r"[A-Za-z0-9_+-]+",
+    tile=TILE_NAME_PATTERN,
     band=r"[A-Za-z0-9]+",
 
 
@@ -43,6 +50,10 @@ def get_tiles(release):
     """Tiles of a release: the config's list, the demo's names, or the folder's files."""
     rel = get_release(release)
     if rel.get("tiles"):
+        try:
+            check_tile_names(rel["tiles"], f"releases: {release}: tiles")
+        except TileError as exc:
+            sys.exit(f"chitah workflow: {exc}")
         return list(rel["tiles"])
     if is_simulated(release):
         from chitah.sim.demo import DemoConfig, tile_names
@@ -54,6 +65,9 @@ def get_tiles(release):
                  f"(set 'simulate: true' for a demo release)")
     try:
         tiles = find_tiles(path, get_bands(release))
+        red = get_bands(release)[1]
+        check_tile_names(tiles, path,
+                         file_of=lambda t: os.path.join(path, f"{t}_{red}.fits"))
     except TileError as exc:
         sys.exit(f"chitah workflow: release {release!r}: {exc}")
     if not tiles:

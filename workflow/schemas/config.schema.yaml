@@ -4,7 +4,7 @@ type: object
 additionalProperties: false
 properties:
   releases:
-    description: Data releases to process, by name (letters, digits, underscore, dash).
+    description: "Data releases to process, by name (letters, digits, underscore, dash); each name once (a name given twice in one config file is named at load: YAML would keep the last silently)."
     type: object
     minProperties: 1
     additionalProperties: false
@@ -31,8 +31,8 @@ properties:
             type: object
             additionalProperties: false
             properties:
-              blue: {type: string, default: g, description: Blue band (quasar-light side).}
-              red: {type: string, default: z, description: Red band (lens-light side; detection band).}
+              blue: {type: string, pattern: "^[A-Za-z0-9]+$", default: g, description: "Blue band (quasar-light side; letters and digits, the file suffix)."}
+              red: {type: string, pattern: "^[A-Za-z0-9]+$", default: z, description: "Red band (lens-light side; detection band). Must differ from blue (checked at load, chitah.steps.config)."}
             default: {blue: g, red: z}
           zeropoint:
             description: AB zero point per band (used for preselection magnitudes).
@@ -40,9 +40,9 @@ properties:
             additionalProperties: {type: number, minimum: 0, maximum: 40}
             default: {}
           tiles:
-            description: Tiles to process; default every tile with all bands in path.
+            description: "Tiles to process; default every tile with all bands in path. Tile names (from the file names {tile}_{band}.fits) may hold letters, digits, '_', '+', '-' only (chitah.io.tiles.TILE_NAME_PATTERN): others are named at load."
             type: array
-            items: {type: string}
+            items: {type: string, minLength: 1}
           catalogue:
             description: Optional survey catalogue per tile, a pattern with {tile} (FITS/ECSV with ra, dec, mag, colour, fwhm); default detection.
             type: [string, "null"]
@@ -84,9 +84,9 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      mag_min: {type: number, minimum: 0, maximum: 40, default: 16.0, description: "Brightest red-band magnitude of the whole object (galaxy and quasar)."}
+      mag_min: {type: number, minimum: 0, maximum: 40, default: 16.0, description: "Brightest red-band magnitude of the whole object (galaxy and quasar); below mag_max (checked at load)."}
       mag_max: {type: number, minimum: 0, maximum: 40, default: 22.5, description: "Faintest red-band magnitude of the whole object."}
-      colour_min: {type: number, minimum: -5, maximum: 10, default: 0.8, description: "Bluest blue - red colour (AB) of the galaxy, measured with a composite's blue point sources removed."}
+      colour_min: {type: number, minimum: -5, maximum: 10, default: 0.8, description: "Bluest blue - red colour (AB) of the galaxy, measured with a composite's blue point sources removed; below colour_max (checked at load)."}
       colour_max: {type: number, minimum: -5, maximum: 10, default: 3.5, description: "Reddest colour of the galaxy."}
       spread_min: {type: number, minimum: -1, maximum: 1, default: 0.0015, description: "Least SPREAD_MODEL of the galaxy's red light (0 for point sources; extended galaxies above)."}
   psf:
@@ -95,7 +95,7 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      size: {type: integer, minimum: 11, maximum: 101, default: 31, description: PSF stamp side (odd, pixels).}
+      size: {type: integer, minimum: 11, maximum: 101, default: 31, description: "PSF stamp side (odd, pixels; an even size is named at load)."}
       min_stars: {type: integer, minimum: 1, maximum: 1000, default: 5, description: Fewer usable stars fails the tile (or uses the fallback).}
       fallback_fwhm: {type: [number, "null"], minimum: 0.1, maximum: 10, default: null, description: "FWHM (arcsec) of a Gaussian PSF used when a tile has too few stars; null fails instead."}
       method: {type: string, enum: [stack, epsf], default: stack, description: "stack: stars centred (photutils centroid_2dg), Fourier-shifted and median-stacked; epsf: photutils EPSFBuilder (needs some 20+ bright stars per tile to be accurate)."}
@@ -105,7 +105,7 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      size: {type: integer, minimum: 11, maximum: 201, default: 43, description: Cutout side (odd, red-band pixels).}
+      size: {type: integer, minimum: 11, maximum: 201, default: 43, description: "Cutout side (odd, red-band pixels; an even size is named at load)."}
   classify:
     description: "Settings of the classification (chitah.method.settings.Settings), with `preset: default|paper`; every key, its stage, type, range and meaning in classify.schema.yaml. Unknown keys, wrong types and values out of range are rejected when the workflow is parsed, the key named."
     default: {}
@@ -118,7 +118,7 @@ properties:
     properties:
       data: {type: string, default: ../shared/data, description: Folder of the real validation data (lensed_quasars/, real_imaging/).}
   compare:
-    description: Pairs of release names whose catalogues are compared (new, lost, changed candidates).
+    description: "Pairs of release names whose catalogues are compared (new, lost, changed candidates): two different releases of `releases` (checked at load)."
     type: array
     default: []
     items:
