@@ -204,8 +204,11 @@ def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31
 
 
 def _is_psfex(path):
+    """Whether ``path`` is a PSFEx model: a binary table with a ``PSF_MASK`` column, in any
+    case (PSFEx writes ``PSF_MASK``; the Legacy Surveys' merged files ``psf_mask``)."""
     with fits.open(path) as h:
-        return any(isinstance(x, fits.BinTableHDU) and "PSF_MASK" in x.columns.names for x in h)
+        return any(isinstance(x, fits.BinTableHDU)
+                   and "PSF_MASK" in (n.upper() for n in x.columns.names) for x in h)
 
 
 def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size, out):

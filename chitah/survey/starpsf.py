@@ -251,6 +251,21 @@ def _epsf(stamps, size, oversampling, maxiters):
     return psf, {"oversampling": int(oversampling)}
 
 
+def _psfex_keywords(hdu):
+    """The PSFEx model's keywords (upper case): the table header's, and where the header
+    lacks them the first row's columns (the Legacy Surveys' merged PSFEx files store
+    ``poldeg1``, ``polzero1``, ``psf_samp``, ... as columns, one row per CCD)."""
+    out = {k.upper(): v for k, v in hdu.header.items()}
+    for name in hdu.columns.names:
+        key = name.upper()
+        if key in out or key == "PSF_MASK":
+            continue
+        v = hdu.data[name][0]
+        if np.ndim(v) == 0 and np.asarray(v).dtype.kind in "iuf":
+            out[key] = v.item() if hasattr(v, "item") else v
+    return out
+
+
 def psfex_stamp(path, x=0.0, y=0.0, size=None):
     """The PSF of a PSFEx model (``.psf``/FITS table) at pixel ``(x, y)``, native sampling.
 
@@ -264,8 +279,8 @@ def psfex_stamp(path, x=0.0, y=0.0, size=None):
         hdu = next((h for h in hdul if isinstance(h, fits.BinTableHDU)), None)
         if hdu is None:
             raise PSFError(f"{path}: no PSFEx table")
-        hdr = hdu.header
         comps = np.asarray(hdu.data["PSF_MASK"][0], dtype=float)
+        hdr = _psfex_keywords(hdu)
     deg = int(hdr.get("POLDEG1", 0))
     samp = float(hdr.get("PSF_SAMP", 1.0))
     terms = [1.0]
