@@ -53,11 +53,15 @@ class CatalogWriter:
         self.n += stored.size
 
     def close(self):
-        if self.dset is None:  # no rows: still a valid, empty catalogue
-            self.file.create_dataset("candidates", data=to_storage(_empty()))
-        self.file.attrs["n_objects"] = self.n
-        self.file.close()
-        os.replace(self.tmp, self.path)
+        try:
+            if self.dset is None:  # no rows: still a valid, empty catalogue
+                self.file.create_dataset("candidates", data=to_storage(_empty()))
+            self.file.attrs["n_objects"] = self.n
+            self.file.close()
+            os.replace(self.tmp, self.path)
+        except BaseException:
+            self.abort()  # no .tmp left behind
+            raise
 
     def abort(self):
         self.file.close()

@@ -22,32 +22,38 @@ def _tmp(path):
     return path.with_name(path.name + ".tmp")
 
 
+def _replace(write, tmp, path):
+    """``write(tmp)``, then ``tmp`` renamed to ``path``; on an error nothing is left."""
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def write_table(table, path):
     """Write an astropy Table as ECSV (or FITS by extension) atomically."""
-    tmp = _tmp(path)
     fmt = "fits" if str(path).endswith(".fits") else "ascii.ecsv"
-    table.write(tmp, format=fmt, overwrite=True)
-    os.replace(tmp, path)
+    _replace(lambda tmp: table.write(tmp, format=fmt, overwrite=True), _tmp(path), path)
 
 
 def write_json(obj, path):
-    tmp = _tmp(path)
-    with open(tmp, "w") as fh:
-        json.dump(obj, fh, indent=1, default=float)
-    os.replace(tmp, path)
+    def write(tmp):
+        with open(tmp, "w") as fh:
+            json.dump(obj, fh, indent=1, default=float)
+
+    _replace(write, _tmp(path), path)
 
 
 def write_image(path, data, header=None, extra=None):
     """A FITS image (primary HDU) with optional extensions ``{name: array}``, atomically."""
-    tmp = _tmp(path)
     hdus = [fits.PrimaryHDU(np.asarray(data, dtype=np.float32), header=header)]
     for name, arr in (extra or {}).items():
         arr = np.asarray(arr)
         arr = arr if arr.dtype.kind in "iub" else arr.astype(np.float32)
         hdus.append(fits.ImageHDU(arr.astype(np.uint8) if arr.dtype.kind == "b" else arr,
                                   header=header, name=name))
-    fits.HDUList(hdus).writeto(tmp, overwrite=True)
-    os.replace(tmp, path)
+    _replace(lambda tmp: fits.HDUList(hdus).writeto(tmp, overwrite=True), _tmp(path), path)
 
 
 def sha256(path, chunk=1 << 20):

@@ -84,6 +84,10 @@ def _hypotheses(objects):
                             np.asarray(objects["red_point"], bool)])
 
 
+def _text(v):
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
 def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64,
                    progress=True, extra_attrs=None):
     """Classify every object of a cutout stack into a catalogue file.
@@ -113,10 +117,13 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
     stack_path = os.fspath(stack_path)
     with CutoutStack(stack_path) as stack:
         n = stack.n
+        # a failed tile's empty stack (chitah.steps.failure): its catalogue says so too
+        failure = {k: _text(stack.file.attrs[k]) for k in ("tile", "status", "step", "reason")
+                   if k in stack.file.attrs and _text(stack.file.attrs.get("status")) == "failed"}
     attrs = {"chi2_quad": settings.chi2_quad, "chi2_double": settings.chi2_double,
              "chitah_version": __version__, "settings": settings.to_dict(),
              "settings_hash": settings.digest(), "input": os.path.basename(stack_path),
-             **(extra_attrs or {})}
+             **failure, **(extra_attrs or {})}
     bounds = [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
     bar = Progress(n, "classify", enabled=progress)
     counts = Counter()

@@ -13,7 +13,7 @@ from astropy.io import fits
 from astropy.table import Table
 
 from .. import __version__
-from ..columns import to_storage
+from ..columns import empty_rows, to_storage
 from ..io.catalog import read_catalog, read_rows
 from ..io.files import sha256, write_json, write_table
 from ..io.stack import CutoutStack
@@ -27,13 +27,27 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
 
     ``/candidates`` holds all rows (Contract 2 plus ``tile``, ``ra``, ``dec``);
     ``/cutouts/<band>`` the cutouts of the lens candidates (``is_lens``) in the order of
-    ``/cutouts/ids``; root attributes the chitah version, the resolved config (JSON) and
-    the SHA-256 of every input file.
+    ``/cutouts/ids``; root attributes the chitah version, the resolved config (JSON),
+    the SHA-256 of every input file, and ``failed_tiles`` (JSON: ``tile``, ``step``,
+    ``reason`` of every tile recorded as failed, :mod:`chitah.steps.failure`; their
+    objects are missing and their area is not counted).
     """
+    failed = failed_tiles(catalogues)
     rows = [read_rows(c) for c in catalogues]
     rows = [r for r in rows if r.size]
     out = Path(out)
     tmp = out.with_name(out.name + ".tmp")
+    try:
+        _write_release(tmp, catalogues, stacks, rows, failed, release=release, config=config,
+                       inputs=inputs)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    with h5py.File(out, "r") as f:
+        return int(f.attrs["n_candidates"])
+
+
+def _write_release(tmp, catalogues, stacks, rows, failed, *, release, config, inputs):
     with h5py.File(tmp, "w") as f:
         f.attrs["chitah_format"] = "candidates"
         f.attrs["format_version"] = 1
@@ -43,14 +57,18 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
         f.attrs["inputs"] = json.dumps({os.path.basename(p): sha256(p) for p in inputs})
         if rows:
             all_rows = np.concatenate([_common(rows[0].dtype, r) for r in rows])
-        else:
-            all_rows = read_rows(catalogues[0]) if catalogues else np.zeros(0)
+        else:  # no tile has rows: an empty catalogue of the columns
+            all_rows = read_rows(catalogues[0]) if catalogues else empty_rows(0)
         all_rows = with_lens_positions(all_rows, _stack_pixel_scale(stacks))
         keep = unique_objects(all_rows)
         f.attrs["n_duplicates"] = int(all_rows.size - keep.sum())
         all_rows = all_rows[keep]
-        f.attrs["area_deg2"] = release_area([p for p in inputs if _is_image(p)])
-        f.create_dataset("candidates", data=to_storage(all_rows) if all_rows.size else all_rows)
+        lost = {t["tile"] for t in failed}
+        f.attrs["area_deg2"] = release_area([p for p in inputs if _is_image(p)
+                                             and _image_tile(p) not in lost])
+        f.attrs["failed_tiles"] = json.dumps(failed)
+        f.attrs["n_failed_tiles"] = len(failed)
+        f.create_dataset("candidates", data=to_storage(all_rows))
         if catalogues:
             with h5py.File(catalogues[0]) as c0:
                 for k in ("chi2_quad", "chi2_double", "settings", "settings_hash"):
@@ -60,14 +78,36 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
         _write_cutouts(f, stacks, set(cands))
         f.attrs["n_objects"] = int(all_rows.size)
         f.attrs["n_candidates"] = len(cands)
-    os.replace(tmp, out)
-    return len(cands)
+
+
+def failed_tiles(catalogues):
+    """``[{"tile", "step", "reason"}]`` of the tile catalogues that record a failed tile
+    (:mod:`chitah.steps.failure`), in the order given."""
+    out = []
+    for path in catalogues:
+        with h5py.File(path, "r") as f:
+            a = {k: (v.decode() if isinstance(v, bytes) else str(v)) for k, v in f.attrs.items()
+                 if k in ("tile", "status", "step", "reason")}
+        if a.get("status") == "failed":
+            out.append({"tile": a.get("tile", Path(path).stem), "step": a.get("step", ""),
+                        "reason": a.get("reason", "")})
+    return out
+
+
+def _image_tile(path):
+    """The tile of an image ``{tile}_{band}.fits`` (bands have no ``_``)."""
+    return os.path.basename(str(path))[: -len(".fits")].rsplit("_", 1)[0]
+
+
+def _failed_stack(f):
+    v = f.attrs.get("status", "")
+    return (v.decode() if isinstance(v, bytes) else str(v)) == "failed"
 
 
 def _stack_pixel_scale(stacks):
     for path in stacks:
         with h5py.File(path, "r") as f:
-            if "pixel_scale" in f.attrs:
+            if "pixel_scale" in f.attrs and not _failed_stack(f):
                 return float(f.attrs["pixel_scale"])
     return np.nan
 
@@ -179,16 +219,30 @@ _STORED = {"g": "blue", "z": "red", "var_g": "var_blue", "var_z": "var_red",
            "psf_g": "psf_blue", "psf_z": "psf_red"}
 
 
+def _stored(arrays, name, k):
+    """Stored array ``name`` of candidate ``k`` (float32), or None: not stored, or a
+    variance that is NaN throughout (the candidate's tile had none)."""
+    if name not in arrays:
+        return None
+    a = arrays[name][k]
+    if name.startswith("var_") and not np.isfinite(a).any():
+        return None
+    return a
+
+
 def _stored_cutout(arrays, k):
     """The drawing inputs (chunk keys, float) of stored candidate ``k``; ``arrays`` maps
     stored names to datasets or arrays."""
-    return {key: arrays[name][k].astype(float) if name in arrays else None
+    return {key: None if (a := _stored(arrays, name, k)) is None else a.astype(float)
             for key, name in _STORED.items()}
 
 
 def _write_cutouts(f, stacks, wanted):
     """``/cutouts``: ids, images, variances and PSFs of the wanted objects, and the WCS
-    columns (``cd*``) of their tiles."""
+    columns (``cd*``) of their tiles.
+
+    Every stored array has a row per candidate: the variances of a candidate whose tile
+    has none (tiles of a release may differ) are NaN, read back as None."""
     ids, data = [], {}
     for path in stacks:
         with CutoutStack(path) as s:
@@ -198,12 +252,18 @@ def _write_cutouts(f, stacks, wanted):
                 ids.append(str(c["ids"][0]))
                 for key, name in _STORED.items():
                     a = c[key]
-                    if a is not None:
+                    if a is None:  # no variance in this tile
+                        a = np.full(c["z"].shape[1:], np.nan)
+                    else:
                         a = a if key.startswith("psf") and a.ndim == 2 else a[0]
-                        data.setdefault(name, []).append(a.astype(np.float32))
-            f.attrs["pixel_scale"] = s.pixel_scale
-            f.attrs["blue_band"], f.attrs["red_band"] = s.blue, s.red
+                    data.setdefault(name, []).append(a.astype(np.float32))
+            if not _failed_stack(s.file):
+                f.attrs["pixel_scale"] = s.pixel_scale
+                f.attrs["blue_band"], f.attrs["red_band"] = s.blue, s.red
     f.create_dataset("cutouts/ids", data=np.array(ids, dtype="S48"))
+    for name in ("var_blue", "var_red"):
+        if name in data and not any(np.isfinite(a).any() for a in data[name]):
+            del data[name]  # no tile had variances: not stored, as before
     for name, arrs in data.items():
         shapes = {a.shape for a in arrs}
         if len(shapes) == 1:
@@ -249,7 +309,10 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
     cat = read_catalog(catalogue)
     names, counts = np.unique(np.asarray(cat["status"]), return_counts=True)
     tables = [Table.read(p) for p in preselected]
+    tables = [t for t in tables if t.meta.get("status") != "failed"]  # no rows, no columns
+    failed = cat.meta.get("failed_tiles", [])
     s = {"n_objects": len(cat),
+         "n_failed_tiles": len(failed), "failed_tiles": failed,
          "status": {str(k): int(v) for k, v in zip(names, counts, strict=True)},
          "quad_candidates": int(np.sum(cat["is_lens"] & (cat["kind"] == "quad"))),
          "double_candidates": int(np.sum(cat["is_lens"] & (cat["kind"] == "double"))),
@@ -419,16 +482,22 @@ def export_candidates(catalogue, out_csv, out_reg, *, radius=2.0):
                         "pa", "b4_b1", "theta12", "attempt") if k in c.colnames]
     t = c[cols]
     tmp = Path(str(out_csv) + ".tmp")
-    t.write(tmp, format="ascii.csv", overwrite=True)
-    os.replace(tmp, out_csv)
+    try:
+        t.write(tmp, format="ascii.csv", overwrite=True)
+        os.replace(tmp, out_csv)
+    finally:
+        tmp.unlink(missing_ok=True)
     lines = ["# Region file format: DS9 version 4.1", "global color=green width=2", "fk5"]
     for r in t:
         colour = "red" if r["kind"] == "quad" else "cyan"
         lines.append(f'circle({r["ra"]:.7f},{r["dec"]:+.7f},{radius}") # color={colour} '
                      f'text={{{r["id"]} {r["kind"]} chi2={r["chi2"]:.2f}}}')
     tmp = Path(str(out_reg) + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, out_reg)
+    try:
+        tmp.write_text("\n".join(lines) + "\n")
+        os.replace(tmp, out_reg)
+    finally:
+        tmp.unlink(missing_ok=True)
     return len(t)
 
 
@@ -443,12 +512,11 @@ def _release_candidates(catalogue):
         ids = [v.decode() for v in f["cutouts/ids"][()]]
         arrays = {name: f[f"cutouts/{name}"][()] for name in _STORED.values()
                   if f"cutouts/{name}" in f}
-        scale = float(f.attrs["pixel_scale"])
+        scale = float(f.attrs.get("pixel_scale", np.nan))
     rows = {str(r["id"]): r for r in cat}
     for k, oid in enumerate(ids):
         row = rows[oid]
-        out[oid] = {**{key: arrays[name][k] if name in arrays else None
-                       for key, name in _STORED.items()},
+        out[oid] = {**{key: _stored(arrays, name, k) for key, name in _STORED.items()},
                     "pixel_scale": scale, "row": {c: row[c] for c in cat.colnames},
                     "wcs": _cutout_wcs(row, arrays["red"][k].shape)}
     return cat, out

@@ -19,6 +19,7 @@ from astropy.table import Table
 from .. import __version__
 from ..io.files import read_catalogue, write_image, write_json, write_table
 from ..io.tiles import open_tile, read_image
+from .failure import FAILED, BadInputError, guarded
 
 # Each step imports the library modules it needs itself: a workflow job runs one step in
 # a fresh interpreter, and photutils and reproject (dask) cost ~1.5 s of
@@ -59,8 +60,27 @@ def _zeropoints(tiles, config_zp):
     return zp
 
 
-def detect_step(release_dir, tile, blue, red, out, *, zeropoint=None, **options):
-    """Detect on the red band, measure both bands; write an ECSV table."""
+def _failed_table(out, tile, failure):
+    """An empty table whose meta record the tile's failure (:mod:`chitah.steps.failure`)."""
+    t = Table()
+    t.meta.update({"tile": tile, "status": FAILED, **failure})
+    write_table(t, out)
+
+
+def detect_step(release_dir, tile, blue, red, out, *, zeropoint=None, record_failure=False,
+                **options):
+    """Detect on the red band, measure both bands; write an ECSV table.
+
+    With ``record_failure`` a bad tile (:data:`chitah.steps.failure.BAD_INPUT`) writes an
+    empty table with ``status = "failed"`` and the reason in its meta, and returns 0.
+    """
+    return guarded(lambda: _detect(release_dir, tile, blue, red, out, zeropoint=zeropoint,
+                                   **options),
+                   lambda f: _failed_table(out, tile, f) or 0, tile=tile, step="detect",
+                   record=record_failure)
+
+
+def _detect(release_dir, tile, blue, red, out, *, zeropoint=None, **options):
     from ..survey.detect import detect_tile
 
     with ExitStack() as st:
@@ -76,14 +96,32 @@ def detect_step(release_dir, tile, blue, red, out, *, zeropoint=None, **options)
 
 
 def preselect_step(release_dir, tile, blue, red, detections, psf_blue, psf_red, cuts, out,
-                   catalogue=None):
+                   catalogue=None, *, record_failure=False):
     """Potential lens galaxies of a tile (:mod:`chitah.survey.preselect`): every detection
     (or catalogue row) with its galaxy measurements, the first cut it failed (``cut``)
     and ``selected``; ``ra, dec`` are the galaxy's centre (the detection's in
-    ``ra_det, dec_det``).  The cuts and the counts after each are in the table meta."""
-    from ..survey.preselect import apply_cuts, check_cuts
+    ``ra_det, dec_det``).  The cuts and the counts after each are in the table meta.
 
-    cuts = check_cuts(cuts)
+    With ``record_failure`` a bad tile, or one whose detections or PSFs record a failure,
+    writes an empty table with ``status = "failed"`` (:mod:`chitah.steps.failure`)."""
+    from ..survey.preselect import check_cuts
+
+    cuts = check_cuts(cuts)  # a bad cut is the config's error, not the tile's: raised
+
+    def failed(f):
+        _failed_table(out, tile, f)
+        return {"status": FAILED, **f}
+
+    return guarded(lambda: _preselect(release_dir, tile, blue, red, detections, psf_blue,
+                                      psf_red, cuts, out, catalogue),
+                   failed, tile=tile, step="preselect",
+                   upstream=[detections, psf_blue, psf_red], record=record_failure)
+
+
+def _preselect(release_dir, tile, blue, red, detections, psf_blue, psf_red, cuts, out,
+               catalogue):
+    from ..survey.preselect import apply_cuts
+
     det = Table.read(detections)
     table = read_catalogue(catalogue) if catalogue else det
     zp = det.meta.get("zeropoint", {})
@@ -170,21 +208,49 @@ def _measure_galaxies(tb, tr, ra, dec, psf_blue, psf_red, zp_diff, chunk=256):
 
 
 def psf_step(release_dir, tile, band, detections, out_fits, out_json, *, size=31, min_stars=5,
-             fallback_fwhm=None, method="stack", user_psf=None):
-    """The PSF of one tile and band: field stars, or a user's stamp or PSFEx model."""
+             fallback_fwhm=None, method="stack", user_psf=None, record_failure=False):
+    """The PSF of one tile and band: field stars, or a user's stamp or PSFEx model.
+
+    With ``record_failure`` a bad tile (unreadable, too few PSF stars without
+    ``fallback_fwhm``), or one whose detections record a failure, writes a 1 x 1 PSF whose
+    header and JSON hold ``status = "failed"`` and the reason (:mod:`chitah.steps.failure`).
+    """
+    def failed(f):
+        info = {"tile": tile, "band": band, "status": FAILED, **f}
+        hdr = fits.Header()
+        hdr["CHSTATUS"], hdr["CHSTEP"] = FAILED, f["step"]
+        hdr["CHREASON"] = f["reason"].encode("ascii", "replace").decode()
+        write_image(out_fits, np.ones((1, 1)), hdr)
+        write_json(info, out_json)
+        return info
+
+    return guarded(lambda: _psf(release_dir, tile, band, detections, out_fits, out_json,
+                                size=size, min_stars=min_stars, fallback_fwhm=fallback_fwhm,
+                                method=method, user_psf=user_psf),
+                   failed, tile=tile, step=f"psf ({band})",
+                   upstream=[] if user_psf or detections is None else [detections],
+                   record=record_failure)
+
+
+def _psf(release_dir, tile, band, detections, out_fits, out_json, *, size, min_stars,
+         fallback_fwhm, method, user_psf):
     from ..method.psf import check_psf, normalize_psf
     from ..survey.starpsf import build_psf, psfex_stamp
 
     with open_tile(release_dir, tile, band) as t:
         if user_psf:
-            if _is_psfex(user_psf):
-                ny, nx = t.shape
-                psf = psfex_stamp(user_psf, nx / 2, ny / 2)
-                info = {"method": "psfex", "file": os.path.basename(user_psf)}
-            else:
-                psf = normalize_psf(read_image(user_psf)[0])
-                info = {"method": "file", "file": os.path.basename(user_psf)}
-            check_psf(psf, f"{user_psf}")
+            try:
+                if _is_psfex(user_psf):
+                    ny, nx = t.shape
+                    psf = psfex_stamp(user_psf, nx / 2, ny / 2)
+                    info = {"method": "psfex", "file": os.path.basename(user_psf)}
+                else:
+                    psf = normalize_psf(read_image(user_psf)[0])
+                    info = {"method": "file", "file": os.path.basename(user_psf)}
+                check_psf(psf, f"{user_psf}")
+            except (OSError, ValueError) as exc:  # the user's file, not our code
+                raise BadInputError(f"{user_psf}: unusable PSF file for tile {tile!r} band "
+                                    f"{band!r} ({exc})") from exc
             from ..method.psf import psf_fwhm
 
             info.update({"n_stars": 0, "fwhm_pix": psf_fwhm(psf)})
@@ -211,8 +277,31 @@ def _is_psfex(path):
                    and "PSF_MASK" in (n.upper() for n in x.columns.names) for x in h)
 
 
-def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size, out):
-    """The cutout stack (Contract 1) of a tile's preselected objects."""
+def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size, out, *,
+                record_failure=False):
+    """The cutout stack (Contract 1) of a tile's preselected objects.
+
+    With ``record_failure`` a bad tile, or one whose preselection or PSFs record a failure,
+    writes an empty stack whose root attributes hold ``status = "failed"``, ``step`` and
+    ``reason`` (:mod:`chitah.steps.failure`), and returns 0."""
+    def failed(f):
+        from ..io.stack import write_stack
+
+        objects = np.zeros(0, dtype=[("id", "U48"), ("tile", "U32")])
+        empty = np.zeros((0, size, size), np.float32)
+        write_stack(out, objects, {blue: empty, red: empty},
+                    {blue: np.ones((1, 1)), red: np.ones((1, 1))}, 1.0, blue, red,
+                    attrs={"tile": tile, "chitah_version": __version__, "status": FAILED,
+                           "step": f["step"], "reason": f["reason"]})
+        return 0
+
+    return guarded(lambda: _cutouts(release_dir, tile, blue, red, preselected, psf_blue,
+                                    psf_red, size, out),
+                   failed, tile=tile, step="cutouts",
+                   upstream=[preselected, psf_blue, psf_red], record=record_failure)
+
+
+def _cutouts(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size, out):
     from ..io.stack import write_stack
     from ..survey.cutouts import make_cutouts, resample_psf
 

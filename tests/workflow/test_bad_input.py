@@ -1,18 +1,25 @@
-"""The workflow on bad input: clear messages, the other tiles finish (slow)."""
+"""The workflow on bad input: clear messages, bad tiles recorded, the release made of the
+other tiles (slow)."""
 
+import json
 import shutil
 
 import numpy as np
 import pytest
 from astropy.io import fits
-from conftest import copy_tiles, run_snakemake
+from conftest import copy_tiles, jobs_of, run_snakemake
 
 from chitah.io.catalog import read_catalog
+from chitah.io.stack import CutoutStack
 
 pytestmark = pytest.mark.slow
 
 
-def test_bad_tiles_fail_alone_and_say_why(demo_tiles, tmp_path):
+def test_bad_tiles_are_recorded_and_the_release_is_made_of_the_rest(demo_tiles, tmp_path):
+    """A tile without WCS and a truncated one are recorded failures (summary, catalogue
+    meta, console); the release catalogue, summary, CSV and gallery are made of the other
+    tiles; the truncated tile, once replaced by a good file, is added by a rerun that
+    redoes that tile only."""
     rel = copy_tiles(demo_tiles, tmp_path / "bad", ["demo00"])
     for b in "gz":
         # no WCS
@@ -30,17 +37,42 @@ def test_bad_tiles_fail_alone_and_say_why(demo_tiles, tmp_path):
             h[0].data[100:400, 100:400] = np.nan
             h.writeto(rel / f"nanreg_{b}.fits")
     config = {"releases": {"bad": {"path": "bad"}}}
-    res = run_snakemake(tmp_path, config, "--cores", "2", "--keep-going", check=False)
-    assert res.returncode != 0
+    res = run_snakemake(tmp_path, config, "--cores", "2")  # no --keep-going needed
     logs = {p.name: p.read_text() for p in (tmp_path / "logs/bad/detect").glob("*.log")}
     assert "nowcs_z.fits: no celestial WCS" in logs["nowcs.log"]
-    assert "trunc_z.fits" in logs["trunc.log"] and "trunc" in logs["trunc.log"]
-    for tile in ("demo00", "nanreg"):  # the others finished
-        cat = read_catalog(tmp_path / f"results/bad/classify/{tile}.h5")
-        assert len(cat) > 0
-    assert not (tmp_path / "results/bad/detect/nowcs.ecsv").exists()
-    assert not (tmp_path / "results/bad/candidates.h5").exists()
+    assert "trunc_z.fits" in logs["trunc.log"] and "truncated" in logs["trunc.log"]
+    out = tmp_path / "results/bad"
+    cat = read_catalog(out / "candidates.h5")
+    assert set(cat["tile"]) == {"demo00", "nanreg"}
+    failed = {t["tile"]: t for t in cat.meta["failed_tiles"]}
+    assert set(failed) == {"nowcs", "trunc"} and cat.meta["n_failed_tiles"] == 2
+    assert failed["nowcs"]["step"] == "detect"
+    assert "nowcs_z.fits: no celestial WCS" in failed["nowcs"]["reason"]
+    assert "trunc_z.fits: cannot read as FITS" in failed["trunc"]["reason"]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["n_failed_tiles"] == 2
+    assert {t["tile"]: t["reason"] for t in s["failed_tiles"]} == \
+        {k: v["reason"] for k, v in failed.items()}
+    assert "FAILED tile 'trunc' at detect" in res.stderr
+    assert (out / "candidates.csv").exists() and (out / "gallery_quads.png").exists()
+    # every step of a failed tile wrote a valid 'failed' output
+    with CutoutStack(out / "cutouts/trunc.h5") as st:
+        assert st.n == 0 and st.file.attrs["status"] == "failed"
+    assert read_catalog(out / "classify/trunc.h5").meta["status"] == "failed"
     assert not list((tmp_path / "results").rglob("*.tmp"))
+
+    # the truncated tile replaced by a good file: only its jobs (and the release's) rerun
+    for b in "gz":
+        shutil.copy(demo_tiles / f"demo02_{b}.fits", rel / f"trunc_{b}.fits")
+    dry = jobs_of(run_snakemake(tmp_path, config, "-n").stdout)
+    per_tile = [j for j in dry if j in ("detect", "psf", "preselect", "cutouts", "classify")]
+    assert sorted(per_tile) == sorted(["detect", "psf", "psf", "preselect", "cutouts",
+                                       "classify"]), dry
+    res = run_snakemake(tmp_path, config, "--cores", "2")
+    cat = read_catalog(out / "candidates.h5")
+    assert set(cat["tile"]) == {"demo00", "nanreg", "trunc"}
+    assert [t["tile"] for t in cat.meta["failed_tiles"]] == ["nowcs"]
+    assert json.loads((out / "summary.json").read_text())["n_failed_tiles"] == 1
 
 
 def test_missing_band_and_config_typos(demo_tiles, tmp_path):
@@ -66,10 +98,9 @@ def test_missing_band_and_config_typos(demo_tiles, tmp_path):
 
 
 def test_a_tile_without_stars_or_candidates(demo_tiles, tmp_path):
-    """A tile of sky noise only: too few stars for a PSF (the run names the tile and the
-    fallback), and with psf.fallback_fwhm an empty but valid stack and catalogue."""
-    from chitah.io.stack import CutoutStack
-
+    """A tile of sky noise only: too few stars for a PSF (a failed tile whose reason names
+    the file and the fallback), and with psf.fallback_fwhm (a rerun of that tile) an empty
+    but valid stack and catalogue."""
     rel = copy_tiles(demo_tiles, tmp_path / "sky", ["demo00"])
     rng = np.random.default_rng(0)
     for b in "gz":
@@ -78,16 +109,16 @@ def test_a_tile_without_stars_or_candidates(demo_tiles, tmp_path):
             h[0].data = rng.normal(0, sigma, h[0].data.shape).astype(np.float32)
             h.writeto(rel / f"blank_{b}.fits")
     config = {"releases": {"sky": {"path": "sky"}}}
-    res = run_snakemake(tmp_path, config, "--cores", "2", "results/sky/psf/blank_z.json",
-                        check=False)
-    assert res.returncode != 0
+    run_snakemake(tmp_path, config, "--cores", "2", "results/sky/psf/blank_z.json")
     log = (tmp_path / "logs/sky/psf/blank_z.log").read_text()
     assert "blank_z.fits: only 0 usable PSF stars" in log and "fallback_fwhm" in log
+    info = json.loads((tmp_path / "results/sky/psf/blank_z.json").read_text())
+    assert info["status"] == "failed" and "fallback_fwhm" in info["reason"]
     config["psf"] = {"fallback_fwhm": 0.8}
     run_snakemake(tmp_path, config, "--cores", "2")
     with CutoutStack(tmp_path / "results/sky/cutouts/blank.h5") as s:
         assert s.n == 0
     assert len(read_catalog(tmp_path / "results/sky/classify/blank.h5")) == 0
     cat = read_catalog(tmp_path / "results/sky/candidates.h5")
-    assert len(cat) > 0 and set(cat["tile"]) == {"demo00"}
+    assert len(cat) > 0 and set(cat["tile"]) == {"demo00"} and not cat.meta["failed_tiles"]
     assert not list((tmp_path / "results").rglob("*.tmp"))

@@ -230,6 +230,9 @@ def print_run_summary():
                      "in release catalogue", "candidates")
             print("  funnel: " + " -> ".join(f"{k.replace('after ', '')} {f[k]}"
                                              for k in steps if k in f), file=sys.stderr)
+        for t in s.get("failed_tiles", []):
+            print(f"  FAILED tile {t['tile']!r} at {t['step']}: {t['reason']} (its objects are "
+                  f"missing; fix the file and rerun to add it)", file=sys.stderr)
         if "injected_lenses" in s:
             print(f"  injected lenses found: {s['recovered']} of {s['injected_lenses']}; "
                   f"false candidates: {s['false_candidates']}", file=sys.stderr)

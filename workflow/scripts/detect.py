@@ -9,5 +9,5 @@ from chitah.steps.tile import detect_step  # noqa: E402
 sm = snakemake  # noqa: F821
 blue, red = sm.params.bands
 n = detect_step(sm.params.release_dir, sm.wildcards.tile, blue, red, sm.output[0],
-                zeropoint=sm.params.zeropoint, **sm.params.options)
+                zeropoint=sm.params.zeropoint, record_failure=True, **sm.params.options)
 print(f"{sm.wildcards.tile}: {n} sources", file=sys.stderr)

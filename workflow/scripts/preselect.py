@@ -12,5 +12,6 @@ blue, red = sm.params.bands
 record = preselect_step(sm.params.release_dir, sm.wildcards.tile, blue, red,
                         sm.input.detections, sm.input.psf_blue, sm.input.psf_red,
                         dict(sm.params.cuts), sm.output[0],
-                        catalogue=sm.input.catalogue[0] if sm.input.catalogue else None)
+                        catalogue=sm.input.catalogue[0] if sm.input.catalogue else None,
+                        record_failure=True)
 print(json.dumps(record, default=float), file=sys.stderr)

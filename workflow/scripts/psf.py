@@ -10,5 +10,6 @@ from chitah.steps.tile import psf_step  # noqa: E402
 sm = snakemake  # noqa: F821
 info = psf_step(sm.params.release_dir, sm.wildcards.tile, sm.wildcards.band,
                 sm.input.detections, sm.output.fits, sm.output.info,
-                user_psf=sm.input.get("user"), **sm.params.options)  # defaults: the schema
+                user_psf=sm.input.get("user"), record_failure=True,
+                **sm.params.options)  # defaults: the schema
 print(json.dumps(info, default=float), file=sys.stderr)
