@@ -24,6 +24,8 @@ FLAGS = {
     "refit_at_model": 512,  # point sources restarted at the model's image positions
     "theta_e_beyond": 1024,  # theta_e beyond the cutout's half-side: not a lens it shows
     "at_bound": 2048,       # the mass model at a bound of q (q_min) or shear (gamma_max)
+    "spike": 4096,          # isolated pixels sharper than the PSF (cosmic ray, hot pixel,
+                            # a 1e30) were masked (counted in n_masked)
 }
 
 _F = "f8"

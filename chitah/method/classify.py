@@ -216,6 +216,11 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         msg = f"pixel_scale must be a positive number of arcsec, got {pixel_scale!r}"
         raise ValueError(msg)
     matcher = matcher or PSFMatcher(settings)
+    spikes = np.zeros(g.shape, bool)
+    for img, var, psf in ((g, var_g, psf_g), (z, var_z, psf_z)):
+        spikes |= isolated_spikes(img, var, psf)
+    if spikes.any():  # masked like a non-finite pixel (copies: the caller's arrays kept)
+        g, z = np.where(spikes, np.nan, g), np.where(spikes, np.nan, z)
     rows = empty_rows(n)
     rows["id"] = [str(i) for i in range(n)] if ids is None else [str(i) for i in ids]
     first, second = [None] * n, [None] * n
@@ -235,9 +240,12 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         vg = None if var_g is None else var_g[i]
         vz = None if var_z is None else var_z[i]
         mg, mz, mvg, mvz, bad = matched_images(g[i], z[i], vg, vz, match, dilate)
-        status, note = _object_status(g[i], z[i], bad, settings, pixel_scale)
+        status, note = _object_status(g[i], z[i], bad, settings, pixel_scale,
+                                      var_g=vg, var_z=vz, spikes=spikes[i])
         if bad.any():
             rows["flags"][i] |= FLAGS["masked"]
+        if spikes[i].any():
+            rows["flags"][i] |= FLAGS["spike"]
         rows["n_masked"][i] = int(bad.sum())
         if status != "ok":
             rows["status"][i] = status
@@ -332,22 +340,129 @@ def _timed_lens_stage(attempts, settings, index, t0):
 #: a lens's galaxy and images are.
 _CORE_RADIUS = 2.5
 
+#: :func:`isolated_spikes`: a pixel is a spike when it exceeds ``_SPIKE_SLACK`` times what
+#: the PSF allows above its brightest neighbour by more than ``_SPIKE_NSIGMA`` sigma.
+_SPIKE_NSIGMA = 10.0
+_SPIKE_SLACK = 3.0
 
-def _object_status(g, z, bad, settings, pixel_scale):
+
+def _neighbour_extremes(a):
+    """Max and min over the 8 neighbours of every pixel of ``a`` (..., ny, nx); non-finite
+    neighbours and those off the cutout are ignored (-inf / +inf)."""
+    fin = np.isfinite(a)
+    hi = np.pad(np.where(fin, a, -np.inf), [(0, 0)] * (a.ndim - 2) + [(1, 1), (1, 1)],
+                constant_values=-np.inf)
+    lo = np.pad(np.where(fin, a, np.inf), [(0, 0)] * (a.ndim - 2) + [(1, 1), (1, 1)],
+                constant_values=np.inf)
+    ny, nx = a.shape[-2:]
+    nmax = np.full(a.shape, -np.inf)
+    nmin = np.full(a.shape, np.inf)
+    for dy in (0, 1, 2):
+        for dx in (0, 1, 2):
+            if dy == dx == 1:
+                continue
+            nmax = np.maximum(nmax, hi[..., dy:dy + ny, dx:dx + nx])
+            nmin = np.minimum(nmin, lo[..., dy:dy + ny, dx:dx + nx])
+    return nmax, nmin
+
+
+def _psf_sharpness(psf):
+    """Peak over brightest neighbour of a PSF stamp (>= 1): the sharpest a point source,
+    centred on a pixel, can be; anything the sky holds is broader."""
+    p = np.asarray(psf, float)
+    c = np.unravel_index(np.argmax(p), p.shape)
+    nb = p[max(c[0] - 1, 0):c[0] + 2, max(c[1] - 1, 0):c[1] + 2].copy()
+    nb[min(c[0], 1), min(c[1], 1)] = -np.inf
+    m = float(nb.max()) if nb.size > 1 else 0.0
+    return float(p[c] / m) if m > 0 else np.inf
+
+
+def isolated_spikes(img, var, psf):
+    """Isolated extreme pixels (cosmic rays, hot pixels, a 1e30 in a corner) of cutouts.
+
+    A pixel is a spike when it is higher than ``_SPIKE_SLACK`` times the PSF's peak over
+    its brightest neighbour (:func:`_psf_sharpness`) times its brightest neighbour, by
+    more than ``_SPIKE_NSIGMA`` sigma: a single-pixel peak sharper than the PSF cannot be
+    light from the sky.  Likewise a pixel as far below its lowest (negative) neighbour.
+    Sigma is the pixel's noise (``var``), or a robust one (MAD) of the cutout.
+
+    Parameters
+    ----------
+    img : ndarray (N, ny, nx)
+    var : ndarray (N, ny, nx) or None
+    psf : ndarray (py, px) or (N, py, px)
+
+    Returns
+    -------
+    ndarray of bool (N, ny, nx)
+    """
+    img = np.asarray(img, float)
+    psf = np.asarray(psf, float)
+    n = img.shape[0]
+    sharp = (np.array([_psf_sharpness(p) for p in psf]) if psf.ndim == 3
+             else np.full(n, _psf_sharpness(psf)))
+    sharp = np.where(np.isfinite(sharp), sharp, 1e3)[:, None, None] * _SPIKE_SLACK
+    with np.errstate(invalid="ignore"):
+        fin = np.isfinite(img)
+        med = np.array([np.median(a[f]) if f.any() else 0.0 for a, f in zip(img, fin,
+                                                                             strict=True)])
+        mad = np.array([np.median(np.abs(a[f] - m)) if f.any() else 0.0
+                        for a, f, m in zip(img, fin, med, strict=True)])
+        robust = (1.4826 * mad)[:, None, None]
+        if var is None:
+            sigma = np.broadcast_to(robust, img.shape)
+        else:
+            v = np.asarray(var, float)
+            sigma = np.where(np.isfinite(v) & (v > 0), np.sqrt(np.abs(v)), robust)
+        sigma = np.where(sigma > 0, sigma, np.inf)
+        nmax, nmin = _neighbour_extremes(img)
+        high = img - sharp * np.maximum(nmax, 0.0) > _SPIKE_NSIGMA * sigma
+        low = -img - sharp * np.maximum(-nmin, 0.0) > _SPIKE_NSIGMA * sigma
+        spikes = fin & (high | low) & np.isfinite(nmax)
+    return spikes
+
+
+def _masked_why(g, z, var_g, var_z, spikes, where):
+    """Why the pixels ``where`` of a cutout are masked, per band and cause, briefly:
+    e.g. ``"z 169 zero weight, g 3 NaN+zero weight, 1 spike"``."""
+    parts = []
+    for band, img, var in (("z", z, var_z), ("g", g, var_g)):
+        nan = ~np.isfinite(img) & ~spikes & where
+        zero = np.zeros_like(nan) if var is None else \
+            ~(np.isfinite(var) & (var > 0)) & where
+        counts = [(int((nan & zero).sum()), "NaN+zero weight"),
+                  (int((nan & ~zero).sum()), "NaN"), (int((zero & ~nan).sum()), "zero weight")]
+        text = ", ".join(f"{k} {what}" for k, what in counts if k)
+        if text:
+            parts.append(f"{band} {text}")
+    if spikes[where].any():
+        parts.append(f"{int(spikes[where].sum())} spike")
+    return "; ".join(parts) or "PSF-matching margin of masked pixels nearby"
+
+
+def _object_status(g, z, bad, settings, pixel_scale, *, var_g=None, var_z=None, spikes=None):
     """``(status, note)``: "nan_pixels" when more than ``max_bad_fraction`` of the disc
     of 2.5" about the centre (or its central 3 x 3 pixels) is masked, "blank" without
-    signal; else "ok".  An object on a tile edge is classified from what it has."""
+    signal; else "ok".  An object on a tile edge is classified from what it has.  The
+    note of "nan_pixels" says how many pixels of which band are masked and why (NaN:
+    non-finite or flagged in the tile, zero weight: variance <= 0 or infinite; spike:
+    :func:`isolated_spikes`)."""
     good = ~bad
     ny, nx = g.shape
     cy, cx = ny // 2, nx // 2
     yy, xx = np.ogrid[:ny, :nx]
     core = np.hypot(yy - cy, xx - cx) <= _CORE_RADIUS / pixel_scale
+    spikes = np.zeros(g.shape, bool) if spikes is None else spikes
     frac = float(bad[core].mean())
     if frac > settings.max_bad_fraction:
-        return "nan_pixels", (f"{100 * frac:.0f}% of the pixels within {_CORE_RADIUS}\" of "
-                              f"the centre are masked (non-finite, zero weight or flagged)")
+        why = _masked_why(g, z, var_g, var_z, spikes, core)
+        return "nan_pixels", (f"{100 * frac:.0f}% of the {_CORE_RADIUS}\" core masked: "
+                              f"{why}")[:80]
     if bad[cy - 1:cy + 2, cx - 1:cx + 2].all():
-        return "nan_pixels", "the central pixels are masked"
+        centre = np.zeros(g.shape, bool)
+        centre[cy - 1:cy + 2, cx - 1:cx + 2] = True
+        why = _masked_why(g, z, var_g, var_z, spikes, centre)
+        return "nan_pixels", f"the central 3x3 pixels are masked: {why}"[:80]
     if np.ptp(g[good]) == 0 or np.ptp(z[good]) == 0:
         return "blank", "a band is constant over the cutout"
     return "ok", ""

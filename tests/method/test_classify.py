@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from synth import QSO_RED_GZ, make_system
+from synth import QSO_RED_GZ, SCALE, make_system
 
 from chitah.method.classify import classify_batch, classify_object
 from chitah.method.settings import Settings
@@ -351,3 +351,48 @@ def test_a_fifth_point_source_rejects_a_ring_of_knots():
         Settings(max_fifth=-0.1)
     with pytest.raises(ValueError, match="fifth_min_snr"):
         Settings(fifth_min_snr=-1.0)
+
+
+@pytest.mark.parametrize(("band", "value", "where"), [("g", 1e30, (1, 1)), ("z", 1e30, (0, 42)),
+                                                      ("z", -1e30, (40, 3))])
+def test_an_isolated_extreme_pixel_is_masked_not_classified(band, value, where):
+    """One 1e30 pixel in a corner of a clear quad (it made a non-lens with status ok):
+    masked as a spike sharper than the PSF, flagged, the classification unchanged."""
+    from chitah.columns import FLAGS
+
+    s = make_system("quad", seed=0)
+    clean = classify_object(s.g, s.z, s.psf_g, s.psf_z, SCALE, var_g=s.var_g, var_z=s.var_z)
+    img = {"g": s.g.copy(), "z": s.z.copy()}
+    img[band][where] = value
+    r = classify_object(img["g"], img["z"], s.psf_g, s.psf_z, SCALE, var_g=s.var_g,
+                        var_z=s.var_z)
+    assert clean["is_lens"] and clean["kind"] == "quad" and not clean["flags"] & FLAGS["spike"]
+    assert (r["kind"], r["is_lens"], r["status"]) == (clean["kind"], clean["is_lens"], "ok")
+    assert r["flags"] & FLAGS["spike"] and r["flags"] & FLAGS["masked"] and r["n_masked"] > 0
+
+
+def test_clean_cutouts_have_no_spikes():
+    """The spike test never fires on clean cutouts (so their rows cannot change): bright
+    and faint quasar images, Gaussian and Moffat PSFs, with and without variances."""
+    from chitah.method.classify import isolated_spikes
+
+    for psf in ("gaussian", "moffat"):
+        for qso_z in (17.0, 21.0):
+            s = make_system("quad", psf=psf, qso_z=qso_z, seed=1, noise=(0.3, 0.5))
+            for img, var, p in ((s.g, s.var_g, s.psf_g), (s.z, s.var_z, s.psf_z)):
+                assert not isolated_spikes(img[None], var[None], p).any()
+                assert not isolated_spikes(img[None], None, p).any()
+
+
+def test_zero_weight_pixels_say_how_many_which_band_and_why():
+    s = make_system("quad", seed=0)
+    var_z = s.var_z.copy()
+    var_z[15:28, 15:28] = 0.0
+    r = classify_object(s.g, s.z, s.psf_g, s.psf_z, SCALE, var_g=s.var_g, var_z=var_z)
+    assert r["status"] == "nan_pixels"
+    assert "z 169 zero weight" in r["note"] and "core masked" in r["note"], r["note"]
+    var_z = s.var_z.copy()
+    var_z[20:23, 20:23] = 0.0
+    r = classify_object(s.g, s.z, s.psf_g, s.psf_z, SCALE, var_g=s.var_g, var_z=var_z)
+    assert r["status"] == "nan_pixels" and "central" in r["note"]
+    assert "z 9 zero weight" in r["note"], r["note"]
