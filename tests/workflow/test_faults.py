@@ -1,5 +1,5 @@
 """Fault injection: the workflow killed at random points and rerun gives the release an
-uninterrupted run gives (slow: a few minutes)."""
+uninterrupted run gives (slow: about one run of the tiny demo per seed)."""
 
 import os
 import random
@@ -61,15 +61,26 @@ def _assert_same_release(a, b):
                                           err_msg=name)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+#: seeds of the kill points: one chain in the suite (the suite's time), more on request
+#: (``CHITAH_FAULT_SEEDS=0,1,2,3 pytest tests/workflow/test_faults.py``)
+SEEDS = [int(s) for s in os.environ.get("CHITAH_FAULT_SEEDS", "0").split(",")]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
 def test_killed_and_rerun_gives_the_uninterrupted_release(demo_run, tmp_path, seed):
+    """Three kills at random points of one run (each restart resumes, then is killed
+    again), then a rerun to the end: the release of an uninterrupted run."""
     ref, config, _ = demo_run
-    delay = random.Random(seed).uniform(4.0, 50.0)
+    rng = random.Random(seed)
     t0 = time.time()
-    killed = _kill_after(tmp_path, config, delay)
-    run_snakemake(tmp_path, config, "--unlock")
+    kills = []
+    for _ in range(3):
+        delay = rng.uniform(4.0, 30.0)
+        kills.append((round(delay, 1), _kill_after(tmp_path, config, delay)))
+        run_snakemake(tmp_path, config, "--unlock")
     run_snakemake(tmp_path, config, "--cores", "2")
     _assert_same_release(ref / "results/demo/candidates.h5",
                          tmp_path / "results/demo/candidates.h5")
     assert not list((tmp_path / "results").rglob("*.tmp"))
-    print(f"seed {seed}: killed={killed} after {delay:.1f} s, total {time.time() - t0:.0f} s")
+    assert any(killed for _, killed in kills), "no kill landed: the run is faster than the delays"
+    print(f"seed {seed}: kills (delay s, killed) {kills}, total {time.time() - t0:.0f} s")
