@@ -11,6 +11,35 @@ from . import __version__
 __all__ = ["build_parser", "main"]
 
 
+def _positive_int(text):
+    """argparse type: an integer >= 1 (the message names the value; argparse adds the
+    option)."""
+    return _int_at_least(text, 1, "a positive integer")
+
+
+def _count(text):
+    """argparse type: an integer >= 0."""
+    return _int_at_least(text, 0, "an integer >= 0")
+
+
+def _int_at_least(text, low, what):
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < low:
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+    return value
+
+
+def _refuse_inputs(outputs, inputs):
+    """A ValueError if an output file is one of the input files (-o over an input)."""
+    from .io.files import check_not_input
+
+    for out in outputs:
+        check_not_input(out, inputs)
+
+
 def _settings_from(args):
     from .method.settings import Settings
 
@@ -32,6 +61,7 @@ def _settings_from(args):
 def _cmd_classify(args):
     from .steps.classify import classify_stack
 
+    _refuse_inputs([args.output], [args.stack, args.settings])
     summary = classify_stack(args.stack, args.output, settings=_settings_from(args),
                              jobs=args.jobs, chunk_size=args.chunk_size,
                              progress=not args.quiet)
@@ -44,6 +74,7 @@ def _cmd_classify(args):
 def _cmd_redecide(args):
     from .steps.redecide import redecide_catalogue
 
+    _refuse_inputs([args.output], [args.catalogue])
     r = redecide_catalogue(args.catalogue, args.output, chi2_quad=args.chi2_quad,
                            chi2_double=args.chi2_double, allow=args.allow)
     print(f"lenses before {r['before']}, after {r['after']}; {len(r['changed'])} rows "
@@ -65,6 +96,8 @@ def _cmd_simulate(args):
     survey = SurveyConfig(**{**cfg.get("survey", {}), "psf": args.psf})
     population = PopulationConfig(**cfg.get("population", {}))
     truth = args.truth or str(args.output).removesuffix(".h5") + "_truth.ecsv"
+    _refuse_inputs([args.output, truth], [args.config])
+    _refuse_inputs([truth], [args.output])
     write_mocks(args.output, truth, n_quads=args.n_quads, n_doubles=args.n_doubles,
                 n_duds=args.n_duds, survey=survey, population=population, seed=args.seed,
                 progress=not args.quiet)
@@ -82,16 +115,19 @@ def _cmd_evaluate(args):
     from .evaluation.plots import roc_figure, tpr_theta_e_figure
     from .evaluation.study import write_tables
     from .io.catalog import read_catalog
+    from .io.files import write_json
 
     out = Path(args.output)
+    _refuse_inputs([out / f"{args.label}{s}" for s in
+                    (".json", ".ecsv", "_roc.png", "_tpr_theta_e.png")],
+                   [args.catalogue, args.truth])
     out.mkdir(parents=True, exist_ok=True)
     truth = Table.read(args.truth, format="ascii.ecsv")
     cat = read_catalog(args.catalogue)
     if len(truth) != len(cat) or list(truth["id"]) != list(cat["id"]):
         raise ValueError(f"{args.truth} and {args.catalogue} do not list the same objects")
     result = evaluate(truth, cat)
-    with open(out / f"{args.label}.json", "w") as fh:
-        json.dump(result, fh, indent=1)
+    write_json(result, out / f"{args.label}.json")
     write_tables(result, out / f"{args.label}.ecsv")
     roc_figure(result, out / f"{args.label}_roc.png", args.label)
     tpr_theta_e_figure(result, out / f"{args.label}_tpr_theta_e.png", args.label)
@@ -125,6 +161,7 @@ def _cmd_show(args):
     from pathlib import Path
 
     from .evaluation.figures import candidate_figure
+    from .io.files import safe_filename
     from .steps.release import load_candidate
 
     many = len(args.id) > 1
@@ -133,15 +170,16 @@ def _cmd_show(args):
     settings = _settings_from(args)
     failed = 0
     for i in args.id:
+        name = f"{safe_filename(i)}.png"  # an id is no path: ../x stays in the folder
+        out = Path(args.output) / name if many and args.output else \
+            Path(args.output or name)
+        _refuse_inputs([out], [args.catalogue, args.stack, args.settings])
         try:
             c = load_candidate(args.catalogue, i, stack=args.stack)
         except ValueError as exc:  # one unknown id does not stop the others
             print(f"chitah show: {exc}", file=sys.stderr)
             failed += 1
             continue
-        name = f"{i}.png"
-        out = Path(args.output) / name if many and args.output else \
-            Path(args.output or name)
         candidate_figure(out, c["g"], c["z"], c["row"], pixel_scale=c["pixel_scale"],
                          psf_g=c["psf_g"], psf_z=c["psf_z"], var_g=c["var_g"],
                          var_z=c["var_z"], wcs=c["wcs"], title=str(i), settings=settings)
@@ -161,6 +199,7 @@ def _cmd_validate(args):
         cut = {"blue": args.cosmos_blue, "red": args.cosmos_red,
                "psf_blue": args.cosmos_psf_blue, "psf_red": args.cosmos_psf_red,
                "pixel_scale": args.cosmos_pixel_scale}
+    _refuse_inputs([args.output], [args.data])
     r = run_validation(args.data, args.output, settings=_settings_from(args), cosmos_cutouts=cut)
     c = r["cosmos5921"]
     print(f"COSMOS 5921+0638 ({c['input']}): {c['kind']}, case {c['case']}, chi2 {c['chi2']:.3f},"
@@ -183,10 +222,12 @@ def _cmd_validate(args):
 
 
 def _add_mock_options(p):
-    p.add_argument("--n-quads", type=int, default=2000, help="mock quads (default 2000)")
-    p.add_argument("--n-doubles", type=int, default=3000, help="mock doubles (default 3000)")
-    p.add_argument("--n-duds", type=int, default=400, help="duds (default 400)")
-    p.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
+    p.add_argument("--n-quads", type=_count, default=2000, help="mock quads (default 2000)")
+    p.add_argument("--n-doubles", type=_count, default=3000,
+                   help="mock doubles (default 3000)")
+    p.add_argument("--n-duds", type=_count, default=400, help="duds (default 400)")
+    p.add_argument("--seed", type=_count, default=1,
+                   help="seed of every random draw (default 1)")
 
 
 def _add_settings_options(p):
@@ -225,8 +266,8 @@ def build_parser():
     p.add_argument("stack", help="cutout stack (HDF5, Contract 1)")
     p.add_argument("-o", "--output", required=True, help="catalogue to write (HDF5)")
     _add_settings_options(p)
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
-    p.add_argument("--chunk-size", type=int, default=64,
+    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
+    p.add_argument("--chunk-size", type=_positive_int, default=64,
                    help="objects per work unit (default 64)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_classify)
@@ -309,7 +350,7 @@ def build_parser():
                    default=["gaussian", "moffat"])
     _add_mock_options(p)
     _add_settings_options(p)
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
     p.add_argument("--label", default="", help="prefix of the result files")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_study)

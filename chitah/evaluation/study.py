@@ -17,6 +17,7 @@ import numpy as np
 from astropy.table import Table
 
 from ..io.catalog import read_catalog
+from ..io.files import check_not_input, write_table
 from ..io.stack import write_stack
 from ..method.settings import Settings
 from ..progress import Progress
@@ -50,6 +51,7 @@ def code_digest(package_dir=None):
 def write_mocks(stack_path, truth_path, *, n_quads, n_doubles, n_duds, survey=None,
                 population=None, seed=1, progress=True):
     """Simulate and write a mock stack (Contract 1) and its truth table (ECSV)."""
+    check_not_input(truth_path, [stack_path], what="the truth table")
     n = n_quads + n_doubles + n_duds
     bar = Progress(n, "simulate", enabled=progress)
     sim = simulate(n_quads, n_doubles, n_duds, survey=survey, population=population, seed=seed,
@@ -61,9 +63,7 @@ def write_mocks(stack_path, truth_path, *, n_quads, n_doubles, n_duds, survey=No
                 variances=sim["variances"], attrs={"simulation": json.dumps(sim["config"])})
     table = truth_table(sim["truth"])
     table.meta["simulation"] = sim["config"]
-    tmp = Path(str(truth_path) + ".tmp")
-    table.write(tmp, format="ascii.ecsv", overwrite=True)
-    tmp.replace(truth_path)
+    write_table(table, truth_path)
     return sim["config"]
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import h5py
@@ -11,6 +10,7 @@ import numpy as np
 from astropy.table import Table
 
 from ..columns import DESCRIPTIONS, to_storage
+from .files import AtomicOutput
 
 __all__ = ["CatalogWriter", "read_catalog", "read_catalog_meta", "read_rows"]
 
@@ -21,7 +21,8 @@ class CatalogWriter:
     Parameters
     ----------
     path : str or path-like
-        Final file name; rows go to ``path + ".tmp"`` until :meth:`close`.
+        Final file name; rows go to a temporary file beside it until :meth:`close`
+        (:class:`chitah.io.files.AtomicOutput`).
     attrs : dict
         Root attributes (thresholds, version, settings); dicts are stored as JSON.
 
@@ -31,8 +32,12 @@ class CatalogWriter:
 
     def __init__(self, path, attrs=None):
         self.path = Path(path)
-        self.tmp = self.path.with_name(self.path.name + ".tmp")
-        self.file = h5py.File(self.tmp, "w")
+        self._out = AtomicOutput(self.path)
+        self.tmp = self._out.tmp
+        try:
+            self.file = h5py.File(self.tmp, "w")
+        except BaseException as exc:
+            raise self._out.failed(exc) from exc
         self.file.attrs["chitah_format"] = "candidates"
         self.file.attrs["format_version"] = 1
         for k, v in (attrs or {}).items():
@@ -41,7 +46,12 @@ class CatalogWriter:
         self.n = 0
 
     def append(self, rows):
+        """Add rows (structured array of :mod:`chitah.columns` and passthrough columns);
+        an :class:`chitah.io.files.OutputError` if they would not fit on the disk."""
         stored = to_storage(rows)
+        self._out.reserve(stored.nbytes + sum(len(v) for n in stored.dtype.names
+                                              if stored.dtype[n].kind == "O"
+                                              for v in stored[n]))
         if self.dset is None:
             self.dset = self.file.create_dataset("candidates", shape=(0,), maxshape=(None,),
                                                  dtype=stored.dtype, chunks=(1024,),
@@ -53,24 +63,36 @@ class CatalogWriter:
         self.n += stored.size
 
     def close(self):
-        if self.dset is None:  # no rows: still a valid, empty catalogue
-            self.file.create_dataset("candidates", data=to_storage(_empty()))
-        self.file.attrs["n_objects"] = self.n
-        self.file.close()
-        os.replace(self.tmp, self.path)
+        """Finish the file and rename it into place (an OSError names the file)."""
+        try:
+            if self.dset is None:  # no rows: still a valid, empty catalogue
+                self.file.create_dataset("candidates", data=to_storage(_empty()))
+            self.file.attrs["n_objects"] = self.n
+            self.file.close()
+        except BaseException as exc:
+            self.abort()
+            raise self._out.failed(exc) from exc
+        self._out.commit()
 
     def abort(self):
-        self.file.close()
-        self.tmp.unlink(missing_ok=True)
+        """Close and remove the temporary file."""
+        try:
+            self.file.close()
+        finally:
+            self._out.abort()
 
     def __enter__(self):
         return self
 
-    def __exit__(self, exc_type, *exc):
+    def __exit__(self, exc_type, exc, tb):
         if exc_type is None:
             self.close()
-        else:
-            self.abort()
+            return False
+        self.abort()
+        new = self._out.failed(exc)
+        if new is not exc:
+            raise new from exc
+        return False
 
 
 def _empty():

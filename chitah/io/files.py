@@ -1,53 +1,245 @@
-"""Files written atomically (to ``*.tmp``, then renamed, so that an interrupted step never
-leaves a file that looks complete), and a user's external object catalogue."""
+"""Files written atomically (to a temporary file beside the target, then renamed, so that
+an interrupted step never leaves a file that looks complete), output paths checked against
+the inputs, safe file names of object ids, and a user's external object catalogue."""
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
+import shutil
+import stat
+import tempfile
 from pathlib import Path
 
 import numpy as np
 from astropy.io import fits
 from astropy.table import Table
 
-__all__ = ["CATALOGUE_COLUMNS", "read_catalogue", "sha256", "write_image", "write_json",
-           "write_table"]
+__all__ = ["CATALOGUE_COLUMNS", "AtomicOutput", "OutputError", "check_not_input", "read_catalogue",
+           "safe_filename", "sha256", "write_image", "write_json", "write_table",
+           "write_text"]
 
 
-def _tmp(path):
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path.with_name(path.name + ".tmp")
+def check_target(path):
+    """Raise a ValueError if ``path`` exists and is not a regular file (a directory, a
+    device such as ``/dev/null``, a FIFO, a socket): writing would replace it."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return
+    if not stat.S_ISREG(mode):
+        kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+        msg = f"{path}: the output exists and is {kind}; give a file name to write"
+        raise ValueError(msg)
+
+
+class OutputError(OSError):
+    """An output that cannot be written (the message names it; nothing was left)."""
+
+
+#: HDF5 and FITS bookkeeping beyond the data (bytes), asked for with :meth:`reserve`.
+_OVERHEAD = 1 << 16
+
+
+def _fsize_limit():
+    """The process's file-size limit (``ulimit -f``, bytes), or None."""
+    try:
+        import resource
+    except ImportError:  # not POSIX
+        return None
+    soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    return None if soft == resource.RLIM_INFINITY else soft
+
+
+class AtomicOutput:
+    """A temporary file beside ``path``, renamed over it on success, removed on failure.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write.  Refused (ValueError) if it exists and is not a regular file.
+
+    Attributes
+    ----------
+    path : Path
+        The final name.
+    tmp : Path
+        Where to write: a new file in the folder of ``path`` (so the rename is atomic).
+
+    Notes
+    -----
+    Use as a context manager, or call :meth:`commit` / :meth:`abort`.  An OSError while
+    writing (a full disk, a file-size limit) is raised again naming ``path``; nothing is left
+    under either name.  HDF5 (h5py 3.16) can crash the process instead when a write fails
+    while it closes a file, so HDF5 writers call :meth:`reserve` before writing.
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        check_target(self.path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
+                                   suffix=".tmp")
+        os.close(fd)
+        self.tmp = Path(tmp)
+        os.chmod(self.tmp, 0o666 & ~_umask())  # mkstemp's 0600 would stay on the output
+
+    def commit(self):
+        """Rename the temporary file to the final name (the target checked again)."""
+        try:
+            check_target(self.path)
+            os.replace(self.tmp, self.path)
+        except BaseException:
+            self.abort()
+            raise
+
+    def abort(self):
+        """Remove the temporary file."""
+        self.tmp.unlink(missing_ok=True)
+
+    def reserve(self, nbytes):
+        """Raise an :class:`OutputError` (ENOSPC, EFBIG) if ``nbytes`` more bytes (plus some
+        bookkeeping) would not fit on the disk or under the file-size limit.
+
+        Parameters
+        ----------
+        nbytes : int
+            Bytes about to be written to :attr:`tmp` (bytes).
+        """
+        need = int(nbytes) + _OVERHEAD
+        free = shutil.disk_usage(self.tmp.parent).free
+        if need > free:
+            msg = (f"{self.path}: cannot write the output (No space left on device: needs "
+                   f"about {need} bytes, {free} free); nothing was written")
+            raise OutputError(errno.ENOSPC, msg)
+        limit = _fsize_limit()
+        size = self.tmp.stat().st_size if self.tmp.exists() else 0
+        if limit is not None and size + need > limit:
+            msg = (f"{self.path}: cannot write the output (File too large: about "
+                   f"{size + need} bytes, the file-size limit is {limit}); nothing was written")
+            raise OutputError(errno.EFBIG, msg)
+
+    def failed(self, exc):
+        """Remove the temporary file; an OSError ``exc`` comes back as an
+        :class:`OutputError` naming the output (to raise ``from exc``), anything else (and
+        an OutputError) as it is."""
+        self.abort()
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError | FileNotFoundError):
+            code = exc.errno or errno.EIO
+            return OutputError(code, f"{self.path}: cannot write the output "
+                                     f"({exc.strerror or exc}); nothing was written")
+        return exc
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc is None:
+            self.commit()
+            return False
+        new = self.failed(exc)
+        if new is not exc:
+            raise new from exc
+        return False
+
+
+def _umask():
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _same(a, b):
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return Path(a).resolve() == Path(b).resolve()
+
+
+def check_not_input(output, inputs, *, what="-o/--output"):
+    """Raise a ValueError if ``output`` is the same file as one of ``inputs``.
+
+    Parameters
+    ----------
+    output : str or path-like
+        A file to be written (for a folder of outputs, call it once per file).
+    inputs : iterable of str or path-like (None skipped)
+    what : str
+        How the output is named to the user (the option).
+    """
+    for p in inputs:
+        if p is not None and os.path.exists(p) and _same(output, p):
+            msg = f"{what} {output} is the input {p}: write to another file"
+            raise ValueError(msg)
+
+
+_SAFE = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_+.,=@")
+
+
+def safe_filename(name, *, max_bytes=200):
+    """A file name (no folder) for an object id: the id where it is plain, other
+    characters as ``%XX`` (their UTF-8 bytes), so that two ids never share a name.
+
+    Parameters
+    ----------
+    name : str
+        The id.
+    max_bytes : int
+        Longer names keep their start and end a SHA-256 digest of the whole id.
+
+    Returns
+    -------
+    str
+        Never empty, never ``.``/``..``, no ``/``; ``a/b`` -> ``a%2Fb``, ``..`` -> ``%2E.``.
+
+    Examples
+    --------
+    >>> safe_filename("T1-00042"), safe_filename("../../evil"), safe_filename("a%2Fb")
+    ('T1-00042', '%2E.%2F..%2Fevil', 'a%252Fb')
+    """
+    name = str(name)
+    out = "".join(c if c in _SAFE else "".join(f"%{b:02X}" for b in c.encode())
+                  for c in name)
+    if out.startswith("."):  # no hidden files, no '.' or '..'
+        out = "%2E" + out[1:]
+    if not out:
+        out = "%"  # the empty id (no other id gives a lone '%')
+    if len(out) > max_bytes:
+        out = out[:max_bytes - 65] + "~" + hashlib.sha256(name.encode()).hexdigest()
+    return out
 
 
 def write_table(table, path):
     """Write an astropy Table as ECSV (or FITS by extension) atomically."""
-    tmp = _tmp(path)
     fmt = "fits" if str(path).endswith(".fits") else "ascii.ecsv"
-    table.write(tmp, format=fmt, overwrite=True)
-    os.replace(tmp, path)
+    with AtomicOutput(path) as out:
+        table.write(out.tmp, format=fmt, overwrite=True)
+
+
+def write_text(text, path):
+    """Write a string to ``path`` atomically (UTF-8)."""
+    with AtomicOutput(path) as out:
+        out.tmp.write_text(text, encoding="utf-8")
 
 
 def write_json(obj, path):
-    tmp = _tmp(path)
-    with open(tmp, "w") as fh:
+    """Write ``obj`` as JSON (numbers that JSON lacks as floats) atomically."""
+    with AtomicOutput(path) as out, open(out.tmp, "w") as fh:
         json.dump(obj, fh, indent=1, default=float)
-    os.replace(tmp, path)
 
 
 def write_image(path, data, header=None, extra=None):
     """A FITS image (primary HDU) with optional extensions ``{name: array}``, atomically."""
-    tmp = _tmp(path)
     hdus = [fits.PrimaryHDU(np.asarray(data, dtype=np.float32), header=header)]
     for name, arr in (extra or {}).items():
         arr = np.asarray(arr)
         arr = arr if arr.dtype.kind in "iub" else arr.astype(np.float32)
         hdus.append(fits.ImageHDU(arr.astype(np.uint8) if arr.dtype.kind == "b" else arr,
                                   header=header, name=name))
-    fits.HDUList(hdus).writeto(tmp, overwrite=True)
-    os.replace(tmp, path)
+    with AtomicOutput(path) as out:
+        fits.HDUList(hdus).writeto(out.tmp, overwrite=True)
 
 
 def sha256(path, chunk=1 << 20):

@@ -11,11 +11,12 @@ Layout::
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+from .files import AtomicOutput
 
 __all__ = ["FORMAT", "VERSION", "CutoutStack", "StackError", "write_stack"]
 
@@ -53,7 +54,7 @@ def _encode_table(objects):
 
 def write_stack(path, objects, images, psfs, pixel_scale, blue_band, red_band, *,
                 variances=None, attrs=None):
-    """Write a cutout stack atomically (to ``path + ".tmp"``, then renamed).
+    """Write a cutout stack atomically (:class:`chitah.io.files.AtomicOutput`).
 
     Parameters
     ----------
@@ -79,29 +80,31 @@ def write_stack(path, objects, images, psfs, pixel_scale, blue_band, red_band, *
     if len(set(ids)) != len(ids):
         msg = f"{path}: object ids must be unique"
         raise StackError(msg)
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
     n = len(ids)
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["chitah_format"] = FORMAT
-            f.attrs["format_version"] = VERSION
-            f.attrs["pixel_scale"] = float(pixel_scale)
-            f.attrs["blue_band"] = blue_band
-            f.attrs["red_band"] = red_band
-            for k, v in (attrs or {}).items():
-                f.attrs[k] = v
-            f.create_dataset("objects", data=_encode_table(objects))
-            for group, data in (("images", images), ("variance", variances or {}),
-                                ("psf", psfs)):
-                for band, arr in data.items():
-                    arr = np.asarray(arr, dtype=np.float32)
-                    per_object = arr.ndim == 3 and arr.shape[0] == n and n > 0
-                    f.create_dataset(f"{group}/{band}", data=arr,
-                                     chunks=(1, *arr.shape[1:]) if per_object else None)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    table = _encode_table(objects)
+    arrays = {(group, band): np.asarray(arr, dtype=np.float32)
+              for group, data in (("images", images), ("variance", variances or {}),
+                                  ("psf", psfs)) for band, arr in data.items()}
+    with AtomicOutput(path) as out:
+        out.reserve(table.nbytes + sum(a.nbytes for a in arrays.values()))
+        _write_stack_file(out.tmp, table, arrays, n, pixel_scale, blue_band, red_band, attrs)
+
+
+def _write_stack_file(path, table, arrays, n, pixel_scale, blue_band, red_band, attrs):
+    """The HDF5 file of :func:`write_stack` (``arrays``: {(group, band): float32 array})."""
+    with h5py.File(path, "w") as f:
+        f.attrs["chitah_format"] = FORMAT
+        f.attrs["format_version"] = VERSION
+        f.attrs["pixel_scale"] = float(pixel_scale)
+        f.attrs["blue_band"] = blue_band
+        f.attrs["red_band"] = red_band
+        for k, v in (attrs or {}).items():
+            f.attrs[k] = v
+        f.create_dataset("objects", data=table)
+        for (group, band), arr in arrays.items():
+            per_object = arr.ndim == 3 and arr.shape[0] == n and n > 0
+            f.create_dataset(f"{group}/{band}", data=arr,
+                             chunks=(1, *arr.shape[1:]) if per_object else None)
 
 
 class CutoutStack:

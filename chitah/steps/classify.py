@@ -12,6 +12,7 @@ import numpy as np
 from .. import __version__
 from ..columns import COLUMNS
 from ..io.catalog import CatalogWriter
+from ..io.files import check_not_input
 from ..io.stack import CutoutStack
 from ..method.classify import classify_batch
 from ..method.matching import PSFMatcher
@@ -84,6 +85,14 @@ def _hypotheses(objects):
                             np.asarray(objects["red_point"], bool)])
 
 
+def _check_positive(**values):
+    """A ValueError naming the first value that is not an integer >= 1."""
+    for name, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+            msg = f"{name} must be a positive integer, got {v!r}"
+            raise ValueError(msg)
+
+
 def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64,
                    progress=True, extra_attrs=None):
     """Classify every object of a cutout stack into a catalogue file.
@@ -110,7 +119,9 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
         Summary: number of objects, lenses per kind, statuses, wall time.
     """
     settings = settings or Settings()
+    _check_positive(jobs=jobs, chunk_size=chunk_size)
     stack_path = os.fspath(stack_path)
+    check_not_input(out_path, [stack_path], what="the catalogue")
     with CutoutStack(stack_path) as stack:
         n = stack.n
     attrs = {"chi2_quad": settings.chi2_quad, "chi2_double": settings.chi2_double,

@@ -21,6 +21,7 @@ from astropy.table import Table
 
 from ..evaluation.evaluate import accepted, quad_over_double_of
 from ..io.catalog import read_catalog_meta
+from ..io.files import AtomicOutput, check_not_input
 
 __all__ = ["redecide_catalogue"]
 
@@ -48,18 +49,18 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
         Lenses before and after, per kind, and the rows whose decision changed.
     """
     path, out_path = Path(path), Path(out_path)
-    if path.resolve() == out_path.resolve():
-        raise ValueError(f"{out_path}: write the re-decided catalogue to another file")
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+    check_not_input(out_path, [path])
     meta = read_catalog_meta(path)
     q = float(chi2_quad if chi2_quad is not None else meta.get("chi2_quad", 4.0))
     d = float(chi2_double if chi2_double is not None else meta.get("chi2_double", 1.0))
     rule = quad_over_double_of(SimpleNamespace(meta=meta))
     counts = {"before": dict.fromkeys(("quad", "double"), 0),
               "after": dict.fromkeys(("quad", "double"), 0), "changed": []}
-    tmp = out_path.with_name(out_path.name + ".tmp")
-    shutil.copyfile(path, tmp)
-    try:
-        with h5py.File(tmp, "r+") as f:
+    with AtomicOutput(out_path) as out:
+        shutil.copyfile(path, out.tmp)
+        with h5py.File(out.tmp, "r+") as f:
             dset = f["candidates"]
             for start in range(0, dset.shape[0], chunk):
                 rows = dset[start:start + chunk]
@@ -68,10 +69,6 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
             f.attrs["chi2_quad"], f.attrs["chi2_double"] = q, d
             f.attrs["redecided"] = json.dumps({"from": os.path.basename(path), "chi2_quad": q,
                                                "chi2_double": d, "allow": list(allow)})
-        os.replace(tmp, out_path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return counts
 
 

@@ -15,7 +15,7 @@ from astropy.table import Table
 from .. import __version__
 from ..columns import to_storage
 from ..io.catalog import read_catalog, read_rows
-from ..io.files import sha256, write_json, write_table
+from ..io.files import AtomicOutput, safe_filename, sha256, write_json, write_table, write_text
 from ..io.stack import CutoutStack
 
 __all__ = ["aggregate_release", "compare_releases", "export_candidates", "gallery",
@@ -32,9 +32,7 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
     """
     rows = [read_rows(c) for c in catalogues]
     rows = [r for r in rows if r.size]
-    out = Path(out)
-    tmp = out.with_name(out.name + ".tmp")
-    with h5py.File(tmp, "w") as f:
+    with AtomicOutput(out) as target, h5py.File(target.tmp, "w") as f:
         f.attrs["chitah_format"] = "candidates"
         f.attrs["format_version"] = 1
         f.attrs["release"] = release
@@ -60,7 +58,6 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
         _write_cutouts(f, stacks, set(cands))
         f.attrs["n_objects"] = int(all_rows.size)
         f.attrs["n_candidates"] = len(cands)
-    os.replace(tmp, out)
     return len(cands)
 
 
@@ -418,17 +415,14 @@ def export_candidates(catalogue, out_csv, out_reg, *, radius=2.0):
     cols = [k for k in ("id", "tile", "ra", "dec", "kind", "case", "chi2", "theta_e", "q",
                         "pa", "b4_b1", "theta12", "attempt") if k in c.colnames]
     t = c[cols]
-    tmp = Path(str(out_csv) + ".tmp")
-    t.write(tmp, format="ascii.csv", overwrite=True)
-    os.replace(tmp, out_csv)
+    with AtomicOutput(out_csv) as target:
+        t.write(target.tmp, format="ascii.csv", overwrite=True)
     lines = ["# Region file format: DS9 version 4.1", "global color=green width=2", "fk5"]
     for r in t:
         colour = "red" if r["kind"] == "quad" else "cyan"
         lines.append(f'circle({r["ra"]:.7f},{r["dec"]:+.7f},{radius}") # color={colour} '
                      f'text={{{r["id"]} {r["kind"]} chi2={r["chi2"]:.2f}}}')
-    tmp = Path(str(out_reg) + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, out_reg)
+    write_text("\n".join(lines) + "\n", out_reg)
     return len(t)
 
 
@@ -461,7 +455,7 @@ def _draw(task):
     a = {k: None if c[k] is None else np.asarray(c[k], float) for k in _STORED}
     candidate_figure(path, a["g"], a["z"], c["row"], pixel_scale=c["pixel_scale"],
                      psf_g=a["psf_g"], psf_z=a["psf_z"], var_g=a["var_g"], var_z=a["var_z"],
-                     wcs=c["wcs"], title=Path(path).stem, settings=settings)
+                     wcs=c["wcs"], title=str(c["row"]["id"]), settings=settings)
 
 
 def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs=1):
@@ -479,7 +473,7 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
     cat, cands = _release_candidates(catalogue)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = [(str(out / f"{oid}.png"), c, settings) for oid, c in cands.items()]
+    tasks = [(str(out / f"{safe_filename(oid)}.png"), c, settings) for oid, c in cands.items()]
     progress = Progress(len(tasks), "candidate figures", unit="figures")
     if jobs > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
