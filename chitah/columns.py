@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["COLUMNS", "DESCRIPTIONS", "FLAGS", "columns_markdown", "empty_rows", "to_storage"]
+__all__ = ["COLUMNS", "DESCRIPTIONS", "FLAGS", "columns_markdown", "empty_rows",
+           "from_storage", "text_values", "to_storage"]
 
 #: Bit flags of the ``flags`` column.
 FLAGS = {
@@ -88,11 +89,23 @@ DESCRIPTIONS = {name: desc for name, _, desc in COLUMNS}
 DTYPE = np.dtype([(name, t) for name, t, _ in COLUMNS])
 
 
-def empty_rows(n):
-    """n rows with NaN numbers, empty strings and zero integers."""
-    rows = np.zeros(n, dtype=DTYPE)
-    for name in DTYPE.names:
-        if DTYPE[name].kind == "f" or (DTYPE[name].subdtype and DTYPE[name].base.kind == "f"):
+def empty_rows(n, *, id_width=None):
+    """n rows with NaN numbers, empty strings and zero integers.
+
+    Parameters
+    ----------
+    n : int
+    id_width : int, optional
+        Characters of the ``id`` column (default that of :data:`COLUMNS`); give the longest
+        id so that none is cut.
+    """
+    dtype = DTYPE
+    if id_width is not None:
+        dtype = np.dtype([(name, f"U{max(1, int(id_width), DTYPE['id'].itemsize // 4)}")
+                          if name == "id" else (name, DTYPE[name]) for name in DTYPE.names])
+    rows = np.zeros(n, dtype=dtype)
+    for name in dtype.names:
+        if dtype[name].kind == "f" or (dtype[name].subdtype and dtype[name].base.kind == "f"):
             rows[name] = np.nan
     rows["kind"] = "none"
     rows["kind_1"] = rows["kind_2"] = "none"
@@ -100,20 +113,91 @@ def empty_rows(n):
 
 
 def to_storage(rows):
-    """Rows with unicode columns as ASCII bytes (what HDF5 stores)."""
+    """Rows as HDF5 stores them: text columns as variable-length UTF-8 (full length,
+    any character), numbers and per-row arrays as they are.
+
+    Parameters
+    ----------
+    rows : numpy structured array
+        Text columns ``U``, ``S`` (UTF-8 bytes) or object (str).
+
+    Returns
+    -------
+    numpy structured array
+        Text fields of ``h5py.string_dtype()`` (str objects).
+
+    Raises
+    ------
+    ValueError
+        Naming a column of per-row text arrays (not stored) or of non-text objects.
+    """
+    import h5py
+
     descr = []
     for name in rows.dtype.names:
         t = rows.dtype[name]
-        if t.kind == "U":
-            descr.append((name, f"S{t.itemsize // 4}"))
+        if t.base.kind in "SUO" and t.shape:
+            msg = f"column {name!r}: a {t.shape} array of text per row cannot be stored"
+            raise ValueError(msg)
+        if t.kind in "SUO":
+            descr.append((name, h5py.string_dtype()))
         else:
             descr.append((name, t.base, t.shape) if t.shape else (name, t))
     out = np.zeros(rows.shape, dtype=descr)
     for name in rows.dtype.names:
-        if rows.dtype[name].kind == "U":
-            out[name] = np.char.encode(rows[name], "ascii", errors="replace")
+        out[name] = text_values(rows[name], name) if rows.dtype[name].kind in "SUO" \
+            else rows[name]
+    return out
+
+
+def text_values(col, name):
+    """The values of a text column as an object array of str (UTF-8 bytes decoded).
+
+    Raises
+    ------
+    ValueError
+        Naming the column and the value that is not text (or not UTF-8).
+    """
+    out = np.empty(len(col), dtype=object)
+    for k, v in enumerate(col):
+        if isinstance(v, bytes | np.bytes_):
+            try:
+                v = bytes(v).decode("utf-8")
+            except UnicodeDecodeError as exc:
+                msg = f"column {name!r}: row {k} is not UTF-8 text ({bytes(v)[:40]!r})"
+                raise ValueError(msg) from exc
+        elif not isinstance(v, str):
+            msg = f"column {name!r}: row {k} is {type(v).__name__} {v!r}, not text"
+            raise ValueError(msg)
+        out[k] = str(v)
+    return out
+
+
+def from_storage(data):
+    """Stored rows (:func:`to_storage`, or older files' fixed-width bytes) in memory form:
+    text columns as ``U`` of the longest value's width, numbers as they are.
+
+    Parameters
+    ----------
+    data : numpy structured array
+
+    Returns
+    -------
+    numpy structured array
+    """
+    texts = {name: text_values(data[name], name) for name in data.dtype.names
+             if data.dtype[name].kind in "SO"}
+    descr = []
+    for name in data.dtype.names:
+        t = data.dtype[name]
+        if name in texts:
+            width = max((len(v) for v in texts[name]), default=1)
+            descr.append((name, f"U{max(1, width)}"))
         else:
-            out[name] = rows[name]
+            descr.append((name, t.base, t.shape) if t.shape else (name, t))
+    out = np.zeros(data.shape, dtype=descr)
+    for name in data.dtype.names:
+        out[name] = texts[name] if name in texts else data[name]
     return out
 
 

@@ -9,7 +9,7 @@ import h5py
 import numpy as np
 from astropy.table import Table
 
-from ..columns import DESCRIPTIONS, to_storage
+from ..columns import DESCRIPTIONS, from_storage, to_storage
 from .files import AtomicOutput
 
 __all__ = ["CatalogWriter", "read_catalog", "read_catalog_meta", "read_rows"]
@@ -106,7 +106,7 @@ def read_catalog(path):
 
     Root attributes are in ``table.meta`` (JSON values decoded).
     """
-    table = Table.read(path, path="candidates", character_as_bytes=False)
+    table = Table(read_rows(path))
     table.meta.update(read_catalog_meta(path))
     return table
 
@@ -137,15 +137,8 @@ def read_catalog_meta(path):
 
 def read_rows(path, start=0, stop=None):
     """Rows ``start:stop`` of ``/candidates`` as a structured array with ``str`` fields
-    (the in-memory form of :mod:`chitah.columns`)."""
+    (the in-memory form of :mod:`chitah.columns`, each text column as wide as its longest
+    value)."""
     with h5py.File(path, "r") as f:
         data = f["candidates"][start:stop]
-    descr = []
-    for name in data.dtype.names:
-        t = data.dtype[name]
-        descr.append((name, f"U{t.itemsize}") if t.kind == "S" else
-                     ((name, t.base, t.shape) if t.shape else (name, t)))
-    out = np.zeros(data.shape, dtype=descr)
-    for name in data.dtype.names:
-        out[name] = np.char.decode(data[name]) if data.dtype[name].kind == "S" else data[name]
-    return out
+    return from_storage(data)

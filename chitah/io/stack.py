@@ -16,6 +16,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..columns import from_storage, text_values, to_storage
 from .files import AtomicOutput
 
 __all__ = ["FORMAT", "VERSION", "CutoutStack", "StackError", "write_stack"]
@@ -28,28 +29,35 @@ class StackError(ValueError):
     """A cutout stack that does not follow Contract 1 (the message names file and part)."""
 
 
-def _decode(a):
-    if a.dtype.kind in ("S", "O"):
-        return np.array([v.decode() if isinstance(v, bytes) else str(v) for v in a])
-    return a
+def _check_ids(where, ids):
+    """A StackError unless ``ids`` are unique, non-empty text values (naming the first
+    that is not)."""
+    if ids.dtype.kind not in "SUO":
+        msg = f"{where}: object ids must be text, the 'id' column is {ids.dtype}"
+        raise StackError(msg)
+    try:
+        text = text_values(ids, "id")
+    except ValueError as exc:
+        raise StackError(f"{where}: {exc}") from exc
+    seen = set()
+    for k, v in enumerate(text):
+        if not v.strip():
+            msg = f"{where}: object id of row {k} is empty"
+            raise StackError(msg)
+        if v in seen:
+            msg = f"{where}: object id {v!r} appears more than once (ids must be unique)"
+            raise StackError(msg)
+        seen.add(v)
+    return text
 
 
-def _encode_table(objects):
-    """A structured array with unicode fields stored as bytes."""
-    descr = []
-    for name in objects.dtype.names:
-        t = objects.dtype[name]
-        if t.kind in ("U", "O"):
-            width = max(1, max((len(str(v)) for v in objects[name]), default=1))
-            descr.append((name, f"S{width}"))
-        else:
-            descr.append((name, t))
-    out = np.zeros(objects.shape, dtype=descr)
-    for name in objects.dtype.names:
-        t = objects.dtype[name]
-        out[name] = (np.char.encode(np.asarray(objects[name], dtype=str), "utf-8")
-                     if t.kind in ("U", "O") else objects[name])
-    return out
+def _encode_table(where, objects):
+    """The objects table as stored: text as variable-length UTF-8, numbers as they are;
+    a StackError naming a column that cannot be stored."""
+    try:
+        return to_storage(objects)
+    except ValueError as exc:
+        raise StackError(f"{where}: /objects {exc}") from exc
 
 
 def write_stack(path, objects, images, psfs, pixel_scale, blue_band, red_band, *,
@@ -76,12 +84,8 @@ def write_stack(path, objects, images, psfs, pixel_scale, blue_band, red_band, *
     if objects.dtype.names is None or "id" not in objects.dtype.names:
         msg = f"{path}: the objects table needs an 'id' column"
         raise StackError(msg)
-    ids = [str(v) for v in objects["id"]]
-    if len(set(ids)) != len(ids):
-        msg = f"{path}: object ids must be unique"
-        raise StackError(msg)
-    n = len(ids)
-    table = _encode_table(objects)
+    n = len(_check_ids(path, objects["id"]))
+    table = _encode_table(path, objects)
     arrays = {(group, band): np.asarray(arr, dtype=np.float32)
               for group, data in (("images", images), ("variance", variances or {}),
                                   ("psf", psfs)) for band, arr in data.items()}
@@ -169,10 +173,12 @@ class CutoutStack:
         obj = f["objects"][()]
         if obj.dtype.names is None or "id" not in obj.dtype.names:
             self._fail("/objects has no 'id' column")
-        self.objects = obj
-        self.ids = _decode(obj["id"])
-        if len(set(self.ids.tolist())) != self.ids.size:
-            self._fail("object ids in /objects are not unique")
+        _check_ids(f"{self.path}: /objects", obj["id"])
+        try:
+            self.objects = from_storage(obj)
+        except ValueError as exc:
+            self._fail(f"/objects {exc}")
+        self.ids = self.objects["id"]
         self.n = self.ids.size
         shapes = {}
         for band in (self.blue, self.red):

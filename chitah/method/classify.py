@@ -216,8 +216,9 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         msg = f"pixel_scale must be a positive number of arcsec, got {pixel_scale!r}"
         raise ValueError(msg)
     matcher = matcher or PSFMatcher(settings)
-    rows = empty_rows(n)
-    rows["id"] = [str(i) for i in range(n)] if ids is None else [str(i) for i in ids]
+    names = [str(i) for i in range(n)] if ids is None else [str(i) for i in ids]
+    rows = empty_rows(n, id_width=max((len(i) for i in names), default=1))
+    rows["id"] = names
     first, second = [None] * n, [None] * n
     prepared = [None] * n
     t0 = np.zeros(n)

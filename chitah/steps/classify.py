@@ -25,6 +25,8 @@ _WORKER = {}
 
 
 def _passthrough_dtype(objects):
+    """(name in the stack, name in the catalogue, dtype) of the stack's extra columns
+    (text as wide as in ``objects``, per-row arrays kept)."""
     names = {c[0] for c in COLUMNS}
     out = []
     for name in objects.dtype.names:
@@ -32,11 +34,7 @@ def _passthrough_dtype(objects):
             continue
         t = objects.dtype[name]
         new = name if name not in names else f"in_{name}"
-        if t.kind in ("S", "O", "U"):
-            width = t.itemsize if t.kind == "S" else 64
-            out.append((name, new, f"U{max(width, 1)}"))
-        else:
-            out.append((name, new, t.str))
+        out.append((name, new, (t.base, t.shape) if t.shape else t))
     return out
 
 
@@ -48,8 +46,7 @@ def _with_passthrough(rows, objects, extra):
     for name in rows.dtype.names:
         out[name] = rows[name]
     for name, new, _ in extra:
-        col = objects[name]
-        out[new] = np.char.decode(col) if col.dtype.kind == "S" else col
+        out[new] = objects[name]
     return out
 
 

@@ -19,6 +19,7 @@ import h5py
 import numpy as np
 from astropy.table import Table
 
+from ..columns import text_values
 from ..evaluation.evaluate import accepted, quad_over_double_of
 from ..io.catalog import read_catalog_meta
 from ..io.files import AtomicOutput, check_not_input
@@ -73,7 +74,9 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
 
 
 def _text(col):
-    return np.char.decode(col, "ascii") if col.dtype.kind == "S" else col.astype(str)
+    """A stored text column (variable-length UTF-8, or older files' bytes) as ``str``."""
+    return np.asarray(text_values(col, "text"), dtype=str) if col.dtype.kind in "SO" \
+        else col.astype(str)
 
 
 def _redecide_rows(rows, q, d, rule, allow, counts):
@@ -84,7 +87,9 @@ def _redecide_rows(rows, q, d, rule, allow, counts):
     before, old_kind = rows["is_lens"].astype(bool), _text(rows["kind"])
     ran = rows["attempt"] > 0  # (0: no attempt: left as it is)
     rows["is_lens"] = is_lens
-    rows["kind"][ran] = np.char.encode(kind[ran].astype(str), "ascii")
+    new_kind = kind[ran].astype(str)
+    rows["kind"][ran] = np.char.encode(new_kind, "ascii") if rows["kind"].dtype.kind == "S" \
+        else new_kind.astype(object)
     rows["attempt"][ran] = np.where(take2, 2, 1)[ran]
     for k in ("quad", "double"):
         counts["before"][k] += int(np.sum(before & (old_kind == k)))

@@ -18,8 +18,8 @@ from ..io.catalog import read_catalog, read_rows
 from ..io.files import AtomicOutput, safe_filename, sha256, write_json, write_table, write_text
 from ..io.stack import CutoutStack
 
-__all__ = ["aggregate_release", "compare_releases", "export_candidates", "gallery",
-           "load_candidate", "summarize_release"]
+__all__ = ["aggregate_release", "compare_releases", "concatenate_rows", "export_candidates",
+           "gallery", "load_candidate", "summarize_release"]
 
 
 def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
@@ -40,7 +40,7 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
         f.attrs["config"] = json.dumps(config, default=str)
         f.attrs["inputs"] = json.dumps({os.path.basename(p): sha256(p) for p in inputs})
         if rows:
-            all_rows = np.concatenate([_common(rows[0].dtype, r) for r in rows])
+            all_rows = concatenate_rows(rows)
         else:
             all_rows = read_rows(catalogues[0]) if catalogues else np.zeros(0)
         all_rows = with_lens_positions(all_rows, _stack_pixel_scale(stacks))
@@ -161,14 +161,35 @@ def release_area(paths, *, step=5.0):
     return len(seen) * (step / 3600.0) ** 2
 
 
-def _common(dtype, rows):
-    if rows.dtype == dtype:
-        return rows
-    out = np.zeros(rows.shape, dtype=dtype)
-    for n in dtype.names:
-        if n in rows.dtype.names:
-            out[n] = rows[n]
-    return out
+def concatenate_rows(parts):
+    """The rows of several catalogues (structured arrays) one after the other: the columns
+    of the first, each text column as wide as its longest value in any part (nothing cut).
+
+    Parameters
+    ----------
+    parts : list of numpy structured array
+
+    Returns
+    -------
+    numpy structured array
+    """
+    first = parts[0].dtype
+    descr = []
+    for name in first.names:
+        t = first[name]
+        if t.kind == "U":
+            width = max(p.dtype[name].itemsize // 4 for p in parts if name in p.dtype.names)
+            descr.append((name, f"U{max(1, width)}"))
+        else:
+            descr.append((name, t.base, t.shape) if t.shape else (name, t))
+    out = []
+    for p in parts:
+        part = np.zeros(p.shape, dtype=descr)
+        for name in first.names:
+            if name in p.dtype.names:
+                part[name] = p[name]
+        out.append(part)
+    return np.concatenate(out)
 
 
 #: Stack chunk keys (:meth:`CutoutStack.chunk`) -> dataset names under ``/cutouts``.
@@ -200,7 +221,8 @@ def _write_cutouts(f, stacks, wanted):
                         data.setdefault(name, []).append(a.astype(np.float32))
             f.attrs["pixel_scale"] = s.pixel_scale
             f.attrs["blue_band"], f.attrs["red_band"] = s.blue, s.red
-    f.create_dataset("cutouts/ids", data=np.array(ids, dtype="S48"))
+    f.create_dataset("cutouts/ids", data=np.array(ids, dtype=object),
+                     dtype=h5py.string_dtype())
     for name, arrs in data.items():
         shapes = {a.shape for a in arrs}
         if len(shapes) == 1:
@@ -334,9 +356,10 @@ def compare_releases(old, new, out, *, match=1.0):
             if j < 0 or d[i].arcsec > match or not b["is_lens"][j]:
                 rows.append(("lost", "", r["id"], r["ra"], r["dec"], "", r["kind"], np.nan,
                              r["chi2"]))
+    wide = f"U{max([1] + [len(str(r[k])) for r in rows for k in (1, 2)])}"
     t = Table(rows=rows or None, names=("change", "id_new", "id_old", "ra", "dec", "kind_new",
                                          "kind_old", "chi2_new", "chi2_old"),
-              dtype=("U8", "U48", "U48", "f8", "f8", "U6", "U6", "f8", "f8"))
+              dtype=("U8", wide, wide, "f8", "f8", "U6", "U6", "f8", "f8"))
     t.meta.update({"old": os.path.basename(old), "new": os.path.basename(new),
                    "n_new": int(np.sum(t["change"] == "new")),
                    "n_lost": int(np.sum(t["change"] == "lost")),
@@ -381,7 +404,7 @@ def load_candidate(catalogue, object_id, stack=None):
         with h5py.File(catalogue) as f:
             if "cutouts/ids" not in f:
                 raise ValueError(f"{catalogue} holds no cutouts: give the cutout stack")
-            ids = [v.decode() for v in f["cutouts/ids"][()]]
+            ids = _cutout_ids(f)
             if str(object_id) not in ids:
                 raise ValueError(f"{catalogue}: object {object_id!r} is not a candidate with "
                                  f"stored cutouts; give its cutout stack")
@@ -390,6 +413,11 @@ def load_candidate(catalogue, object_id, stack=None):
         obj = row
     out["wcs"] = _cutout_wcs(obj, out["z"].shape)
     return out
+
+
+def _cutout_ids(f):
+    """The ids of ``/cutouts`` of an open release catalogue, as str."""
+    return [str(v) for v in f["cutouts/ids"].asstr()[()]]
 
 
 def _cutout_wcs(obj, shape):
@@ -434,7 +462,7 @@ def _release_candidates(catalogue):
     with h5py.File(catalogue) as f:
         if "cutouts/ids" not in f:
             return cat, out
-        ids = [v.decode() for v in f["cutouts/ids"][()]]
+        ids = _cutout_ids(f)
         arrays = {name: f[f"cutouts/{name}"][()] for name in _STORED.values()
                   if f"cutouts/{name}" in f}
         scale = float(f.attrs["pixel_scale"])

@@ -226,15 +226,18 @@ def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, si
         if not c["same_grid"]:
             pb = resample_psf(pb / pb.sum(), tb.pixel_scale, tr.pixel_scale)
         n = len(sel)
-        objects = np.zeros(n, dtype=[("id", "U48"), ("tile", "U32"), ("ra", "f8"), ("dec", "f8"),
+        number = sel["number"] if "number" in sel.colnames else np.arange(n)
+        ids = [f"{tile}-{int(i):05d}" for i in number]
+        width = max([len(tile)] + [len(i) for i in ids])  # text at full length
+        objects = np.zeros(n, dtype=[("id", f"U{width}"), ("tile", f"U{max(1, len(tile))}"),
+                                     ("ra", "f8"), ("dec", "f8"),
                                      ("x", "f8"), ("y", "f8"), ("mag", "f8"), ("edge", "?"),
                                      ("edge_dist", "f8"), ("colour_gal", "f8"),
                                      ("composite", "?"), ("two_colour", "?"),
                                      ("red_point", "?"),
                                      ("cd1_1", "f8"), ("cd1_2", "f8"),
                                      ("cd2_1", "f8"), ("cd2_2", "f8")])
-        number = sel["number"] if "number" in sel.colnames else np.arange(n)
-        objects["id"] = [f"{tile}-{int(i):05d}" for i in number]
+        objects["id"] = ids
         objects["tile"] = tile
         objects["ra"], objects["dec"] = sel["ra"], sel["dec"]
         objects["x"], objects["y"] = c["x"], c["y"]
