@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
@@ -11,8 +12,51 @@ from astropy.table import Table
 
 from ..columns import DESCRIPTIONS, from_storage, to_storage
 from .files import AtomicOutput
+from .stack import check_version
 
-__all__ = ["CatalogWriter", "read_catalog", "read_catalog_meta", "read_rows"]
+__all__ = ["CatalogError", "CatalogWriter", "open_catalog", "read_catalog", "read_catalog_meta",
+           "read_rows"]
+
+#: The damage h5py reports as these (a KeyError for a broken B-tree, an OSError mostly).
+_H5_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError)
+
+
+class CatalogError(ValueError):
+    """A catalogue file that cannot be read (the message names the file)."""
+
+
+@contextmanager
+def open_catalog(path):
+    """The catalogue file open for reading, its format checked; h5py's errors on a
+    damaged file come back as a :class:`CatalogError` naming it.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Yields
+    ------
+    h5py.File
+    """
+    try:
+        f = h5py.File(path, "r")
+    except _H5_ERRORS as exc:
+        raise CatalogError(f"{path}: cannot open as HDF5 ({exc})") from exc
+    try:
+        fmt = f.attrs.get("chitah_format")
+        fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
+        if fmt != "candidates" or "candidates" not in f:
+            raise CatalogError(f"{path}: not a chitah catalogue (chitah_format = {fmt!r}, "
+                               f"expected 'candidates', and a /candidates table)")
+        check_version(path, f.attrs.get("format_version"), 1, CatalogError)
+        yield f
+    except CatalogError:
+        raise
+    except _H5_ERRORS as exc:
+        msg = f"{path}: cannot read the catalogue, the file may be damaged ({exc})"
+        raise CatalogError(msg) from exc
+    finally:
+        f.close()
 
 
 class CatalogWriter:
@@ -55,7 +99,8 @@ class CatalogWriter:
         if self.dset is None:
             self.dset = self.file.create_dataset("candidates", shape=(0,), maxshape=(None,),
                                                  dtype=stored.dtype, chunks=(1024,),
-                                                 compression="gzip", compression_opts=1)
+                                                 compression="gzip", compression_opts=1,
+                                                 fletcher32=True)
             self.dset.attrs["columns"] = json.dumps(
                 {k: DESCRIPTIONS.get(k, "input column") for k in stored.dtype.names})
         self.dset.resize(self.n + stored.size, axis=0)
@@ -123,7 +168,7 @@ def read_catalog_meta(path):
     dict
     """
     meta = {}
-    with h5py.File(path, "r") as f:
+    with open_catalog(path) as f:
         for k, v in f.attrs.items():
             v = v.decode() if isinstance(v, bytes) else v
             if isinstance(v, str) and v[:1] in "{[":
@@ -139,6 +184,6 @@ def read_rows(path, start=0, stop=None):
     """Rows ``start:stop`` of ``/candidates`` as a structured array with ``str`` fields
     (the in-memory form of :mod:`chitah.columns`, each text column as wide as its longest
     value)."""
-    with h5py.File(path, "r") as f:
+    with open_catalog(path) as f:
         data = f["candidates"][start:stop]
     return from_storage(data)

@@ -19,7 +19,7 @@ import numpy as np
 from ..columns import from_storage, text_values, to_storage
 from .files import AtomicOutput
 
-__all__ = ["FORMAT", "VERSION", "CutoutStack", "StackError", "write_stack"]
+__all__ = ["FORMAT", "VERSION", "CutoutStack", "StackError", "check_version", "write_stack"]
 
 FORMAT = "cutouts"
 VERSION = 1
@@ -27,6 +27,18 @@ VERSION = 1
 
 class StackError(ValueError):
     """A cutout stack that does not follow Contract 1 (the message names file and part)."""
+
+
+def check_version(path, value, expected, error):
+    """Raise ``error`` naming ``path`` unless ``value`` (the root attribute
+    ``format_version``) is the integer ``expected``."""
+    if value is None:
+        raise error(f"{path}: root attribute 'format_version' is missing")
+    ok = isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+    if not ok or int(value) != expected:
+        what = "is not an integer" if not ok else "is not supported"
+        raise error(f"{path}: format_version {value!r} {what} (this chitah reads "
+                    f"format_version {expected})")
 
 
 def _check_ids(where, ids):
@@ -104,11 +116,12 @@ def _write_stack_file(path, table, arrays, n, pixel_scale, blue_band, red_band, 
         f.attrs["red_band"] = red_band
         for k, v in (attrs or {}).items():
             f.attrs[k] = v
-        f.create_dataset("objects", data=table)
+        f.create_dataset("objects", data=table, fletcher32=True)
         for (group, band), arr in arrays.items():
             per_object = arr.ndim == 3 and arr.shape[0] == n and n > 0
             f.create_dataset(f"{group}/{band}", data=arr,
-                             chunks=(1, *arr.shape[1:]) if per_object else None)
+                             chunks=(1, *arr.shape[1:]) if per_object else None,
+                             fletcher32=True)  # checksums: damage is found, not classified
 
 
 class CutoutStack:
@@ -145,9 +158,13 @@ class CutoutStack:
             raise StackError(msg) from exc
         try:
             self._check()
-        except Exception:
+        except StackError:
             self.file.close()
             raise
+        except (OSError, KeyError, RuntimeError, ValueError, TypeError) as exc:
+            self.file.close()  # h5py's errors on a damaged file
+            msg = f"{self.path}: cannot read the stack, the file may be damaged ({exc})"
+            raise StackError(msg) from exc
 
     def _fail(self, what):
         raise StackError(f"{self.path}: {what}")
@@ -158,8 +175,7 @@ class CutoutStack:
         fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
         if fmt != FORMAT:
             self._fail(f"not a cutout stack (chitah_format = {fmt!r}, expected {FORMAT!r})")
-        if int(f.attrs.get("format_version", -1)) != VERSION:
-            self._fail(f"format_version {f.attrs.get('format_version')!r} is not {VERSION}")
+        check_version(self.path, f.attrs.get("format_version"), VERSION, StackError)
         for key in ("pixel_scale", "blue_band", "red_band"):
             if key not in f.attrs:
                 self._fail(f"root attribute {key!r} is missing")
@@ -212,7 +228,22 @@ class CutoutStack:
                     self._fail(f"/psf/{b} must sum to 1, sums to {total:.6g}")
 
     def chunk(self, start, stop):
-        """Arrays of objects ``start:stop``: g, z, var_g, var_z, psf_g, psf_z, ids."""
+        """Arrays of objects ``start:stop``: g, z, var_g, var_z, psf_g, psf_z, ids.
+
+        Raises
+        ------
+        StackError
+            Naming the file and the objects where HDF5 cannot read it (damage; the
+            checksums of the per-object datasets catch changed pixels).
+        """
+        try:
+            return self._chunk(start, stop)
+        except (OSError, KeyError, RuntimeError) as exc:
+            msg = (f"{self.path}: cannot read objects {start}:{stop}, the file may be "
+                   f"damaged ({exc})")
+            raise StackError(msg) from exc
+
+    def _chunk(self, start, stop):
         f = self.file
         sl = slice(start, stop)
 

@@ -21,7 +21,7 @@ from astropy.table import Table
 
 from ..columns import text_values
 from ..evaluation.evaluate import accepted, quad_over_double_of
-from ..io.catalog import read_catalog_meta
+from ..io.catalog import CatalogError, read_catalog_meta
 from ..io.files import AtomicOutput, check_not_input
 
 __all__ = ["redecide_catalogue"]
@@ -64,13 +64,24 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
         with h5py.File(out.tmp, "r+") as f:
             dset = f["candidates"]
             for start in range(0, dset.shape[0], chunk):
-                rows = dset[start:start + chunk]
+                rows = _read(dset, start, chunk, path)
                 _redecide_rows(rows, q, d, rule, tuple(allow), counts)
                 dset[start:start + chunk] = rows
             f.attrs["chi2_quad"], f.attrs["chi2_double"] = q, d
             f.attrs["redecided"] = json.dumps({"from": os.path.basename(path), "chi2_quad": q,
                                                "chi2_double": d, "allow": list(allow)})
     return counts
+
+
+def _read(dset, start, chunk, path):
+    """Rows ``start:start + chunk`` of the copy of ``path`` (a CatalogError naming
+    ``path`` where HDF5 cannot read them)."""
+    try:
+        return dset[start:start + chunk]
+    except (OSError, KeyError, RuntimeError) as exc:
+        msg = (f"{path}: cannot read rows {start}:{start + chunk}, the file may be damaged "
+               f"({exc})")
+        raise CatalogError(msg) from exc
 
 
 def _text(col):
