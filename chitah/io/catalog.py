@@ -3,16 +3,60 @@
 from __future__ import annotations
 
 import json
-import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
 import numpy as np
 from astropy.table import Table
 
-from ..columns import DESCRIPTIONS, to_storage
+from ..columns import DESCRIPTIONS, from_storage, to_storage
+from .files import AtomicOutput
+from .stack import check_version
 
-__all__ = ["CatalogWriter", "read_catalog", "read_catalog_meta", "read_rows"]
+__all__ = ["CatalogError", "CatalogWriter", "open_catalog", "read_catalog", "read_catalog_meta",
+           "read_rows"]
+
+#: The damage h5py reports as these (a KeyError for a broken B-tree, an OSError mostly).
+_H5_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError)
+
+
+class CatalogError(ValueError):
+    """A catalogue file that cannot be read (the message names the file)."""
+
+
+@contextmanager
+def open_catalog(path):
+    """The catalogue file open for reading, its format checked; h5py's errors on a
+    damaged file come back as a :class:`CatalogError` naming it.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Yields
+    ------
+    h5py.File
+    """
+    try:
+        f = h5py.File(path, "r")
+    except _H5_ERRORS as exc:
+        raise CatalogError(f"{path}: cannot open as HDF5 ({exc})") from exc
+    try:
+        fmt = f.attrs.get("chitah_format")
+        fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
+        if fmt != "candidates" or "candidates" not in f:
+            raise CatalogError(f"{path}: not a chitah catalogue (chitah_format = {fmt!r}, "
+                               f"expected 'candidates', and a /candidates table)")
+        check_version(path, f.attrs.get("format_version"), 1, CatalogError)
+        yield f
+    except CatalogError:
+        raise
+    except _H5_ERRORS as exc:
+        msg = f"{path}: cannot read the catalogue, the file may be damaged ({exc})"
+        raise CatalogError(msg) from exc
+    finally:
+        f.close()
 
 
 class CatalogWriter:
@@ -21,7 +65,8 @@ class CatalogWriter:
     Parameters
     ----------
     path : str or path-like
-        Final file name; rows go to ``path + ".tmp"`` until :meth:`close`.
+        Final file name; rows go to a temporary file beside it until :meth:`close`
+        (:class:`chitah.io.files.AtomicOutput`).
     attrs : dict
         Root attributes (thresholds, version, settings); dicts are stored as JSON.
 
@@ -31,8 +76,12 @@ class CatalogWriter:
 
     def __init__(self, path, attrs=None):
         self.path = Path(path)
-        self.tmp = self.path.with_name(self.path.name + ".tmp")
-        self.file = h5py.File(self.tmp, "w")
+        self._out = AtomicOutput(self.path)
+        self.tmp = self._out.tmp
+        try:
+            self.file = h5py.File(self.tmp, "w")
+        except BaseException as exc:
+            raise self._out.failed(exc) from exc
         self.file.attrs["chitah_format"] = "candidates"
         self.file.attrs["format_version"] = 1
         for k, v in (attrs or {}).items():
@@ -41,11 +90,17 @@ class CatalogWriter:
         self.n = 0
 
     def append(self, rows):
+        """Add rows (structured array of :mod:`chitah.columns` and passthrough columns);
+        an :class:`chitah.io.files.OutputError` if they would not fit on the disk."""
         stored = to_storage(rows)
+        self._out.reserve(stored.nbytes + sum(len(v) for n in stored.dtype.names
+                                              if stored.dtype[n].kind == "O"
+                                              for v in stored[n]))
         if self.dset is None:
             self.dset = self.file.create_dataset("candidates", shape=(0,), maxshape=(None,),
                                                  dtype=stored.dtype, chunks=(1024,),
-                                                 compression="gzip", compression_opts=1)
+                                                 compression="gzip", compression_opts=1,
+                                                 fletcher32=True)
             self.dset.attrs["columns"] = json.dumps(
                 {k: DESCRIPTIONS.get(k, "input column") for k in stored.dtype.names})
         self.dset.resize(self.n + stored.size, axis=0)
@@ -53,28 +108,36 @@ class CatalogWriter:
         self.n += stored.size
 
     def close(self):
+        """Finish the file and rename it into place (an OSError names the file)."""
         try:
             if self.dset is None:  # no rows: still a valid, empty catalogue
                 self.file.create_dataset("candidates", data=to_storage(_empty()))
             self.file.attrs["n_objects"] = self.n
             self.file.close()
-            os.replace(self.tmp, self.path)
-        except BaseException:
-            self.abort()  # no .tmp left behind
-            raise
+        except BaseException as exc:
+            self.abort()
+            raise self._out.failed(exc) from exc
+        self._out.commit()
 
     def abort(self):
-        self.file.close()
-        self.tmp.unlink(missing_ok=True)
+        """Close and remove the temporary file."""
+        try:
+            self.file.close()
+        finally:
+            self._out.abort()
 
     def __enter__(self):
         return self
 
-    def __exit__(self, exc_type, *exc):
+    def __exit__(self, exc_type, exc, tb):
         if exc_type is None:
             self.close()
-        else:
-            self.abort()
+            return False
+        self.abort()
+        new = self._out.failed(exc)
+        if new is not exc:
+            raise new from exc
+        return False
 
 
 def _empty():
@@ -88,7 +151,7 @@ def read_catalog(path):
 
     Root attributes are in ``table.meta`` (JSON values decoded).
     """
-    table = Table.read(path, path="candidates", character_as_bytes=False)
+    table = Table(read_rows(path))
     table.meta.update(read_catalog_meta(path))
     return table
 
@@ -105,7 +168,7 @@ def read_catalog_meta(path):
     dict
     """
     meta = {}
-    with h5py.File(path, "r") as f:
+    with open_catalog(path) as f:
         for k, v in f.attrs.items():
             v = v.decode() if isinstance(v, bytes) else v
             if isinstance(v, str) and v[:1] in "{[":
@@ -119,15 +182,8 @@ def read_catalog_meta(path):
 
 def read_rows(path, start=0, stop=None):
     """Rows ``start:stop`` of ``/candidates`` as a structured array with ``str`` fields
-    (the in-memory form of :mod:`chitah.columns`)."""
-    with h5py.File(path, "r") as f:
+    (the in-memory form of :mod:`chitah.columns`, each text column as wide as its longest
+    value)."""
+    with open_catalog(path) as f:
         data = f["candidates"][start:stop]
-    descr = []
-    for name in data.dtype.names:
-        t = data.dtype[name]
-        descr.append((name, f"U{t.itemsize}") if t.kind == "S" else
-                     ((name, t.base, t.shape) if t.shape else (name, t)))
-    out = np.zeros(data.shape, dtype=descr)
-    for name in data.dtype.names:
-        out[name] = np.char.decode(data[name]) if data.dtype[name].kind == "S" else data[name]
-    return out
+    return from_storage(data)

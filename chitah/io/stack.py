@@ -11,7 +11,6 @@ Layout::
 
 from __future__ import annotations
 
-import os
 import warnings
 from pathlib import Path
 
@@ -19,9 +18,11 @@ import h5py
 import numpy as np
 
 from .._checks import check_pixel_scale
+from ..columns import from_storage, text_values, to_storage
 from ..method.psf import check_psf
+from .files import AtomicOutput
 
-__all__ = ["FORMAT", "VERSION", "CutoutStack", "StackError", "write_stack"]
+__all__ = ["FORMAT", "VERSION", "CutoutStack", "StackError", "check_version", "write_stack"]
 
 FORMAT = "cutouts"
 VERSION = 1
@@ -31,33 +32,52 @@ class StackError(ValueError):
     """A cutout stack that does not follow Contract 1 (the message names file and part)."""
 
 
-def _decode(a):
-    if a.dtype.kind in ("S", "O"):
-        return np.array([v.decode() if isinstance(v, bytes) else str(v) for v in a])
-    return a
+def check_version(path, value, expected, error):
+    """Raise ``error`` naming ``path`` unless ``value`` (the root attribute
+    ``format_version``) is the integer ``expected``."""
+    if value is None:
+        raise error(f"{path}: root attribute 'format_version' is missing")
+    ok = isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+    if not ok or int(value) != expected:
+        what = "is not an integer" if not ok else "is not supported"
+        raise error(f"{path}: format_version {value!r} {what} (this chitah reads "
+                    f"format_version {expected})")
 
 
-def _encode_table(objects):
-    """A structured array with unicode fields stored as bytes."""
-    descr = []
-    for name in objects.dtype.names:
-        t = objects.dtype[name]
-        if t.kind in ("U", "O"):
-            width = max(1, max((len(str(v)) for v in objects[name]), default=1))
-            descr.append((name, f"S{width}"))
-        else:
-            descr.append((name, t))
-    out = np.zeros(objects.shape, dtype=descr)
-    for name in objects.dtype.names:
-        t = objects.dtype[name]
-        out[name] = (np.char.encode(np.asarray(objects[name], dtype=str), "utf-8")
-                     if t.kind in ("U", "O") else objects[name])
-    return out
+def _check_ids(where, ids):
+    """A StackError unless ``ids`` are unique, non-empty text values (naming the first
+    that is not)."""
+    if ids.dtype.kind not in "SUO":
+        msg = f"{where}: object ids must be text, the 'id' column is {ids.dtype}"
+        raise StackError(msg)
+    try:
+        text = text_values(ids, "id")
+    except ValueError as exc:
+        raise StackError(f"{where}: {exc}") from exc
+    seen = set()
+    for k, v in enumerate(text):
+        if not v.strip():
+            msg = f"{where}: object id of row {k} is empty"
+            raise StackError(msg)
+        if v in seen:
+            msg = f"{where}: object id {v!r} appears more than once (ids must be unique)"
+            raise StackError(msg)
+        seen.add(v)
+    return text
+
+
+def _encode_table(where, objects):
+    """The objects table as stored: text as variable-length UTF-8, numbers as they are;
+    a StackError naming a column that cannot be stored."""
+    try:
+        return to_storage(objects)
+    except ValueError as exc:
+        raise StackError(f"{where}: /objects {exc}") from exc
 
 
 def write_stack(path, objects, images, psfs, pixel_scale, blue_band, red_band, *,
                 variances=None, attrs=None):
-    """Write a cutout stack atomically (to ``path + ".tmp"``, then renamed).
+    """Write a cutout stack atomically (:class:`chitah.io.files.AtomicOutput`).
 
     Parameters
     ----------
@@ -79,33 +99,33 @@ def write_stack(path, objects, images, psfs, pixel_scale, blue_band, red_band, *
     if objects.dtype.names is None or "id" not in objects.dtype.names:
         msg = f"{path}: the objects table needs an 'id' column"
         raise StackError(msg)
-    ids = [str(v) for v in objects["id"]]
-    if len(set(ids)) != len(ids):
-        msg = f"{path}: object ids must be unique"
-        raise StackError(msg)
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    n = len(ids)
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["chitah_format"] = FORMAT
-            f.attrs["format_version"] = VERSION
-            f.attrs["pixel_scale"] = check_pixel_scale(pixel_scale)
-            f.attrs["blue_band"] = blue_band
-            f.attrs["red_band"] = red_band
-            for k, v in (attrs or {}).items():
-                f.attrs[k] = v
-            f.create_dataset("objects", data=_encode_table(objects))
-            for group, data in (("images", images), ("variance", variances or {}),
-                                ("psf", psfs)):
-                for band, arr in data.items():
-                    arr = np.asarray(arr, dtype=np.float32)
-                    per_object = arr.ndim == 3 and arr.shape[0] == n and n > 0
-                    f.create_dataset(f"{group}/{band}", data=arr,
-                                     chunks=(1, *arr.shape[1:]) if per_object else None)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    n = len(_check_ids(path, objects["id"]))
+    pixel_scale = check_pixel_scale(pixel_scale)
+    table = _encode_table(path, objects)
+    arrays = {(group, band): np.asarray(arr, dtype=np.float32)
+              for group, data in (("images", images), ("variance", variances or {}),
+                                  ("psf", psfs)) for band, arr in data.items()}
+    with AtomicOutput(path) as out:
+        out.reserve(table.nbytes + sum(a.nbytes for a in arrays.values()))
+        _write_stack_file(out.tmp, table, arrays, n, pixel_scale, blue_band, red_band, attrs)
+
+
+def _write_stack_file(path, table, arrays, n, pixel_scale, blue_band, red_band, attrs):
+    """The HDF5 file of :func:`write_stack` (``arrays``: {(group, band): float32 array})."""
+    with h5py.File(path, "w") as f:
+        f.attrs["chitah_format"] = FORMAT
+        f.attrs["format_version"] = VERSION
+        f.attrs["pixel_scale"] = float(pixel_scale)
+        f.attrs["blue_band"] = blue_band
+        f.attrs["red_band"] = red_band
+        for k, v in (attrs or {}).items():
+            f.attrs[k] = v
+        f.create_dataset("objects", data=table, fletcher32=True)
+        for (group, band), arr in arrays.items():
+            per_object = arr.ndim == 3 and arr.shape[0] == n and n > 0
+            f.create_dataset(f"{group}/{band}", data=arr,
+                             chunks=(1, *arr.shape[1:]) if per_object else None,
+                             fletcher32=True)  # checksums: damage is found, not classified
 
 
 class CutoutStack:
@@ -142,9 +162,13 @@ class CutoutStack:
             raise StackError(msg) from exc
         try:
             self._check()
-        except Exception:
+        except StackError:
             self.file.close()
             raise
+        except (OSError, KeyError, RuntimeError, ValueError, TypeError) as exc:
+            self.file.close()  # h5py's errors on a damaged file
+            msg = f"{self.path}: cannot read the stack, the file may be damaged ({exc})"
+            raise StackError(msg) from exc
 
     def _fail(self, what):
         raise StackError(f"{self.path}: {what}")
@@ -155,8 +179,7 @@ class CutoutStack:
         fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
         if fmt != FORMAT:
             self._fail(f"not a cutout stack (chitah_format = {fmt!r}, expected {FORMAT!r})")
-        if int(f.attrs.get("format_version", -1)) != VERSION:
-            self._fail(f"format_version {f.attrs.get('format_version')!r} is not {VERSION}")
+        check_version(self.path, f.attrs.get("format_version"), VERSION, StackError)
         for key in ("pixel_scale", "blue_band", "red_band"):
             if key not in f.attrs:
                 self._fail(f"root attribute {key!r} is missing")
@@ -172,10 +195,12 @@ class CutoutStack:
         obj = f["objects"][()]
         if obj.dtype.names is None or "id" not in obj.dtype.names:
             self._fail("/objects has no 'id' column")
-        self.objects = obj
-        self.ids = _decode(obj["id"])
-        if len(set(self.ids.tolist())) != self.ids.size:
-            self._fail("object ids in /objects are not unique")
+        _check_ids(f"{self.path}: /objects", obj["id"])
+        try:
+            self.objects = from_storage(obj)
+        except ValueError as exc:
+            self._fail(f"/objects {exc}")
+        self.ids = self.objects["id"]
         self.n = self.ids.size
         shapes = {}
         for band in (self.blue, self.red):
@@ -220,7 +245,22 @@ class CutoutStack:
                     self._fail(str(exc))
 
     def chunk(self, start, stop):
-        """Arrays of objects ``start:stop``: g, z, var_g, var_z, psf_g, psf_z, ids."""
+        """Arrays of objects ``start:stop``: g, z, var_g, var_z, psf_g, psf_z, ids.
+
+        Raises
+        ------
+        StackError
+            Naming the file and the objects where HDF5 cannot read it (damage; the
+            checksums of the per-object datasets catch changed pixels).
+        """
+        try:
+            return self._chunk(start, stop)
+        except (OSError, KeyError, RuntimeError) as exc:
+            msg = (f"{self.path}: cannot read objects {start}:{stop}, the file may be "
+                   f"damaged ({exc})")
+            raise StackError(msg) from exc
+
+    def _chunk(self, start, stop):
         f = self.file
         sl = slice(start, stop)
 

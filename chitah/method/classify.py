@@ -222,8 +222,9 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         spikes |= isolated_spikes(img, var, psf)
     if spikes.any():  # masked like a non-finite pixel (copies: the caller's arrays kept)
         g, z = np.where(spikes, np.nan, g), np.where(spikes, np.nan, z)
-    rows = empty_rows(n)
-    rows["id"] = [str(i) for i in range(n)] if ids is None else [str(i) for i in ids]
+    names = [str(i) for i in range(n)] if ids is None else [str(i) for i in ids]
+    rows = empty_rows(n, id_width=max((len(i) for i in names), default=1))
+    rows["id"] = names
     first, second = [None] * n, [None] * n
     prepared = [None] * n
     t0 = np.zeros(n)

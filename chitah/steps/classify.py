@@ -12,6 +12,7 @@ import numpy as np
 from .. import __version__
 from ..columns import COLUMNS
 from ..io.catalog import CatalogWriter
+from ..io.files import check_not_input
 from ..io.stack import CutoutStack
 from ..method.classify import classify_batch
 from ..method.matching import PSFMatcher
@@ -24,6 +25,8 @@ _WORKER = {}
 
 
 def _passthrough_dtype(objects):
+    """(name in the stack, name in the catalogue, dtype) of the stack's extra columns
+    (text as wide as in ``objects``, per-row arrays kept)."""
     names = {c[0] for c in COLUMNS}
     out = []
     for name in objects.dtype.names:
@@ -31,11 +34,7 @@ def _passthrough_dtype(objects):
             continue
         t = objects.dtype[name]
         new = name if name not in names else f"in_{name}"
-        if t.kind in ("S", "O", "U"):
-            width = t.itemsize if t.kind == "S" else 64
-            out.append((name, new, f"U{max(width, 1)}"))
-        else:
-            out.append((name, new, t.str))
+        out.append((name, new, (t.base, t.shape) if t.shape else t))
     return out
 
 
@@ -47,8 +46,7 @@ def _with_passthrough(rows, objects, extra):
     for name in rows.dtype.names:
         out[name] = rows[name]
     for name, new, _ in extra:
-        col = objects[name]
-        out[new] = np.char.decode(col) if col.dtype.kind == "S" else col
+        out[new] = objects[name]
     return out
 
 
@@ -86,6 +84,12 @@ def _hypotheses(objects):
 
 def _text(v):
     return v.decode() if isinstance(v, bytes) else str(v)
+def _check_positive(**values):
+    """A ValueError naming the first value that is not an integer >= 1."""
+    for name, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+            msg = f"{name} must be a positive integer, got {v!r}"
+            raise ValueError(msg)
 
 
 def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64,
@@ -114,7 +118,9 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
         Summary: number of objects, lenses per kind, statuses, wall time.
     """
     settings = settings or Settings()
+    _check_positive(jobs=jobs, chunk_size=chunk_size)
     stack_path = os.fspath(stack_path)
+    check_not_input(out_path, [stack_path], what="the catalogue")
     with CutoutStack(stack_path) as stack:
         n = stack.n
         # a failed tile's empty stack (chitah.steps.failure): its catalogue says so too

@@ -19,8 +19,10 @@ import h5py
 import numpy as np
 from astropy.table import Table
 
+from ..columns import text_values
 from ..evaluation.evaluate import accepted, quad_over_double_of
-from ..io.catalog import read_catalog_meta
+from ..io.catalog import CatalogError, read_catalog_meta
+from ..io.files import AtomicOutput, check_not_input
 
 __all__ = ["redecide_catalogue"]
 
@@ -48,35 +50,44 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
         Lenses before and after, per kind, and the rows whose decision changed.
     """
     path, out_path = Path(path), Path(out_path)
-    if path.resolve() == out_path.resolve():
-        raise ValueError(f"{out_path}: write the re-decided catalogue to another file")
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+    check_not_input(out_path, [path])
     meta = read_catalog_meta(path)
     q = float(chi2_quad if chi2_quad is not None else meta.get("chi2_quad", 4.0))
     d = float(chi2_double if chi2_double is not None else meta.get("chi2_double", 1.0))
     rule = quad_over_double_of(SimpleNamespace(meta=meta))
     counts = {"before": dict.fromkeys(("quad", "double"), 0),
               "after": dict.fromkeys(("quad", "double"), 0), "changed": []}
-    tmp = out_path.with_name(out_path.name + ".tmp")
-    shutil.copyfile(path, tmp)
-    try:
-        with h5py.File(tmp, "r+") as f:
+    with AtomicOutput(out_path) as out:
+        shutil.copyfile(path, out.tmp)
+        with h5py.File(out.tmp, "r+") as f:
             dset = f["candidates"]
             for start in range(0, dset.shape[0], chunk):
-                rows = dset[start:start + chunk]
+                rows = _read(dset, start, chunk, path)
                 _redecide_rows(rows, q, d, rule, tuple(allow), counts)
                 dset[start:start + chunk] = rows
             f.attrs["chi2_quad"], f.attrs["chi2_double"] = q, d
             f.attrs["redecided"] = json.dumps({"from": os.path.basename(path), "chi2_quad": q,
                                                "chi2_double": d, "allow": list(allow)})
-        os.replace(tmp, out_path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return counts
 
 
+def _read(dset, start, chunk, path):
+    """Rows ``start:start + chunk`` of the copy of ``path`` (a CatalogError naming
+    ``path`` where HDF5 cannot read them)."""
+    try:
+        return dset[start:start + chunk]
+    except (OSError, KeyError, RuntimeError) as exc:
+        msg = (f"{path}: cannot read rows {start}:{start + chunk}, the file may be damaged "
+               f"({exc})")
+        raise CatalogError(msg) from exc
+
+
 def _text(col):
-    return np.char.decode(col, "ascii") if col.dtype.kind == "S" else col.astype(str)
+    """A stored text column (variable-length UTF-8, or older files' bytes) as ``str``."""
+    return np.asarray(text_values(col, "text"), dtype=str) if col.dtype.kind in "SO" \
+        else col.astype(str)
 
 
 def _redecide_rows(rows, q, d, rule, allow, counts):
@@ -87,7 +98,9 @@ def _redecide_rows(rows, q, d, rule, allow, counts):
     before, old_kind = rows["is_lens"].astype(bool), _text(rows["kind"])
     ran = rows["attempt"] > 0  # (0: no attempt: left as it is)
     rows["is_lens"] = is_lens
-    rows["kind"][ran] = np.char.encode(kind[ran].astype(str), "ascii")
+    new_kind = kind[ran].astype(str)
+    rows["kind"][ran] = np.char.encode(new_kind, "ascii") if rows["kind"].dtype.kind == "S" \
+        else new_kind.astype(object)
     rows["attempt"][ran] = np.where(take2, 2, 1)[ran]
     for k in ("quad", "double"):
         counts["before"][k] += int(np.sum(before & (old_kind == k)))

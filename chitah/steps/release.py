@@ -15,11 +15,20 @@ from astropy.table import Table
 from .. import __version__
 from ..columns import empty_rows, to_storage
 from ..io.catalog import read_catalog, read_rows
-from ..io.files import read_truth, sha256, write_json, write_table
+from ..io.files import (
+    AtomicOutput,
+    read_truth,
+    safe_filename,
+    sha256,
+    write_json,
+    write_table,
+    write_text,
+)
 from ..io.stack import CutoutStack
 
-__all__ = ["TRUTH_COLUMNS", "aggregate_release", "compare_releases", "export_candidates",
-           "gallery", "load_candidate", "summarize_release"]
+__all__ = ["TRUTH_COLUMNS", "aggregate_release", "compare_releases", "concatenate_rows",
+           "export_candidates", "failed_tiles", "gallery", "load_candidate",
+           "summarize_release"]
 
 #: Columns of a release's truth table (``truth:`` in the workflow config) that the summary
 #: reads.
@@ -39,14 +48,9 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
     failed = failed_tiles(catalogues)
     rows = [read_rows(c) for c in catalogues]
     rows = [r for r in rows if r.size]
-    out = Path(out)
-    tmp = out.with_name(out.name + ".tmp")
-    try:
-        _write_release(tmp, catalogues, stacks, rows, failed, release=release, config=config,
-                       inputs=inputs)
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with AtomicOutput(out) as target:
+        _write_release(target.tmp, catalogues, stacks, rows, failed, release=release,
+                       config=config, inputs=inputs)
     with h5py.File(out, "r") as f:
         return int(f.attrs["n_candidates"])
 
@@ -60,7 +64,7 @@ def _write_release(tmp, catalogues, stacks, rows, failed, *, release, config, in
         f.attrs["config"] = json.dumps(config, default=str)
         f.attrs["inputs"] = json.dumps({os.path.basename(p): sha256(p) for p in inputs})
         if rows:
-            all_rows = np.concatenate([_common(rows[0].dtype, r) for r in rows])
+            all_rows = concatenate_rows(rows)
         else:  # no tile has rows: an empty catalogue of the columns
             all_rows = read_rows(catalogues[0]) if catalogues else empty_rows(0)
         all_rows = with_lens_positions(all_rows, _stack_pixel_scale(stacks))
@@ -82,6 +86,7 @@ def _write_release(tmp, catalogues, stacks, rows, failed, *, release, config, in
         _write_cutouts(f, stacks, set(cands))
         f.attrs["n_objects"] = int(all_rows.size)
         f.attrs["n_candidates"] = len(cands)
+    return len(cands)
 
 
 def failed_tiles(catalogues):
@@ -208,14 +213,35 @@ def release_area(paths, *, step=5.0):
     return len(seen) * (step / 3600.0) ** 2
 
 
-def _common(dtype, rows):
-    if rows.dtype == dtype:
-        return rows
-    out = np.zeros(rows.shape, dtype=dtype)
-    for n in dtype.names:
-        if n in rows.dtype.names:
-            out[n] = rows[n]
-    return out
+def concatenate_rows(parts):
+    """The rows of several catalogues (structured arrays) one after the other: the columns
+    of the first, each text column as wide as its longest value in any part (nothing cut).
+
+    Parameters
+    ----------
+    parts : list of numpy structured array
+
+    Returns
+    -------
+    numpy structured array
+    """
+    first = parts[0].dtype
+    descr = []
+    for name in first.names:
+        t = first[name]
+        if t.kind == "U":
+            width = max(p.dtype[name].itemsize // 4 for p in parts if name in p.dtype.names)
+            descr.append((name, f"U{max(1, width)}"))
+        else:
+            descr.append((name, t.base, t.shape) if t.shape else (name, t))
+    out = []
+    for p in parts:
+        part = np.zeros(p.shape, dtype=descr)
+        for name in first.names:
+            if name in p.dtype.names:
+                part[name] = p[name]
+        out.append(part)
+    return np.concatenate(out)
 
 
 #: Stack chunk keys (:meth:`CutoutStack.chunk`) -> dataset names under ``/cutouts``.
@@ -264,7 +290,8 @@ def _write_cutouts(f, stacks, wanted):
             if not _failed_stack(s.file):
                 f.attrs["pixel_scale"] = s.pixel_scale
                 f.attrs["blue_band"], f.attrs["red_band"] = s.blue, s.red
-    f.create_dataset("cutouts/ids", data=np.array(ids, dtype="S48"))
+    f.create_dataset("cutouts/ids", data=np.array(ids, dtype=object),
+                     dtype=h5py.string_dtype())
     for name in ("var_blue", "var_red"):
         if name in data and not any(np.isfinite(a).any() for a in data[name]):
             del data[name]  # no tile had variances: not stored, as before
@@ -404,9 +431,10 @@ def compare_releases(old, new, out, *, match=1.0):
             if j < 0 or d[i].arcsec > match or not b["is_lens"][j]:
                 rows.append(("lost", "", r["id"], r["ra"], r["dec"], "", r["kind"], np.nan,
                              r["chi2"]))
+    wide = f"U{max([1] + [len(str(r[k])) for r in rows for k in (1, 2)])}"
     t = Table(rows=rows or None, names=("change", "id_new", "id_old", "ra", "dec", "kind_new",
                                          "kind_old", "chi2_new", "chi2_old"),
-              dtype=("U8", "U48", "U48", "f8", "f8", "U6", "U6", "f8", "f8"))
+              dtype=("U8", wide, wide, "f8", "f8", "U6", "U6", "f8", "f8"))
     t.meta.update({"old": os.path.basename(old), "new": os.path.basename(new),
                    "n_new": int(np.sum(t["change"] == "new")),
                    "n_lost": int(np.sum(t["change"] == "lost")),
@@ -451,7 +479,7 @@ def load_candidate(catalogue, object_id, stack=None):
         with h5py.File(catalogue) as f:
             if "cutouts/ids" not in f:
                 raise ValueError(f"{catalogue} holds no cutouts: give the cutout stack")
-            ids = [v.decode() for v in f["cutouts/ids"][()]]
+            ids = _cutout_ids(f)
             if str(object_id) not in ids:
                 raise ValueError(f"{catalogue}: object {object_id!r} is not a candidate with "
                                  f"stored cutouts; give its cutout stack")
@@ -460,6 +488,11 @@ def load_candidate(catalogue, object_id, stack=None):
         obj = row
     out["wcs"] = _cutout_wcs(obj, out["z"].shape)
     return out
+
+
+def _cutout_ids(f):
+    """The ids of ``/cutouts`` of an open release catalogue, as str."""
+    return [str(v) for v in f["cutouts/ids"].asstr()[()]]
 
 
 def _cutout_wcs(obj, shape):
@@ -485,23 +518,14 @@ def export_candidates(catalogue, out_csv, out_reg, *, radius=2.0):
     cols = [k for k in ("id", "tile", "ra", "dec", "kind", "case", "chi2", "theta_e", "q",
                         "pa", "b4_b1", "theta12", "attempt") if k in c.colnames]
     t = c[cols]
-    tmp = Path(str(out_csv) + ".tmp")
-    try:
-        t.write(tmp, format="ascii.csv", overwrite=True)
-        os.replace(tmp, out_csv)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with AtomicOutput(out_csv) as target:
+        t.write(target.tmp, format="ascii.csv", overwrite=True)
     lines = ["# Region file format: DS9 version 4.1", "global color=green width=2", "fk5"]
     for r in t:
         colour = "red" if r["kind"] == "quad" else "cyan"
         lines.append(f'circle({r["ra"]:.7f},{r["dec"]:+.7f},{radius}") # color={colour} '
                      f'text={{{r["id"]} {r["kind"]} chi2={r["chi2"]:.2f}}}')
-    tmp = Path(str(out_reg) + ".tmp")
-    try:
-        tmp.write_text("\n".join(lines) + "\n")
-        os.replace(tmp, out_reg)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_text("\n".join(lines) + "\n", out_reg)
     return len(t)
 
 
@@ -513,7 +537,7 @@ def _release_candidates(catalogue):
     with h5py.File(catalogue) as f:
         if "cutouts/ids" not in f:
             return cat, out
-        ids = [v.decode() for v in f["cutouts/ids"][()]]
+        ids = _cutout_ids(f)
         arrays = {name: f[f"cutouts/{name}"][()] for name in _STORED.values()
                   if f"cutouts/{name}" in f}
         scale = float(f.attrs.get("pixel_scale", np.nan))
@@ -533,7 +557,7 @@ def _draw(task):
     a = {k: None if c[k] is None else np.asarray(c[k], float) for k in _STORED}
     candidate_figure(path, a["g"], a["z"], c["row"], pixel_scale=c["pixel_scale"],
                      psf_g=a["psf_g"], psf_z=a["psf_z"], var_g=a["var_g"], var_z=a["var_z"],
-                     wcs=c["wcs"], title=Path(path).stem, settings=settings)
+                     wcs=c["wcs"], title=str(c["row"]["id"]), settings=settings)
 
 
 def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs=1):
@@ -551,7 +575,7 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
     cat, cands = _release_candidates(catalogue)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = [(str(out / f"{oid}.png"), c, settings) for oid, c in cands.items()]
+    tasks = [(str(out / f"{safe_filename(oid)}.png"), c, settings) for oid, c in cands.items()]
     progress = Progress(len(tasks), "candidate figures", unit="figures")
     if jobs > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
