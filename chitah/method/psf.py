@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "PSF_NEGATIVE_PEAK",
-    "PSF_NEGATIVE_SUM",
+    "PSF_LOBE_FRACTION",
+    "PSF_LOBE_SIGNIFICANCE",
     "PSF_SUM_TOL",
     "check_psf",
     "gaussian_psf",
@@ -23,13 +23,15 @@ __all__ = [
 
 #: Largest accepted deviation of a PSF's sum from one.
 PSF_SUM_TOL = 1e-3
-#: Most negative accepted sum of a PSF's negative pixels, as a fraction of its total, and
-#: lowest accepted pixel, as a fraction of its peak.  A PSF with negative lobes (a
-#: sharpened or badly background-subtracted stamp) that still sums to one makes every
-#: real lens look like a misfit; noise-level negative pixels (a real HSC PSF: 4e-7 of
-#: its total) pass.
-PSF_NEGATIVE_SUM = 0.01
-PSF_NEGATIVE_PEAK = 0.05
+#: Largest accepted fraction of a PSF's flux cancelled by negative lobes: how far its
+#: encircled flux (summed outwards from the centre) rises above its total.  Lobes (a
+#: sharpened or badly background-subtracted stamp) that still sum to one make every real
+#: lens look like a misfit (lobes cancelling 2% already turn a borderline mock quad of the
+#: tests into a non-lens).  Pixel noise makes the encircled flux wander too (an ePSF with
+#: 1% of the peak as noise per pixel: up to 4-7% in 99% of draws), so a lobe must also
+#: stand out of the noise by ``PSF_LOBE_SIGNIFICANCE`` (noise alone: below 2.7 in 99%).
+PSF_LOBE_FRACTION = 0.05
+PSF_LOBE_SIGNIFICANCE = 4.0
 
 
 def _pixel_integrated(profile, size, center, oversample):
@@ -107,6 +109,21 @@ def normalize_psf(psf):
     return psf / psf.sum()
 
 
+def _lobes(psf):
+    """``(lobes, noise)``: how far the encircled flux of a stamp (pixels summed by distance
+    from the centre) rises above its total, and the wander pixel noise alone would give
+    (the noise, from pixel-to-pixel differences in the outer half, times the square root
+    of the number of pixels); both as fractions of the total."""
+    cy, cx = psf.shape[0] // 2, psf.shape[1] // 2
+    yy, xx = np.indices(psf.shape)
+    r = np.hypot(yy - cy, xx - cx)
+    total = psf.sum()
+    ee = np.cumsum(psf.ravel()[np.argsort(r, axis=None, kind="stable")])
+    diff = np.diff(psf, axis=1)[r[:, 1:] > min(psf.shape) / 4]
+    sigma = 1.4826 * np.median(np.abs(diff - np.median(diff))) / np.sqrt(2) if diff.size else 0.0
+    return float(max(ee.max() - total, 0.0) / total), float(sigma * np.sqrt(psf.size) / total)
+
+
 def check_psf(psf, name="psf", *, tol=PSF_SUM_TOL):
     """Validate a PSF stamp; return it as float64.
 
@@ -114,9 +131,10 @@ def check_psf(psf, name="psf", *, tol=PSF_SUM_TOL):
     ------
     ValueError
         Naming ``name``, if the stamp is not 2-D, has an even side, is not finite, does not
-        sum to one within ``tol``, has significant negative pixels (their sum below
-        ``-PSF_NEGATIVE_SUM`` of the total, or a pixel below ``-PSF_NEGATIVE_PEAK`` of the
-        peak), or does not peak within one pixel of its centre.
+        sum to one within ``tol``, has negative lobes (its encircled flux rises more than
+        ``PSF_LOBE_FRACTION`` above its total, and ``PSF_LOBE_SIGNIFICANCE`` times more than
+        its pixel noise would make it), or does not peak within one pixel of its
+        centre.
     """
     psf = np.asarray(psf, dtype=float)
     if psf.ndim != 2:
@@ -133,13 +151,13 @@ def check_psf(psf, name="psf", *, tol=PSF_SUM_TOL):
         msg = (f"{name}: PSF stamp must sum to 1 (got {total:.6g}); "
                f"normalise it (chitah.method.psf.normalize_psf) if that is intended")
         raise ValueError(msg)
-    negative, peak = float(psf[psf < 0].sum()), float(psf.max())
-    if negative < -PSF_NEGATIVE_SUM * total or psf.min() < -PSF_NEGATIVE_PEAK * peak:
-        msg = (f"{name}: PSF stamp has negative lobes (negative pixels sum to "
-               f"{negative / total:.2%} of the total, the lowest is {psf.min() / peak:.2%} of "
-               f"the peak; accepted: -{PSF_NEGATIVE_SUM:.0%} and -{PSF_NEGATIVE_PEAK:.0%}); "
-               f"they would veto real lenses. If they are noise, clip them "
-               f"(np.clip(psf, 0, None)) and normalise; else measure the PSF again")
+    lobes, noise = _lobes(psf)
+    if lobes > PSF_LOBE_FRACTION and lobes > PSF_LOBE_SIGNIFICANCE * noise:
+        msg = (f"{name}: PSF stamp has negative lobes ({lobes:.1%} of its flux is cancelled "
+               f"by negative pixels farther out, {lobes / max(noise, 1e-300):.0f} times what "
+               f"its noise gives; accepted: {PSF_LOBE_FRACTION:.0%}); they "
+               f"would veto real lenses. Measure the PSF again, or clip the lobes "
+               f"(np.clip(psf, 0, None)) and normalise")
         raise ValueError(msg)
     iy, ix = np.unravel_index(np.argmax(psf), psf.shape)
     cy, cx = psf.shape[0] // 2, psf.shape[1] // 2

@@ -68,17 +68,18 @@ def _lobed(depth):
     return psf / psf.sum()
 
 
-def test_check_psf_rejects_negative_lobes_and_keeps_noise_level_ones():
+def test_check_psf_rejects_negative_lobes_and_keeps_noisy_stamps():
     lobed = _lobed(0.6)
     assert_allclose(lobed.sum(), 1.0)
-    with pytest.raises(ValueError, match=r"psf/z: PSF stamp has negative lobes \(negative "
-                                         r"pixels sum to -\d+\.\d+% of the total"):
+    with pytest.raises(ValueError, match=r"psf/z: PSF stamp has negative lobes \(\d+\.\d% of "
+                                         r"its flux is cancelled"):
         check_psf(lobed, "psf/z")
-    one_pixel = gaussian_psf(21, 3.0)
-    one_pixel[0, 0] = -0.06 * one_pixel.max()  # a deep hole: below -5% of the peak
+    check_psf(_lobed(0.05), "psf/z")  # a slight sharpening: accepted
+    rng = np.random.default_rng(0)  # an ePSF from few stars, 1% and 3% of the peak as noise
+    for noise in (0.01, 0.01, 0.03, 0.03):
+        noisy = gaussian_psf(31, 3.0)
+        noisy = noisy + rng.normal(0, noise * noisy.max(), noisy.shape)
+        check_psf(noisy / noisy.sum(), "psf/g")
+    lobed = _lobed(0.6)  # the lobes stand out of 1% noise too
     with pytest.raises(ValueError, match="negative lobes"):
-        check_psf(one_pixel / one_pixel.sum(), "psf/g")
-    rng = np.random.default_rng(0)  # noise of 1e-4 of the peak: accepted
-    noisy = gaussian_psf(21, 3.0)
-    noisy = noisy + rng.normal(0, 1e-4 * noisy.max(), noisy.shape)
-    check_psf(noisy / noisy.sum(), "psf/g")
+        check_psf(lobed + rng.normal(0, 0.01 * lobed.max(), lobed.shape), "psf/z", tol=0.05)

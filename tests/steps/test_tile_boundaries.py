@@ -38,8 +38,8 @@ def test_a_user_psf_with_negative_lobes_is_named_with_its_tile_and_band(tmp_path
     psf = 1.6 * gaussian_psf(21, 3.0) - 0.6 * gaussian_psf(21, 6.0)  # sums to 1
     user = tmp_path / "user_psf.fits"
     fits.PrimaryHDU(psf).writeto(user)
-    with pytest.raises(ValueError, match=r"user_psf\.fits \(PSF of tile t0, band z\): PSF "
-                                         r"stamp has negative lobes"):
+    with pytest.raises(ValueError, match=r"user_psf\.fits: unusable PSF file for tile 't0' "
+                                         r"band 'z' \(.*PSF stamp has negative lobes"):
         psf_step(tmp_path, "t0", "z", None, tmp_path / "psf.fits", tmp_path / "psf.json",
                  user_psf=str(user))
     assert not (tmp_path / "psf.fits").exists()
