@@ -148,12 +148,12 @@ def _cmd_evaluate(args):
     from .io.catalog import read_catalog
     from .io.files import read_truth, write_json
 
-    truth = read_truth(args.truth, ("id", *TRUTH_COLUMNS))
-    cat = read_catalog(args.catalogue)
     out = Path(args.output)
     _refuse_inputs([out / f"{args.label}{s}" for s in
                     (".json", ".ecsv", "_roc.png", "_tpr_theta_e.png")],
                    [args.catalogue, args.truth])
+    truth = read_truth(args.truth, ("id", *TRUTH_COLUMNS))
+    cat = read_catalog(args.catalogue)
     out.mkdir(parents=True, exist_ok=True)
     if len(truth) != len(cat) or list(truth["id"]) != list(cat["id"]):
         raise ValueError(f"{args.truth} and {args.catalogue} do not list the same objects")

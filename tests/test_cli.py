@@ -25,7 +25,7 @@ def test_version_and_help(capsys):
 @pytest.mark.parametrize(("argv", "message"), [
     (["simulate", "-o", "m.h5", "--n-quads", "-1"], "argument --n-quads: must be an integer >= 0"),
     (["simulate", "-o", "m.h5", "--n-duds", "3.5"], "argument --n-duds: must be an integer >= 0"),
-    (["classify", "s.h5", "-o", "c.h5", "--jobs", "0"], "argument --jobs: must be an integer >= 1"),
+    (["classify", "s.h5", "-o", "c.h5", "--jobs", "0"], "argument --jobs: must be a positive integer"),
     (["validate", "--cosmos-pixel-scale", "1e6"],
      "argument --cosmos-pixel-scale: the pixel scale must be >= 0.01 and <= 5.0"),
 ])
