@@ -34,8 +34,8 @@ def _json_file(path, option):
 
 
 def _pixel_scale(text):
-    """An argparse type: a pixel scale in :data:`chitah._checks.PIXEL_SCALE_RANGE`."""
-    from ._checks import check_pixel_scale
+    """An argparse type: a pixel scale in :data:`chitah.bounds.PIXEL_SCALE_RANGE`."""
+    from .bounds import check_pixel_scale
 
     try:
         return check_pixel_scale(float(text), "the pixel scale")
@@ -116,7 +116,7 @@ def _cmd_redecide(args):
 
 
 def _cmd_simulate(args):
-    from ._checks import from_mapping
+    from .bounds import from_mapping
     from .evaluation.study import write_mocks
     from .sim.simulate import PopulationConfig, SurveyConfig
 

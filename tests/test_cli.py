@@ -25,7 +25,8 @@ def test_version_and_help(capsys):
 @pytest.mark.parametrize(("argv", "message"), [
     (["simulate", "-o", "m.h5", "--n-quads", "-1"], "argument --n-quads: must be an integer >= 0"),
     (["simulate", "-o", "m.h5", "--n-duds", "3.5"], "argument --n-duds: must be an integer >= 0"),
-    (["classify", "s.h5", "-o", "c.h5", "--jobs", "0"], "argument --jobs: must be a positive integer"),
+    (["classify", "s.h5", "-o", "c.h5", "--jobs", "0"],
+     "argument --jobs: must be a positive integer"),
     (["validate", "--cosmos-pixel-scale", "1e6"],
      "argument --cosmos-pixel-scale: the pixel scale must be >= 0.01 and <= 5.0"),
 ])
@@ -136,9 +137,9 @@ def test_classify_stack_names_a_bad_chunk_size(evil_stack, tmp_path):
     from chitah.steps.classify import classify_stack
 
     for bad in (0, -1, 2.5, True):
-        with pytest.raises(ValueError, match="chunk_size must be a positive integer"):
+        with pytest.raises(ValueError, match=r"chunk_size must be (an integer|>= 1)"):
             classify_stack(evil_stack, tmp_path / "c.h5", chunk_size=bad)
-    with pytest.raises(ValueError, match="jobs must be a positive integer"):
+    with pytest.raises(ValueError, match="jobs must be >= 1"):
         classify_stack(evil_stack, tmp_path / "c.h5", jobs=0)
 
 

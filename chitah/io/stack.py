@@ -17,7 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .._checks import check_pixel_scale
+from ..bounds import check_pixel_scale
 from ..columns import from_storage, text_values, to_storage
 from ..method.psf import check_psf
 from .files import AtomicOutput

@@ -20,7 +20,7 @@ import numpy as np
 from astropy.io import fits
 from astropy.wcs import WCS, FITSFixedWarning
 
-from .._checks import PIXEL_SCALE_RANGE
+from ..bounds import PIXEL_SCALE_RANGE
 
 __all__ = ["SIBLING_SUFFIXES", "TILE_NAME_CHARACTERS", "TILE_NAME_PATTERN", "Tile",
            "TileError", "check_tile_names", "find_tiles", "open_tile", "read_image", "read_wcs",

@@ -16,7 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .._checks import check_pixel_scale
+from ..bounds import check_pixel_scale
 from ..columns import FLAGS, empty_rows
 from .alternatives import AGAIN, PROPOSALS, Merging, SourceFit
 from .attempt import Attempt, ImageFit, QuasarImage

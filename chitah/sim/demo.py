@@ -33,7 +33,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from astropy.wcs import WCS
 
-from .._checks import PIXEL_SCALE_RANGE, check_fields
+from ..bounds import PIXEL_SCALE_RANGE, check_fields
 from ..method.psf import moffat_alpha_from_fwhm, moffat_psf
 from .duds import render_dud
 from .field import FieldConfig, draw_galaxies, draw_stars, render_galaxy
@@ -43,7 +43,7 @@ from .simulate import PopulationConfig, SurveyConfig, render_lens, truth_row
 __all__ = ["DemoConfig", "simulate_release", "tile_layout", "tile_names"]
 
 _POSITIVE = (0, None, True)
-#: The range of every number of :class:`DemoConfig` (see :func:`chitah._checks.check_fields`).
+#: The range of every number of :class:`DemoConfig` (see :func:`chitah.bounds.check_fields`).
 _DEMO_BOUNDS = {
     "n_tiles": (1, None), "size": (100, None), "overlap": (0, None),
     "pixel_scale": PIXEL_SCALE_RANGE, "ra0": (0, 360), "dec0": (-90, 90),

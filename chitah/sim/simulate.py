@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .._checks import PIXEL_SCALE_RANGE, check_fields, check_number
+from ..bounds import PIXEL_SCALE_RANGE, check_fields, check_number
 from ..lensmodel.solve import solve_lens_equation
 from ..method.psf import gaussian_psf, moffat_psf
 from .duds import DUD_KINDS, render_dud
@@ -49,7 +49,7 @@ _TYPE_CODE = {"quad": 1, "double": 2, "dud": 3}
 
 
 _POSITIVE = (0, None, True)
-#: The range of every number of :class:`SurveyConfig` (see :func:`chitah._checks.check_fields`).
+#: The range of every number of :class:`SurveyConfig` (see :func:`chitah.bounds.check_fields`).
 _SURVEY_BOUNDS = {
     "pixel_scale": PIXEL_SCALE_RANGE, "size": (11, 1001), "zeropoint": (0, 40),
     "depth_g": (0, 40), "depth_z": (0, 40), "gain": _POSITIVE, "fwhm_g": _POSITIVE,

@@ -10,6 +10,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from .. import __version__
+from ..bounds import check_number
 from ..columns import COLUMNS
 from ..io.catalog import CatalogWriter
 from ..io.files import check_not_input
@@ -84,14 +85,6 @@ def _hypotheses(objects):
 
 def _text(v):
     return v.decode() if isinstance(v, bytes) else str(v)
-def _check_positive(**values):
-    """A ValueError naming the first value that is not an integer >= 1."""
-    for name, v in values.items():
-        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
-            msg = f"{name} must be a positive integer, got {v!r}"
-            raise ValueError(msg)
-
-
 def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64,
                    progress=True, extra_attrs=None):
     """Classify every object of a cutout stack into a catalogue file.
@@ -118,7 +111,8 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
         Summary: number of objects, lenses per kind, statuses, wall time.
     """
     settings = settings or Settings()
-    _check_positive(jobs=jobs, chunk_size=chunk_size)
+    for name, v in (("jobs", jobs), ("chunk_size", chunk_size)):
+        check_number(v, name, integer=True, low=1)
     stack_path = os.fspath(stack_path)
     check_not_input(out_path, [stack_path], what="the catalogue")
     with CutoutStack(stack_path) as stack:

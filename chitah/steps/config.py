@@ -131,7 +131,7 @@ def check_config(config, configfiles=()):
         if a == b:
             problems.append(f"compare: [{a}, {b}]: a release compared with itself")
     if any((rel or {}).get("simulate") for rel in releases.values()):
-        from .._checks import from_mapping
+        from ..bounds import from_mapping
         from ..sim.demo import DemoConfig
 
         try:

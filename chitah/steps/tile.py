@@ -31,7 +31,7 @@ __all__ = ["cutout_step", "detect_step", "make_demo_release", "preselect_step", 
 def make_demo_release(out_dir, options):
     """Simulate the demo release: tiles ``{tile}_{g,z}.fits`` (``VARIANCE`` and ``MASK``
     extensions) and ``truth.ecsv`` in ``out_dir``."""
-    from .._checks import from_mapping
+    from ..bounds import from_mapping
     from ..sim.demo import DemoConfig, simulate_release
     from ..sim.simulate import truth_table
 
