@@ -60,6 +60,7 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
     counts = {"before": dict.fromkeys(("quad", "double"), 0),
               "after": dict.fromkeys(("quad", "double"), 0), "changed": []}
     with AtomicOutput(out_path) as out:
+        out.reserve(os.path.getsize(path))  # h5py can crash on a write that fails
         shutil.copyfile(path, out.tmp)
         with h5py.File(out.tmp, "r+") as f:
             dset = f["candidates"]

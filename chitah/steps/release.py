@@ -49,10 +49,20 @@ def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
     rows = [read_rows(c) for c in catalogues]
     rows = [r for r in rows if r.size]
     with AtomicOutput(out) as target:
+        target.reserve(_release_bytes(catalogues, stacks, rows))
         _write_release(target.tmp, catalogues, stacks, rows, failed, release=release,
                        config=config, inputs=inputs)
     with h5py.File(out, "r") as f:
         return int(f.attrs["n_candidates"])
+
+
+def _release_bytes(catalogues, stacks, rows):
+    """About what the release file takes (bytes): the tile catalogues, and of the stacks
+    the share of the objects that are candidates (their cutouts are copied)."""
+    n = sum(r.size for r in rows)
+    n_cand = sum(int(np.sum(r["is_lens"])) for r in rows)
+    size = sum(os.path.getsize(p) for p in catalogues)
+    return size + (sum(os.path.getsize(p) for p in stacks) * n_cand // n if n else 0)
 
 
 def _write_release(tmp, catalogues, stacks, rows, failed, *, release, config, inputs):

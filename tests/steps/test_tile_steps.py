@@ -136,3 +136,28 @@ def test_bad_tiles_are_recorded_and_bugs_are_raised(tmp_path, monkeypatch):
 
     with pytest.raises(TypeError, match="a bug"):
         guarded(bug, lambda f: pytest.fail("recorded a bug"), tile="t", step="x")
+
+
+def test_a_full_disk_names_the_release_and_the_redecided_catalogue(tmp_path, monkeypatch):
+    """The release and ``chitah redecide`` (HDF5 writers, which h5py can crash in when a
+    write fails) check the free space first: an error naming the output, nothing left."""
+    import shutil
+    from collections import namedtuple
+
+    import pytest
+
+    from chitah.io.files import OutputError
+    from chitah.steps.classify import classify_stack
+    from chitah.steps.redecide import redecide_catalogue
+    from chitah.steps.release import aggregate_release
+
+    _sysstack(tmp_path / "a.h5", "a", [0, 1])
+    classify_stack(tmp_path / "a.h5", tmp_path / "cat.h5", progress=False)
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**6, 10**6 - 1000, 1000))
+    with pytest.raises(OutputError, match=r"release\.h5: cannot write the output \(No space"):
+        aggregate_release([tmp_path / "cat.h5"], [tmp_path / "a.h5"], tmp_path / "release.h5",
+                          release="r", config={})
+    with pytest.raises(OutputError, match=r"new\.h5: cannot write the output \(No space"):
+        redecide_catalogue(tmp_path / "cat.h5", tmp_path / "new.h5")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.h5", "cat.h5"]
