@@ -8,7 +8,6 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from astropy.table import Table
 
 from ..columns import DESCRIPTIONS, from_storage, to_storage
 from .files import AtomicOutput
@@ -151,6 +150,8 @@ def read_catalog(path):
 
     Root attributes are in ``table.meta`` (JSON values decoded).
     """
+    from astropy.table import Table  # here: a classify job never reads a catalogue
+
     table = Table(read_rows(path))
     table.meta.update(read_catalog_meta(path))
     return table

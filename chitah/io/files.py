@@ -14,8 +14,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from astropy.io import fits
-from astropy.table import Table
+
+# astropy is imported where it is used: a classify job never needs it (1 s of start-up)
 
 __all__ = ["CATALOGUE_COLUMNS", "AtomicOutput", "OutputError", "check_columns",
            "check_not_input", "read_catalogue", "read_truth", "safe_filename", "sha256",
@@ -211,6 +211,12 @@ def safe_filename(name, *, max_bytes=200):
     return out
 
 
+def _table():
+    from astropy.table import Table
+
+    return Table
+
+
 def write_table(table, path):
     """Write an astropy Table as ECSV (or FITS by extension) atomically."""
     fmt = "fits" if str(path).endswith(".fits") else "ascii.ecsv"
@@ -232,6 +238,8 @@ def write_json(obj, path):
 
 def write_image(path, data, header=None, extra=None):
     """A FITS image (primary HDU) with optional extensions ``{name: array}``, atomically."""
+    from astropy.io import fits
+
     hdus = [fits.PrimaryHDU(np.asarray(data, dtype=np.float32), header=header)]
     for name, arr in (extra or {}).items():
         arr = np.asarray(arr)
@@ -259,7 +267,7 @@ def read_catalogue(path):
     (deg) and ``mag`` (red band, AB); a missing or non-numeric column raises a
     ValueError naming the file and the column."""
     try:
-        table = Table.read(path)
+        table = _table().read(path)
     except Exception as exc:  # astropy raises many kinds for a bad table
         raise ValueError(f"{path}: cannot read the catalogue ({exc})") from exc
     for name in CATALOGUE_COLUMNS:
@@ -269,7 +277,7 @@ def read_catalogue(path):
         if table[name].dtype.kind not in "iuf":
             raise ValueError(f"{path}: catalogue column {name!r} must be numeric, got "
                              f"{table[name].dtype}")
-    out = Table({k: np.asarray(table[k], dtype=float) for k in CATALOGUE_COLUMNS})
+    out = _table()({k: np.asarray(table[k], dtype=float) for k in CATALOGUE_COLUMNS})
     bad = ~(np.isfinite(out["ra"]) & np.isfinite(out["dec"]))
     if bad.any():
         raise ValueError(f"{path}: {int(bad.sum())} row(s) have no finite ra/dec (first: row "
@@ -291,7 +299,7 @@ def read_truth(path, columns):
     an unreadable file or a missing column raises a ValueError naming the file and the
     column(s)."""
     try:
-        table = Table.read(path)
+        table = _table().read(path)
     except Exception as exc:  # astropy raises many kinds for a bad table
         raise ValueError(f"{path}: cannot read the truth table ({exc})") from exc
     check_columns(table, columns, f"{path}: truth table")

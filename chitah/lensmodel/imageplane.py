@@ -21,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from .batch import MODELS, ellipticity_to_q_phi
 from .fit import SourcePlaneProblem
@@ -115,6 +114,8 @@ def _images(spec, p, src, x0, y0, start=None):
         ax, ay = _all_images(spec, p[i], src[i])
         if ax.size >= x.shape[1]:
             cost = (x0[i][:, None] - ax[None]) ** 2 + (y0[i][:, None] - ay[None]) ** 2
+            from scipy.optimize import linear_sum_assignment  # 0.4 s of start-up
+
             rows, cols = linear_sum_assignment(cost)
             x[i, rows], y[i, rows] = ax[cols], ay[cols]
     ev = spec.evaluate(p, x, y, True)
