@@ -3,7 +3,7 @@
 
 import pytest
 import yaml
-from conftest import run_snakemake
+from conftest import ROOT, run_snakemake
 
 from chitah.io.tiles import TileError, check_tile_names
 from chitah.steps.config import ConfigError, check_config, find_duplicate_keys
@@ -85,15 +85,26 @@ def test_dry_run_names_a_duplicate_release_and_the_pair_order(tmp_path):
     assert "compare: [dr1, dr1]: a release compared with itself" in out
 
 
-def test_dry_run_names_a_tile_with_a_comma_and_classify_types(tmp_path):
+def test_dry_run_names_a_tile_with_a_comma(tmp_path):
     _release(tmp_path, ["a1", "9813-4,4"])
     res = run_snakemake(tmp_path, _config(), "-n", check=False)
     out = res.stdout + res.stderr
     assert res.returncode != 0 and "MissingInputException" not in out
     assert "tile name '9813-4,4' (file rel/9813-4,4_z.fits) has characters other than" in out, \
         out[-2000:]
-    for block, name in (({"retry": "false"}, "retry"), ({"chi2_quad": "3"}, "chi2_quad"),
-                        ({"retyr": True}, "retyr")):
-        res = run_snakemake(tmp_path, _config(classify=block), "-n", check=False)
-        out = res.stdout + res.stderr
-        assert res.returncode != 0 and name in out, out[-2000:]
+
+
+
+@pytest.mark.parametrize(("block", "name"), [({"retry": "false"}, "retry"),
+                                             ({"chi2_quad": "3"}, "chi2_quad"),
+                                             ({"retyr": True}, "retyr")])
+def test_the_schema_names_classify_values_of_the_wrong_type(block, name):
+    """The Snakefile's own check (``snakemake.utils.validate`` against the schema), in
+    process: a string for a bool or a number, and a typo, are named."""
+    from snakemake.exceptions import WorkflowError
+    from snakemake.utils import validate
+
+    config = _config(classify=block)
+    with pytest.raises(WorkflowError, match=name):
+        validate(config, str(ROOT / "workflow/schemas/config.schema.yaml"))
+    validate(_config(), str(ROOT / "workflow/schemas/config.schema.yaml"))  # the valid one
