@@ -5,6 +5,7 @@ the inputs, safe file names of object ids, and a user's external object catalogu
 from __future__ import annotations
 
 import errno
+import glob
 import hashlib
 import json
 import os
@@ -70,7 +71,9 @@ class AtomicOutput:
 
     Notes
     -----
-    Use as a context manager, or call :meth:`commit` / :meth:`abort`.  An OSError while
+    Use as a context manager, or call :meth:`commit` / :meth:`abort`.  Temporaries of the
+    same target left by a writer that was killed are removed (one writer per target: the
+    workflow's rules never share one).  An OSError while
     writing (a full disk, a file-size limit) is raised again naming ``path``; nothing is left
     under either name.  HDF5 (h5py 3.16) can crash the process instead when a write fails
     while it closes a file, so HDF5 writers call :meth:`reserve` before writing.
@@ -80,6 +83,8 @@ class AtomicOutput:
         self.path = Path(path)
         check_target(self.path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        for stale in self.path.parent.glob(f".{glob.escape(self.path.name)}.*.tmp"):
+            stale.unlink(missing_ok=True)  # left by a writer that was killed (SIGKILL)
         fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
                                    suffix=".tmp")
         os.close(fd)

@@ -59,6 +59,17 @@ def test_the_temporary_file_is_beside_the_target(tmp_path):
     assert not list((tmp_path / "sub").iterdir())
 
 
+def test_a_killed_writers_temporary_is_removed_by_the_next_write(tmp_path):
+    """SIGKILL leaves a writer's temporary behind; writing the target again removes it
+    (and only the temporaries of that target)."""
+    killed = AtomicOutput(tmp_path / "x.h5").tmp  # never committed nor aborted
+    other = AtomicOutput(tmp_path / "y.h5").tmp
+    with AtomicOutput(tmp_path / "x.h5") as out:
+        out.tmp.write_text("new")
+    assert not killed.exists() and other.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["x.h5", other.name])
+
+
 def test_disk_full_names_the_output_and_leaves_nothing(tmp_path, monkeypatch):
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
