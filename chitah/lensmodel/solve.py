@@ -15,6 +15,10 @@ from .profiles import shear_deflection, sie_deflection, sie_hessian
 
 __all__ = ["Images", "lens_map", "solve_lens_equation"]
 
+#: A Newton start whose step is below this (times the lens scale) has converged: further
+#: steps move it by rounding only, so it is not iterated again.
+STILL = 1e-13
+
 
 @dataclass(frozen=True)
 class Images:
@@ -88,8 +92,10 @@ def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), 
     x = cx + (rr * np.cos(tt)).ravel()
     y = cy + (rr * np.sin(tt)).ravel()
     max_step = 0.3 * scale
+    active = np.arange(x.size)  # starts still moving: a converged one is left alone
     for _ in range(n_iter):
-        bx, by, a11, a22, a12 = lens_map(x, y, theta_e, q, phi, center, gamma1, gamma2)
+        xa, ya = x[active], y[active]
+        bx, by, a11, a22, a12 = lens_map(xa, ya, theta_e, q, phi, center, gamma1, gamma2)
         fx, fy = bx - source_x, by - source_y
         det = a11 * a22 - a12 * a12
         det = np.where(np.abs(det) < 1e-14, 1e-14, det)
@@ -97,7 +103,10 @@ def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), 
         dy = -(-a12 * fx + a11 * fy) / det
         step = np.hypot(dx, dy)
         f = np.minimum(1.0, max_step / np.maximum(step, 1e-300))
-        x, y = x + f * dx, y + f * dy
+        x[active], y[active] = xa + f * dx, ya + f * dy
+        active = active[step > STILL * scale]
+        if active.size == 0:
+            break
     bx, by, a11, a22, a12 = lens_map(x, y, theta_e, q, phi, center, gamma1, gamma2)
     ok = (np.hypot(bx - source_x, by - source_y) < tol * max(1.0, scale)) \
         & (np.hypot(x - cx, y - cy) > 1e-4 * theta_e)
