@@ -7,7 +7,7 @@ import shutil
 import numpy as np
 import pytest
 from astropy.io import fits
-from conftest import copy_tiles, jobs_of, run_snakemake
+from conftest import ROOT, copy_tiles, jobs_of, run_snakemake
 
 from chitah.io.catalog import read_catalog
 from chitah.io.stack import CutoutStack
@@ -85,14 +85,21 @@ def test_missing_band_and_config_typos(demo_tiles, tmp_path):
                                    "preselect": {"mag_maxx": 22}}, "-n", check=False)
     assert res.returncode != 0 and "mag_maxx" in res.stdout + res.stderr
     copy_tiles(demo_tiles, tmp_path / "two", ["demo00"])
-    # at parse time, before any job: the schema made from chitah.method.settings, then Settings
-    for block, name in (({"chi2_quadd": 3}, "chi2_quadd"), ({"retry": "yes"}, "'retry'"),
-                        ({"preset": "papr"}, "papr"),
-                        ({"kernel_gauss_level": 0.5}, "kernel_gauss_level must be below")):
-        res = run_snakemake(tmp_path, {"releases": {"two": {"path": "two"}}, "classify": block},
-                            "-n", check=False)
-        out = res.stdout + res.stderr
-        assert res.returncode != 0 and name in out, out[-2000:]
+    # at parse time, before any job: the schema made from chitah.method.settings (the
+    # Snakefile's validate(), here in process: tests/workflow/test_config_checks.py), then
+    # Settings itself, which a dry run shows
+    from snakemake.exceptions import WorkflowError
+    from snakemake.utils import validate
+
+    for block, name in (({"chi2_quadd": 3}, "chi2_quadd"), ({"retry": "yes"}, "retry"),
+                        ({"preset": "papr"}, "papr")):
+        with pytest.raises(WorkflowError, match=name):
+            validate({"releases": {"two": {"path": "two"}}, "classify": block},
+                     str(ROOT / "workflow/schemas/config.schema.yaml"))
+    res = run_snakemake(tmp_path, {"releases": {"two": {"path": "two"}},
+                                   "classify": {"kernel_gauss_level": 0.5}}, "-n", check=False)
+    out = res.stdout + res.stderr
+    assert res.returncode != 0 and "kernel_gauss_level must be below" in out, out[-2000:]
     res = run_snakemake(tmp_path, {"releases": {"one": {"path": "nowhere"}}}, "-n", check=False)
     assert res.returncode != 0 and "'nowhere' does not exist" in res.stdout + res.stderr
 
@@ -100,8 +107,10 @@ def test_missing_band_and_config_typos(demo_tiles, tmp_path):
 def test_a_tile_without_stars_or_candidates(demo_tiles, tmp_path):
     """A tile of sky noise only: too few stars for a PSF (a failed tile whose reason names
     the file and the fallback), and with psf.fallback_fwhm (a rerun of that tile) an empty
-    but valid stack and catalogue."""
-    rel = copy_tiles(demo_tiles, tmp_path / "sky", ["demo00"])
+    but valid stack, catalogue and release.  (A release of good and failed tiles:
+    the test above.)"""
+    rel = tmp_path / "sky"
+    rel.mkdir()
     rng = np.random.default_rng(0)
     for b in "gz":
         with fits.open(demo_tiles / f"demo01_{b}.fits") as h:
@@ -119,6 +128,6 @@ def test_a_tile_without_stars_or_candidates(demo_tiles, tmp_path):
     with CutoutStack(tmp_path / "results/sky/cutouts/blank.h5") as s:
         assert s.n == 0
     assert len(read_catalog(tmp_path / "results/sky/classify/blank.h5")) == 0
-    cat = read_catalog(tmp_path / "results/sky/candidates.h5")
-    assert len(cat) > 0 and set(cat["tile"]) == {"demo00"} and not cat.meta["failed_tiles"]
+    cat = read_catalog(tmp_path / "results/sky/candidates.h5")  # a valid, empty release
+    assert len(cat) == 0 and not cat.meta["failed_tiles"]
     assert not list((tmp_path / "results").rglob("*.tmp"))

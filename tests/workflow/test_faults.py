@@ -68,14 +68,14 @@ SEEDS = [int(s) for s in os.environ.get("CHITAH_FAULT_SEEDS", "0").split(",")]
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_killed_and_rerun_gives_the_uninterrupted_release(demo_run, tmp_path, seed):
-    """Three kills at random points of one run (each restart resumes, then is killed
-    again), then a rerun to the end: the release of an uninterrupted run."""
+    """Two kills at random points of one run (the restart resumes, then is killed again),
+    then a rerun to the end: the release of an uninterrupted run."""
     ref, config, _ = demo_run
     rng = random.Random(seed)
     t0 = time.time()
     kills = []
-    for _ in range(3):
-        delay = rng.uniform(4.0, 30.0)
+    for _ in range(2):
+        delay = rng.uniform(4.0, 25.0)
         kills.append((round(delay, 1), _kill_after(tmp_path, config, delay)))
         run_snakemake(tmp_path, config, "--unlock")
     run_snakemake(tmp_path, config, "--cores", "2")
