@@ -1,4 +1,5 @@
-"""Checks of user-given numbers at the public boundaries, the parameter named."""
+"""Checks of user-given numbers and PSF stamps at the public boundaries, the parameter
+named (used by the readers of :mod:`chitah.io` and by the method alike)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,8 @@ from dataclasses import fields
 
 import numpy as np
 
-__all__ = ["PIXEL_SCALE_RANGE", "check_fields", "check_number", "check_pixel_scale",
-           "from_mapping"]
+__all__ = ["PIXEL_SCALE_RANGE", "PSF_LOBE_FRACTION", "PSF_LOBE_SIGNIFICANCE", "PSF_SUM_TOL",
+           "check_fields", "check_number", "check_pixel_scale", "check_psf", "from_mapping"]
 
 #: Pixel scales (arcsec per pixel) accepted from a user, a stack or a tile's WCS: from
 #: HST-like imaging (0.03") to the coarsest wide-field surveys (a few arcsec); outside it
@@ -87,3 +88,74 @@ def from_mapping(cls, mapping, what):
         raise ValueError(f"{what}: unknown key(s) {unknown} of {cls.__name__}; known: "
                          f"{', '.join(names)}")
     return cls(**mapping)
+
+
+#: Largest accepted deviation of a PSF's sum from one.
+PSF_SUM_TOL = 1e-3
+#: Largest accepted fraction of a PSF's flux cancelled by negative lobes: how far its
+#: encircled flux (summed outwards from the centre) rises above its total.  Lobes (a
+#: sharpened or badly background-subtracted stamp) that still sum to one make every real
+#: lens look like a misfit (lobes cancelling 2% already turn a borderline mock quad of the
+#: tests into a non-lens).  Pixel noise makes the encircled flux wander too (an ePSF with
+#: 1% of the peak as noise per pixel: up to 4-7% in 99% of draws), so a lobe must also
+#: stand out of the noise by ``PSF_LOBE_SIGNIFICANCE`` (noise alone: below 2.7 in 99%).
+PSF_LOBE_FRACTION = 0.05
+PSF_LOBE_SIGNIFICANCE = 4.0
+
+
+def _lobes(psf):
+    """``(lobes, noise)``: how far the encircled flux of a stamp (pixels summed by distance
+    from the centre) rises above its total, and the wander pixel noise alone would give
+    (the noise, from pixel-to-pixel differences in the outer half, times the square root
+    of the number of pixels); both as fractions of the total."""
+    cy, cx = psf.shape[0] // 2, psf.shape[1] // 2
+    yy, xx = np.indices(psf.shape)
+    r = np.hypot(yy - cy, xx - cx)
+    total = psf.sum()
+    ee = np.cumsum(psf.ravel()[np.argsort(r, axis=None, kind="stable")])
+    diff = np.diff(psf, axis=1)[r[:, 1:] > min(psf.shape) / 4]
+    sigma = 1.4826 * np.median(np.abs(diff - np.median(diff))) / np.sqrt(2) if diff.size else 0.0
+    return float(max(ee.max() - total, 0.0) / total), float(sigma * np.sqrt(psf.size) / total)
+
+
+def check_psf(psf, name="psf", *, tol=PSF_SUM_TOL):
+    """Validate a PSF stamp; return it as float64.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name``, if the stamp is not 2-D, has an even side, is not finite, does not
+        sum to one within ``tol``, has negative lobes (its encircled flux rises more than
+        ``PSF_LOBE_FRACTION`` above its total, and ``PSF_LOBE_SIGNIFICANCE`` times more than
+        its pixel noise would make it), or does not peak within one pixel of its
+        centre.
+    """
+    psf = np.asarray(psf, dtype=float)
+    if psf.ndim != 2:
+        msg = f"{name}: a PSF stamp must be 2-D, got shape {psf.shape}"
+        raise ValueError(msg)
+    if psf.shape[0] % 2 == 0 or psf.shape[1] % 2 == 0:
+        msg = f"{name}: PSF stamp sides must be odd (centred on a pixel), got {psf.shape}"
+        raise ValueError(msg)
+    if not np.all(np.isfinite(psf)):
+        msg = f"{name}: PSF stamp contains non-finite values"
+        raise ValueError(msg)
+    total = psf.sum()
+    if abs(total - 1.0) > tol:
+        msg = (f"{name}: PSF stamp must sum to 1 (got {total:.6g}); "
+               f"normalise it (chitah.method.psf.normalize_psf) if that is intended")
+        raise ValueError(msg)
+    lobes, noise = _lobes(psf)
+    if lobes > PSF_LOBE_FRACTION and lobes > PSF_LOBE_SIGNIFICANCE * noise:
+        msg = (f"{name}: PSF stamp has negative lobes ({lobes:.1%} of its flux is cancelled "
+               f"by negative pixels farther out, {lobes / max(noise, 1e-300):.0f} times what "
+               f"its noise gives; accepted: {PSF_LOBE_FRACTION:.0%}); they "
+               f"would veto real lenses. Measure the PSF again, or clip the lobes "
+               f"(np.clip(psf, 0, None)) and normalise")
+        raise ValueError(msg)
+    iy, ix = np.unravel_index(np.argmax(psf), psf.shape)
+    cy, cx = psf.shape[0] // 2, psf.shape[1] // 2
+    if abs(iy - cy) > 1 or abs(ix - cx) > 1:
+        msg = f"{name}: PSF peak at pixel ({iy}, {ix}) is not at the centre ({cy}, {cx})"
+        raise ValueError(msg)
+    return psf

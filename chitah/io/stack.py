@@ -17,9 +17,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..bounds import check_pixel_scale
+from ..bounds import check_pixel_scale, check_psf
 from ..columns import from_storage, text_values, to_storage
-from ..method.psf import check_psf
 from .files import AtomicOutput
 
 __all__ = ["FORMAT", "VERSION", "CutoutStack", "StackError", "check_version", "write_stack"]

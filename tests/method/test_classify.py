@@ -374,7 +374,7 @@ def test_an_isolated_extreme_pixel_is_masked_not_classified(band, value, where):
 def test_clean_cutouts_have_no_spikes():
     """The spike test never fires on clean cutouts (so their rows cannot change): bright
     and faint quasar images, Gaussian and Moffat PSFs, with and without variances."""
-    from chitah.method.classify import isolated_spikes
+    from chitah.method.spikes import isolated_spikes
 
     for psf in ("gaussian", "moffat"):
         for qso_z in (17.0, 21.0):
