@@ -13,8 +13,8 @@ from ..columns import DESCRIPTIONS, from_storage, to_storage
 from .files import AtomicOutput
 from .stack import check_version
 
-__all__ = ["CatalogError", "CatalogWriter", "open_catalog", "read_catalog", "read_catalog_meta",
-           "read_rows"]
+__all__ = ["CatalogError", "CatalogWriter", "failure_attrs", "open_catalog", "read_catalog",
+           "read_catalog_meta", "read_rows"]
 
 #: The damage h5py reports as these (a KeyError for a broken B-tree, an OSError mostly).
 _H5_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError)
@@ -155,6 +155,15 @@ def read_catalog(path):
     table = Table(read_rows(path))
     table.meta.update(read_catalog_meta(path))
     return table
+
+
+def failure_attrs(attrs):
+    """``{"tile", "status", "step", "reason"}`` (those present, as ``str``) of the HDF5
+    attributes ``attrs`` of a stack or catalogue recorded as a failed tile
+    (``status = "failed"``, :mod:`chitah.steps.failure`), or None for any other file."""
+    text = {k: (v.decode() if isinstance(v, bytes) else str(v)) for k, v in attrs.items()
+            if k in ("tile", "status", "step", "reason")}
+    return text if text.get("status") == "failed" else None
 
 
 def read_catalog_meta(path):

@@ -12,7 +12,7 @@ import numpy as np
 from .. import __version__
 from ..bounds import check_number
 from ..columns import COLUMNS
-from ..io.catalog import CatalogWriter
+from ..io.catalog import CatalogWriter, failure_attrs
 from ..io.files import check_not_input
 from ..io.stack import CutoutStack
 from ..method.classify import classify_batch
@@ -83,8 +83,6 @@ def _hypotheses(objects):
                             np.asarray(objects["red_point"], bool)])
 
 
-def _text(v):
-    return v.decode() if isinstance(v, bytes) else str(v)
 def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64,
                    progress=True, extra_attrs=None):
     """Classify every object of a cutout stack into a catalogue file.
@@ -118,8 +116,7 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
     with CutoutStack(stack_path) as stack:
         n = stack.n
         # a failed tile's empty stack (chitah.steps.failure): its catalogue says so too
-        failure = {k: _text(stack.file.attrs[k]) for k in ("tile", "status", "step", "reason")
-                   if k in stack.file.attrs and _text(stack.file.attrs.get("status")) == "failed"}
+        failure = failure_attrs(stack.file.attrs) or {}
     attrs = {"chi2_quad": settings.chi2_quad, "chi2_double": settings.chi2_double,
              "chitah_version": __version__, "settings": settings.to_dict(),
              "settings_hash": settings.digest(), "input": os.path.basename(stack_path),

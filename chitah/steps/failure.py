@@ -78,7 +78,8 @@ def _status_meta(path):
     if name.endswith(".ecsv"):
         from astropy.table import Table
 
-        return dict(Table.read(path, format="ascii.ecsv").meta)
+        # the header only: the step reads the rows itself
+        return dict(Table.read(path, format="ascii.ecsv", data_end=1).meta)
     if name.endswith(".fits"):
         from astropy.io import fits
 
@@ -89,9 +90,10 @@ def _status_meta(path):
     if name.endswith(".h5"):
         import h5py
 
+        from ..io.catalog import failure_attrs
+
         with h5py.File(path, "r") as f:
-            return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()
-                    if k in ("status", "step", "reason")}
+            return failure_attrs(f.attrs)
     return None
 
 

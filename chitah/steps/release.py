@@ -14,7 +14,7 @@ from astropy.table import Table
 
 from .. import __version__
 from ..columns import empty_rows, to_storage
-from ..io.catalog import read_catalog, read_rows
+from ..io.catalog import failure_attrs, read_catalog, read_rows
 from ..io.files import (
     AtomicOutput,
     read_truth,
@@ -105,9 +105,8 @@ def failed_tiles(catalogues):
     out = []
     for path in catalogues:
         with h5py.File(path, "r") as f:
-            a = {k: (v.decode() if isinstance(v, bytes) else str(v)) for k, v in f.attrs.items()
-                 if k in ("tile", "status", "step", "reason")}
-        if a.get("status") == "failed":
+            a = failure_attrs(f.attrs)
+        if a:
             out.append({"tile": a.get("tile", Path(path).stem), "step": a.get("step", ""),
                         "reason": a.get("reason", "")})
     return out
@@ -118,15 +117,10 @@ def _image_tile(path):
     return os.path.basename(str(path))[: -len(".fits")].rsplit("_", 1)[0]
 
 
-def _failed_stack(f):
-    v = f.attrs.get("status", "")
-    return (v.decode() if isinstance(v, bytes) else str(v)) == "failed"
-
-
 def _stack_pixel_scale(stacks):
     for path in stacks:
         with h5py.File(path, "r") as f:
-            if "pixel_scale" in f.attrs and not _failed_stack(f):
+            if "pixel_scale" in f.attrs and failure_attrs(f.attrs) is None:
                 return float(f.attrs["pixel_scale"])
     return np.nan
 
@@ -297,7 +291,7 @@ def _write_cutouts(f, stacks, wanted):
                     else:
                         a = a if key.startswith("psf") and a.ndim == 2 else a[0]
                     data.setdefault(name, []).append(a.astype(np.float32))
-            if not _failed_stack(s.file):
+            if failure_attrs(s.file.attrs) is None:
                 f.attrs["pixel_scale"] = s.pixel_scale
                 f.attrs["blue_band"], f.attrs["red_band"] = s.blue, s.red
     f.create_dataset("cutouts/ids", data=np.array(ids, dtype=object),
