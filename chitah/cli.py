@@ -116,9 +116,11 @@ def _cmd_redecide(args):
 
 
 def _cmd_simulate(args):
+    from dataclasses import asdict
+
     from .bounds import from_mapping
     from .evaluation.study import write_mocks
-    from .sim.simulate import PopulationConfig, SurveyConfig
+    from .sim.simulate import POPULATIONS, PopulationConfig, SurveyConfig
 
     cfg = _json_file(args.config, "--config") if args.config else {}
     unknown = set(cfg) - {"survey", "population"}
@@ -126,7 +128,8 @@ def _cmd_simulate(args):
         raise ValueError(f"simulation config {args.config}: unknown section(s) {sorted(unknown)}")
     survey = from_mapping(SurveyConfig, {**cfg.get("survey", {}), "psf": args.psf},
                           f"simulation config {args.config}: survey")
-    population = from_mapping(PopulationConfig, cfg.get("population", {}),
+    population = from_mapping(PopulationConfig, {**asdict(POPULATIONS[args.population]),
+                                                 **cfg.get("population", {})},
                               f"simulation config {args.config}: population")
     truth = args.truth or str(args.output).removesuffix(".h5") + "_truth.ecsv"
     _refuse_inputs([args.output, truth], [args.config])
@@ -177,12 +180,13 @@ def _print_headline(result):
 
 def _cmd_study(args):
     from .evaluation.study import run_study
+    from .sim.simulate import POPULATIONS
 
     for psf in args.psf:
         result = run_study(args.output, psf=psf, n_quads=args.n_quads, n_doubles=args.n_doubles,
                            n_duds=args.n_duds, seed=args.seed, settings=_settings_from(args),
                            jobs=args.jobs, label=f"{args.label}_{psf}" if args.label else psf,
-                           progress=not args.quiet)
+                           progress=not args.quiet, population=POPULATIONS[args.population])
         print(f"[{psf} PSF]", file=sys.stderr)
         _print_headline(result)
     return 0
@@ -259,6 +263,10 @@ def _add_mock_options(p):
     p.add_argument("--n-duds", type=_count, default=400, help="duds (default 400)")
     p.add_argument("--seed", type=_count, default=1,
                    help="seed of every random draw (default 1)")
+    p.add_argument("--population", choices=["study", "realistic"], default="study",
+                   help="'study': the paper's test bench (Gaussian 0.2 mag flux anomalies, "
+                        "no hosts); 'realistic': flux anomalies of the CASTLES quads, real "
+                        "shear, lensed hosts in half the systems (docs/study.md)")
 
 
 def _add_settings_options(p):

@@ -75,6 +75,22 @@ def test_simulate_config_keys_and_values_are_checked_by_name(tmp_path, capsys):
                      "--quiet"]) == 1
         assert message in capsys.readouterr().err
     assert not (tmp_path / "m.h5").exists()
+
+
+def test_simulate_population_preset_with_config_on_top(tmp_path):
+    from chitah.io.files import read_truth
+
+    path = tmp_path / "sim.json"
+    path.write_text(json.dumps({"population": {"host_fraction": 1.0}}))
+    assert main(["simulate", "-o", str(tmp_path / "m.h5"), "--population", "realistic",
+                 "--config", str(path), "--n-quads", "2", "--n-doubles", "1", "--n-duds", "0",
+                 "--quiet"]) == 0
+    truth = read_truth(tmp_path / "m_truth.ecsv", ("id", "host_zmag"))
+    pop = truth.meta["simulation"]["population"]
+    assert pop["anomalies"] == "castles" and pop["shear_sigma"] == 0.07  # the preset
+    assert pop["host_fraction"] == 1.0 and np.all(np.isfinite(truth["host_zmag"]))  # on top
+
+
 @pytest.fixture(scope="module")
 def evil_stack(tmp_path_factory):
     """A two-object stack whose first id is a path out of any folder."""

@@ -18,6 +18,10 @@ available, so this module makes both from a documented recipe (all numbers in
   equation; image fluxes = source flux x |magnification| x a flux anomaly (0.2 mag
   sigma per image: microlensing, dust, time delays); systems whose brightest image
   outshines the faintest more than 20 times (the faint one lost in the lens) are redrawn.
+* ``REALISTIC`` (``--population realistic``): per-image flux anomalies drawn from those
+  of the CASTLES quads (:mod:`chitah.sim.anomalies`: heavy-tailed, saddles fainter), the
+  shear of real lens environments, and a lensed host galaxy (:mod:`chitah.sim.host`) in
+  half of the systems.
 * Quasars: blue (g - z ~ N(0.3, 0.25)); a fraction (10%) red (g - z 2.5-3.5), which
   makes Cases 3/4.  The faintest image's z magnitude is drawn uniformly within one of
   the three brightness groups (bright < 22.5, faint 22.5-24, ultra-faint 24-25.5), the
@@ -36,10 +40,13 @@ import numpy as np
 from ..bounds import PIXEL_SCALE_RANGE, check_fields, check_number
 from ..lensmodel.solve import solve_lens_equation
 from ..method.psf import gaussian_psf, moffat_psf
+from .anomalies import draw_anomalies
 from .duds import DUD_KINDS, render_dud
+from .host import lensed_host
 from .render import add_noise, mag_to_flux, point_sources, sersic
 
-__all__ = ["BRIGHTNESS_GROUPS", "PopulationConfig", "SurveyConfig", "simulate", "truth_table"]
+__all__ = ["BRIGHTNESS_GROUPS", "POPULATIONS", "REALISTIC", "PopulationConfig", "SurveyConfig",
+           "simulate", "truth_table"]
 
 #: z-band magnitude of the faintest image, per brightness group (Section 3)
 BRIGHTNESS_GROUPS = {"bright": (20.0, 22.5), "faint": (22.5, 24.0), "ultrafaint": (24.0, 25.5)}
@@ -131,8 +138,33 @@ class PopulationConfig:
     red_qso_gz: tuple = (2.5, 3.5)
     max_flux_ratio: float = 20.0       # brightest / faintest image; beyond, redrawn
     flux_anomaly: float = 0.2          # mag, sigma per image: microlensing, dust, delays
+    anomalies: str = "gaussian"        # or "castles": drawn from the real quads (anomalies.py)
+    host_fraction: float = 0.0         # systems with a lensed host galaxy
+    host_dmag: tuple = (1.5, 3.5)      # host z mag minus the unlensed quasar's
+    host_gz: tuple = (0.5, 1.5)
+    host_reff: tuple = (0.1, 0.4)      # arcsec
     group_weights: dict = field(default_factory=lambda: {g: 1.0 for g in BRIGHTNESS_GROUPS})
     dud_kinds: tuple = DUD_KINDS
+
+    def __post_init__(self):
+        if self.anomalies not in ("gaussian", "castles"):
+            msg = f"PopulationConfig.anomalies must be 'gaussian' or 'castles', got " \
+                  f"{self.anomalies!r}"
+            raise ValueError(msg)
+        check_fields(self, {"host_fraction": (0, 1), "flux_anomaly": (0, None),
+                            "shear_sigma": (0, None), "shear_max": (0, 1),
+                            "red_fraction": (0, 1), "neighbour_probability": (0, 1)})
+
+
+#: Lenses that look like the real ones (issue 18): per-image flux anomalies drawn from the
+#: CASTLES quads (heavy-tailed, saddles demagnified: :mod:`chitah.sim.anomalies`), the
+#: external shear of real lens environments (sigma 0.07 per component, median |gamma|
+#: 0.08; the CASTLES quads' SIE + shear fits give a median of 0.11), and a lensed host
+#: galaxy in half of the systems (1.5-3.5 mag fainter than the unlensed quasar in z).
+REALISTIC = PopulationConfig(anomalies="castles", shear_sigma=0.07, shear_max=0.25,
+                             host_fraction=0.5)
+#: The named populations of ``chitah simulate`` / ``chitah study --population``.
+POPULATIONS = {"study": PopulationConfig(), "realistic": REALISTIC}
 
 
 def truth_row(size):
@@ -157,7 +189,7 @@ def truth_row(size):
             "faintest_zmag": np.nan, "qso_gz": np.nan, "red_qso": False,
             "expected_case": 0, "lens_zmag": np.nan, "lens_gz": np.nan, "lens_reff": np.nan,
             "lens_n": np.nan, "lens_q": np.nan, "lens_pa": np.nan, "colour_gradient": np.nan,
-            "cutout_size": size}
+            "host_zmag": np.nan, "cutout_size": size}
 
 
 def _lens_light(rng, pop, theta_e, mass_pa):
@@ -228,10 +260,14 @@ def render_lens(rng, kind, survey, pop, psfs):
     mu = np.abs(im.magnification)
     red = rng.random() < pop.red_fraction
     gz = rng.uniform(*pop.red_qso_gz) if red else rng.normal(pop.qso_gz_mean, pop.qso_gz_sigma)
-    anomaly = 10 ** (-0.4 * rng.normal(0.0, pop.flux_anomaly, mu.size)) \
-        if pop.flux_anomaly > 0 else np.ones(mu.size)
-    fz = mu * anomaly
-    fz = mag_to_flux(faint, survey.zeropoint) * fz / fz.min()
+    if pop.anomalies == "castles":
+        dmag = draw_anomalies(rng, im.magnification)
+    else:
+        dmag = rng.normal(0.0, pop.flux_anomaly, mu.size) if pop.flux_anomaly > 0 \
+            else np.zeros(mu.size)
+    fz = mu * 10 ** (-0.4 * dmag)
+    source_z = mag_to_flux(faint, survey.zeropoint) / fz.min()  # unlensed quasar flux
+    fz = source_z * fz
     fg = fz * 10 ** (-0.4 * gz)
     x, y = lx + im.x / s, ly + im.y / s
     shape = (n, n)
@@ -246,6 +282,10 @@ def render_lens(rng, kind, survey, pop, psfs):
         qso = point_sources(shape, x, y, f, psf)
         comps[band] = (lens, qso)
         images[band] = lens + qso
+    host = _maybe_host(rng, pop, survey, psfs, (lx, ly), (te, q, phi, g, off, b), source_z)
+    for band in ("g", "z"):
+        if band in host:
+            images[band] = images[band] + host[band]
     _maybe_neighbour(rng, images, survey, pop, psfs, (lx, ly))
     truth = truth_row(n)
     # Table 1: the colour order, and what is brighter at the brightest z pixel
@@ -263,12 +303,30 @@ def render_lens(rng, kind, survey, pop, psfs):
         "mass_x": (lx - c) * s + off[0], "mass_y": (ly - c) * s + off[1],
         "source_x": (lx - c) * s + b[0], "source_y": (ly - c) * s + b[1], "n_images": k,
         "faintest_zmag": faint, "qso_gz": gz, "red_qso": bool(red),
+        "host_zmag": host.get("zmag", np.nan),
     })
     for col, vals in (("img_x", (x[order] - c) * s), ("img_y", (y[order] - c) * s),
                       ("img_mu", im.magnification[order]),
                       ("img_zmag", faint - 2.5 * np.log10(fz[order] / fz.min()))):
         truth[col][:k] = vals
     return images, truth
+
+
+def _maybe_host(rng, pop, survey, psfs, center, mass, source_z):
+    """The lensed host galaxy's g and z images (and its z mag), or {} without one."""
+    if pop.host_fraction <= 0 or not rng.random() < pop.host_fraction:
+        return {}
+    te, q, phi, g, off, b = mass
+    zmag = -2.5 * np.log10(source_z) + survey.zeropoint + rng.uniform(*pop.host_dmag)
+    gz, reff = rng.uniform(*pop.host_gz), rng.uniform(*pop.host_reff)
+    q_src, pa_src = rng.uniform(0.4, 1.0), rng.uniform(0, np.pi)
+    shape = (survey.size, survey.size)
+    out = {"zmag": float(zmag)}
+    for band, psf, m in (("g", psfs[0], zmag + gz), ("z", psfs[1], zmag)):
+        out[band] = lensed_host(shape, *center, survey.pixel_scale, te, q, phi, off, g[0], g[1],
+                                b[0], b[1], mag_to_flux(m, survey.zeropoint), reff, 1.0, q_src,
+                                pa_src, psf)
+    return out
 
 
 def _norm(weights):
