@@ -34,18 +34,24 @@ def _digest(obj):
 
 
 def code_digest(package_dir=None):
-    """Short SHA-256 of the classifier's source (every ``.py`` under ``chitah/`` except
-    the study, plotting and command-line modules): a catalogue made by other code is not
-    reused even when the settings are the same."""
-    root = Path(package_dir or Path(__file__).parent)
-    skip = {"study.py", "plots.py", "figures.py", "cli.py", "evaluate.py"}
+    """Short SHA-256 of the classifier's source (every ``.py`` under the ``chitah``
+    package, ``package_dir``, except the study, plotting, evaluation and command-line
+    modules): a catalogue made by other code is not reused even when the settings are the
+    same."""
+    root = Path(package_dir or Path(__file__).resolve().parents[1])
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
-        if path.name in skip and path.parent == root:
+        rel = path.relative_to(root).as_posix()
+        if rel in _NOT_CLASSIFIER:
             continue
-        h.update(str(path.relative_to(root)).encode())
+        h.update(rel.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:8]
+
+
+#: Modules (relative to the package) that do not change what a catalogue holds.
+_NOT_CLASSIFIER = {"cli.py", "evaluation/study.py", "evaluation/plots.py",
+                   "evaluation/figures.py", "evaluation/evaluate.py"}
 
 
 def write_mocks(stack_path, truth_path, *, n_quads, n_doubles, n_duds, survey=None,

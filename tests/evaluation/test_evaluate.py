@@ -2,6 +2,7 @@
 
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -136,19 +137,26 @@ def test_evaluate_marks_and_diagnoses():
 
 
 def test_study_catalogues_are_keyed_by_the_classifier_code(tmp_path):
+    import chitah
     from chitah.evaluation.study import code_digest
 
     pkg = tmp_path / "chitah"
-    (pkg / "lensmodel").mkdir(parents=True)
-    (pkg / "classify.py").write_text("x = 1\n")
+    for sub in ("lensmodel", "method", "evaluation"):
+        (pkg / sub).mkdir(parents=True)
+    (pkg / "method" / "classify.py").write_text("x = 1\n")
     (pkg / "lensmodel" / "fit.py").write_text("y = 2\n")
-    (pkg / "plots.py").write_text("z = 3\n")
+    (pkg / "evaluation" / "plots.py").write_text("z = 3\n")
     before = code_digest(pkg)
     assert code_digest(pkg) == before
-    (pkg / "plots.py").write_text("z = 4\n")  # figures do not change a catalogue
+    (pkg / "evaluation" / "plots.py").write_text("z = 4\n")  # figures change no catalogue
     assert code_digest(pkg) == before
     (pkg / "lensmodel" / "fit.py").write_text("y = 3\n")
     assert code_digest(pkg) != before
+    (pkg / "method" / "classify.py").write_text("x = 2\n")
+    assert code_digest(pkg) != before
+    # by default the whole package: the classifier lives in chitah/method, not beside
+    # the study module
+    assert code_digest() == code_digest(Path(chitah.__file__).parent)
     assert len(code_digest()) == 8
 
 
