@@ -27,6 +27,7 @@ FLAGS = {
     "at_bound": 2048,       # the mass model at a bound of q (q_min) or shear (gamma_max)
     "spike": 4096,          # isolated pixels sharper than the PSF (cosmic ray, hot pixel,
                             # a 1e30) were masked (counted in n_masked)
+    "recentred": 8192,      # the lens centroid measured again with the images masked
 }
 
 _F = "f8"

@@ -6,8 +6,9 @@ Two sorts, each a :class:`~chitah.method.step.Step`:
   (:data:`PROPOSALS`): a source on the lens centre refitted as lens light
   (:class:`OffCentre`), a source far out of the configuration refitted as a neighbour
   (:class:`Outlier`), a potential double's four sources fitted as a quad
-  (:class:`QuadFromDouble`).  Each proposal is fitted by the lens stage beside the
-  attempt and replaces it where it fits better;
+  (:class:`QuadFromDouble`); and the same sources about a lens centre measured with the
+  images masked (:class:`Recentred`).  Each proposal is fitted by the lens stage beside
+  the attempt and replaces it where it fits better;
 - **the image stage again** with other options, for the attempts that are not lenses
   (:data:`AGAIN`): with the lens-residual templates (:class:`Templates`), with the other
   case of the colour hypothesis (:class:`OtherCase`); :func:`~chitah.method.decision.decide`
@@ -25,12 +26,13 @@ from typing import ClassVar
 import numpy as np
 
 from ..columns import FLAGS
+from .centroid import lens_centroid
 from .decision import decide, needs_retry
 from .pointsources import PointSources, ShiftedPSF, refit_off_centre, refit_with_nuisance
 from .step import Step
 
 __all__ = ["AGAIN", "PROPOSALS", "Merging", "OffCentre", "OtherCase", "Outlier",
-           "QuadFromDouble", "SourceFit", "Templates"]
+           "QuadFromDouble", "Recentred", "SourceFit", "Templates"]
 
 
 @dataclass(frozen=True)
@@ -133,6 +135,35 @@ class QuadFromDouble(_Proposal):
 
     def configuration(self, sources, fit):
         return replace(fit.configuration, kind=np.array(["quad"]))
+
+
+class Recentred(Step):
+    """The lens-light centroid measured again with discs of ``recentre_fwhm`` PSF FWHM
+    about the fitted quasar images masked, for a potential quad: where the images'
+    colours differ (chromatic microlensing, dust) or the PSFs match imperfectly, the
+    lens-light image keeps residuals at the images that pull the centroid onto the
+    brightest one; a disc centred on the lens light leaves its centroid where it was.
+    The attempt with the new centre is an alternative where the centre moved by more than
+    :attr:`min_move` FWHM and the configuration stays a potential quad (a double fits any
+    centre too easily to be a test)."""
+
+    settings, flag = ("recentre_fwhm",), "recentred"
+    #: The move (PSF FWHM) from which the recentred attempt is tried.
+    min_move = 0.25
+
+    def centre(self, lens, sources, start, radius, fwhm, bad, settings):
+        """The centroid ``(x, y)`` (pixels) of ``lens`` in an aperture of ``radius``
+        (pixels) from ``start``, the images of ``sources`` and ``bad`` masked; None where
+        the masked aperture holds no light."""
+        yy, xx = np.indices(lens.shape)
+        near = np.zeros(lens.shape, dtype=bool)
+        keep = sources.flux > 0
+        for x, y in zip(sources.x[keep], sources.y[keep], strict=True):
+            near |= (xx - x) ** 2 + (yy - y) ** 2 <= (settings.recentre_fwhm * fwhm) ** 2
+        try:
+            return lens_centroid(lens, radius, start=start, mask=bad | near)[:2]
+        except ValueError:
+            return None
 
 
 #: The proposals of other point sources, in the order they are tried.

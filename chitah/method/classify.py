@@ -18,7 +18,7 @@ import numpy as np
 
 from ..bounds import check_pixel_scale
 from ..columns import FLAGS, empty_rows
-from .alternatives import AGAIN, PROPOSALS, Merging, SourceFit
+from .alternatives import AGAIN, PROPOSALS, Merging, Recentred, SourceFit
 from .attempt import Attempt, ImageFit, QuasarImage
 from .centroid import lens_centroid
 from .checks import CHECKS, OneColour, Underluminous, run_checks
@@ -33,12 +33,12 @@ from .spikes import isolated_spikes
 
 __all__ = ["STEPS", "Attempt", "classify_batch", "classify_object", "decide", "replay_image_stage"]
 
-MERGING, TEMPLATES = Merging(), AGAIN[0]
+MERGING, TEMPLATES, RECENTRED = Merging(), AGAIN[0], Recentred()
 ONE_COLOUR, UNDERLUMINOUS = OneColour(), Underluminous()
 
 #: Every step beyond the paper, in the order it runs (:class:`chitah.method.step.Step`;
 #: under :meth:`Settings.paper` none is enabled).
-STEPS = (ONE_COLOUR, MERGING, *PROPOSALS, *CHECKS["configured"], *CHECKS["before_fit"],
+STEPS = (ONE_COLOUR, MERGING, *PROPOSALS, RECENTRED, *CHECKS["configured"], *CHECKS["before_fit"],
          *CHECKS["after_fit"], IMAGE_PLANE, TENSOR_RESTART, FLUX_TERM, REFIT_AT_MODEL,
          *AGAIN, UNDERLUMINOUS)
 
@@ -108,12 +108,32 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
             if conf_alt is not None:
                 att.alts.append(_alternative(att, alt, conf_alt, FLAGS[step.flag], base,
                                              settings))
+        if RECENTRED.enabled(settings):
+            _add_recentred(att, fit, sep.l, start, bad, base, settings)
     except ValueError:
         att.status = "bad_fit"
         return att
     _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings)
     att.phot = base
     return att
+
+
+def _add_recentred(att, fit, lens, start, bad, base, settings):
+    """The :class:`~chitah.method.alternatives.Recentred` alternative of ``att``, where
+    the centroid moves and the configuration stays a potential quad."""
+    cx, cy, scale = base.cx, base.cy, base.scale
+    moved = RECENTRED.centre(lens, fit.sources, start, settings.centroid_radius / scale,
+                             fit.fwhm, bad, settings)
+    if moved is None or np.hypot(moved[0] - fit.lens[0], moved[1] - fit.lens[1]) <= \
+            RECENTRED.min_move * fit.fwhm:
+        return
+    centre = np.array([(moved[0] - cx) * scale, (moved[1] - cy) * scale])
+    ps = fit.sources
+    conf = classify_configuration((ps.x - cx) * scale, (ps.y - cy) * scale, ps.flux, centre,
+                                  ratio=settings.double_ratio, angle=settings.double_angle)
+    if conf.kind[0] == "quad":
+        b = replace(att, center=centre, alts=[])
+        att.alts.append(_alternative(b, ps, conf, FLAGS[RECENTRED.flag], base, settings))
 
 
 def _alternative(att, ps, conf, flag, base, settings):

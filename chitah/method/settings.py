@@ -96,6 +96,14 @@ class Settings:
         flux is also fitted as a quad (SIE, image plane, flux term); with
         ``quad_over_double`` a quad lens wins, else the lower chi2 / chi2_th.  The rule's
         faint B4 is often a real fourth image.  Beyond the paper.
+    recentre_fwhm : float
+        The lens-light centroid is measured again with discs of this radius (PSF FWHM)
+        about the fitted quasar images masked; where it moves by more than a quarter FWHM
+        and the configuration stays a potential quad, the attempt with that centre is an
+        alternative, kept where it fits better.  Where the images' colours differ
+        (chromatic microlensing, dust) or the PSFs match imperfectly, the lens-light image
+        keeps residuals at the images that pull the centroid onto the brightest one.  0
+        disables it.  Beyond the paper.
     refit_below : float
         Quads with a finite image-plane chi2 below this are fitted once more from point
         sources restarted at the model's image positions (the rest of the fit
@@ -230,6 +238,7 @@ class Settings:
     centre_exclusion: float = 0.3
     outlier_ratio: float = 2.5
     quad_from_double: bool = True
+    recentre_fwhm: float = 0.75
     refit_below: float = 8.0
     max_extended: float = 0.2
     max_fifth: float = 0.45
@@ -325,7 +334,8 @@ class Settings:
 PAPER = {
     "use_variance": False, "smooth_peaks": False, "merge_fwhm": 0.0, "image_plane": False,
     "tensor_restart": False, "centre_exclusion": 0.0, "outlier_ratio": 0.0,
-    "other_case": False, "quad_from_double": False, "refit_below": 0.0, "max_extended": 0.0,
+    "other_case": False, "quad_from_double": False, "recentre_fwhm": 0.0,
+    "refit_below": 0.0, "max_extended": 0.0,
     "max_fifth": 0.0, "flux_at_model": False, "flux_pair_fwhm": 0.0, "flux_sigma": 0.0,
     "lens_templates": "off", "min_snr": 0.0, "double_min_snr": 0.0, "theta_e_min_fwhm": 0.0,
     "centroid_start": "peak", "max_peak_offset": 0.0, "quad_over_double": False,
@@ -355,7 +365,8 @@ RANGES = {
     "flux_sigma": _NONNEG, "flux_pair_fwhm": _NONNEG, "gamma_max": (0, 1, True, False),
     "double_ratio": (0, 1, False, True), "double_angle": (0, 180, True, True),
     "n_sources": (2, None, True, True), "merge_fwhm": _NONNEG, "centre_exclusion": _NONNEG,
-    "outlier_ratio": _NONNEG, "refit_below": _NONNEG, "max_extended": _NONNEG,
+    "outlier_ratio": _NONNEG, "recentre_fwhm": _NONNEG, "refit_below": _NONNEG,
+    "max_extended": _NONNEG,
     "max_fifth": _NONNEG, "fifth_min_snr": _NONNEG, "other_case_above": (0, 1, True, True),
     "min_snr": _NONNEG, "double_min_snr": _NONNEG, "theta_e_min_fwhm": _NONNEG,
     "centroid_radius": _POS, "max_peak_offset": _NONNEG, "light_limit": _NONNEG,
@@ -372,7 +383,7 @@ GROUPS = {
         "other_case_kinds", "other_case_above"),
     "point sources and the quad/double rule (Section 2.3)": (
         "n_sources", "use_variance", "merge_fwhm", "lens_templates", "centre_exclusion",
-        "outlier_ratio", "double_ratio", "double_angle", "quad_from_double"),
+        "outlier_ratio", "double_ratio", "double_angle", "quad_from_double", "recentre_fwhm"),
     "lens model (Section 2.4)": (
         "sigma_image", "sigma_center", "chi2_kind", "quad_model", "double_model",
         "double_e_sigma", "q_min", "gamma_max", "image_plane", "image_plane_below",

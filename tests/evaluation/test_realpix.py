@@ -86,3 +86,28 @@ def test_a_resolved_real_quad_degraded_to_ground_seeing_is_found(shared_data):
     d = np.hypot(r["x"][:, None] - np.asarray(row["img_x"])[None],
                  r["y"][:, None] - np.asarray(row["img_y"])[None]).min(axis=1)
     assert np.all(d < 0.4) and np.median(d) < 0.25, d
+
+
+@pytest.mark.parametrize("name", ["MG0414+0534_JWST", "RXJ0911+0551_HST-WFC3UVIS"])
+def test_a_real_quad_whose_lens_centroid_an_image_pulls_is_found_when_recentred(shared_data,
+                                                                               name):
+    """MG0414+0534 (JWST MIRI) and RXJ0911+0551 (HST F547M) degraded to ground seeing:
+    their lens-light image keeps the quasar images' residuals (the images' colours
+    differ), which pull the centroid off the lens (0.6-1.1" off).  With the centroid
+    measured again with the images masked (``recentre_fwhm``) both are quad lenses (MG0414
+    by the recentred attempt; RXJ0911 by the other case tried on it), the centre within
+    0.2" of the lens; without it their chi2 is 36-40."""
+    from chitah.method.settings import Settings
+
+    lenses = read_real_lenses(shared_data / "real_lenses")
+    i = next(k for k, x in enumerate(lenses) if x.file.startswith(name))
+    r = degrade_real_lens(lenses[i], seed=i)  # the seed chitah validate uses
+    rows = {}
+    for key, settings in (("off", Settings().with_(recentre_fwhm=0.0)), ("on", Settings())):
+        rows[key] = classify_object(r["g"], r["z"], r["psf_g"], r["psf_z"], r["pixel_scale"],
+                                    var_g=r["var_g"], var_z=r["var_z"], settings=settings)
+    assert rows["on"]["is_lens"] and rows["on"]["kind"] == "quad", rows["on"]["flags"]
+    assert not rows["off"]["is_lens"] and rows["off"]["chi2"] > 10 * rows["on"]["chi2"]
+    # the recentred centroid is nearer the lens
+    lens_off = np.hypot(rows["off"]["light_x"], rows["off"]["light_y"])
+    assert np.hypot(rows["on"]["light_x"], rows["on"]["light_y"]) < lens_off

@@ -300,12 +300,18 @@ def test_centroid_start_at_the_cutout_centre_finds_a_quad():
     """Study mock quad00437.  The paper's start, the brightest pixel of ``L`` under the
     Case 3/4 attempt, sits on a quasar image's residual: the aperture settles 1.7" from
     the lens and neither attempt is a lens.  Started at the cutout centre it finds the
-    lens, and the quad is a lens."""
+    lens, and the quad is a lens.  So does the paper's start with the centroid measured
+    again with the images masked (``recentre_fwhm``)."""
     args, var, _ = _study_mock("mock_quad_0437")
-    peak = classify_object(*args, 0.186, **var, settings=Settings(centroid_start="peak"))
+    peak = classify_object(*args, 0.186, **var,
+                           settings=Settings(centroid_start="peak", recentre_fwhm=0.0))
     assert np.hypot(peak["light_x"], peak["light_y"]) > 1.0
     assert not peak["is_lens"]
-    centre = classify_object(*args, 0.186, **var, settings=Settings(centroid_start="centre"))
+    again = classify_object(*args, 0.186, **var, settings=Settings(centroid_start="peak"))
+    assert np.hypot(again["light_x"], again["light_y"]) < 0.2
+    assert again["is_lens"] and again["kind"] == "quad"
+    centre = classify_object(*args, 0.186, **var,
+                             settings=Settings(centroid_start="centre", recentre_fwhm=0.0))
     assert np.hypot(centre["light_x"], centre["light_y"]) < 0.2  # truth: 0.04" from centre
     assert centre["is_lens"] and centre["kind"] == "quad"
     with pytest.raises(ValueError, match="centroid_start"):

@@ -143,6 +143,16 @@ properties:
       2.3 rule whose four sources all have positive flux is also fitted as a quad (SIE, image plane, flux
       term); with ``quad_over_double`` a quad lens wins, else the lower chi2 / chi2_th.  The rule''s faint
       B4 is often a real fourth image.  Beyond the paper. Default True, paper False.'
+  recentre_fwhm:
+    type: number
+    minimum: 0
+    description: '[point sources and the quad/double rule (Section 2.3)] The lens-light centroid is measured
+      again with discs of this radius (PSF FWHM) about the fitted quasar images masked; where it moves
+      by more than a quarter FWHM and the configuration stays a potential quad, the attempt with that
+      centre is an alternative, kept where it fits better.  Where the images'' colours differ (chromatic
+      microlensing, dust) or the PSFs match imperfectly, the lens-light image keeps residuals at the images
+      that pull the centroid onto the brightest one.  0 disables it.  Beyond the paper. Default 0.75,
+      paper 0.0.'
   sigma_image:
     type: number
     exclusiveMinimum: 0
