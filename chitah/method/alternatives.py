@@ -149,7 +149,7 @@ class Recentred(Step):
 
     settings, flag = ("recentre_fwhm",), "recentred"
     #: The move (PSF FWHM) from which the recentred attempt is tried.
-    min_move = 0.25
+    min_move = 0.5
 
     def centre(self, lens, sources, start, radius, fwhm, bad, settings):
         """The centroid ``(x, y)`` (pixels) of ``lens`` in an aperture of ``radius``
