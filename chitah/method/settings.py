@@ -98,7 +98,7 @@ class Settings:
         faint B4 is often a real fourth image.  Beyond the paper.
     recentre_fwhm : float
         The lens-light centroid is measured again with discs of this radius (PSF FWHM)
-        about the fitted quasar images masked; where it moves by more than a quarter FWHM
+        about the fitted quasar images masked; where it moves by more than half a FWHM
         and the configuration stays a potential quad, the attempt with that centre is an
         alternative, kept where it fits better.  Where the images' colours differ
         (chromatic microlensing, dust) or the PSFs match imperfectly, the lens-light image

@@ -148,11 +148,10 @@ properties:
     minimum: 0
     description: '[point sources and the quad/double rule (Section 2.3)] The lens-light centroid is measured
       again with discs of this radius (PSF FWHM) about the fitted quasar images masked; where it moves
-      by more than a quarter FWHM and the configuration stays a potential quad, the attempt with that
-      centre is an alternative, kept where it fits better.  Where the images'' colours differ (chromatic
-      microlensing, dust) or the PSFs match imperfectly, the lens-light image keeps residuals at the images
-      that pull the centroid onto the brightest one.  0 disables it.  Beyond the paper. Default 0.75,
-      paper 0.0.'
+      by more than half a FWHM and the configuration stays a potential quad, the attempt with that centre
+      is an alternative, kept where it fits better.  Where the images'' colours differ (chromatic microlensing,
+      dust) or the PSFs match imperfectly, the lens-light image keeps residuals at the images that pull
+      the centroid onto the brightest one.  0 disables it.  Beyond the paper. Default 0.75, paper 0.0.'
   sigma_image:
     type: number
     exclusiveMinimum: 0
