@@ -12,6 +12,7 @@ memory-mapped, so reading a cutout never loads the whole tile.
 
 from __future__ import annotations
 
+import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,8 +24,8 @@ from astropy.wcs import WCS, FITSFixedWarning
 from ..bounds import PIXEL_SCALE_RANGE
 
 __all__ = ["SIBLING_SUFFIXES", "TILE_NAME_CHARACTERS", "TILE_NAME_PATTERN", "Tile",
-           "TileError", "check_tile_names", "find_tiles", "open_tile", "read_image", "read_wcs",
-           "sibling_files"]
+           "TileError", "check_tile_names", "find_tiles", "folder_names", "open_tile",
+           "read_image", "read_wcs", "sibling_files"]
 
 #: The characters of a tile name the workflow accepts (its ``tile`` wildcard): file names
 #: with others (spaces, commas as in HSC's ``9813-4,4``) must be renamed.
@@ -96,13 +97,16 @@ def _sibling(path, suffixes):
     return found[0] if found else None
 
 
-def _siblings(path, suffixes):
+def _siblings(path, suffixes, names=None):
     stem = path.name[: -len(".fits")] if path.name.endswith(".fits") else path.stem
+    if names is not None:
+        return [path.with_name(n) for s in suffixes for ext in _SIBLING_EXTENSIONS
+                if (n := stem + s + ext) in names]
     return [p for s in suffixes for ext in _SIBLING_EXTENSIONS
             if (p := path.with_name(stem + s + ext)).exists()]
 
 
-def sibling_files(path):
+def sibling_files(path, names=None):
     """The sibling noise and mask files of a tile image that exist (what a reader of
     the tile may open; the workflow's rules list them as inputs).
 
@@ -110,12 +114,27 @@ def sibling_files(path):
     ----------
     path : str or path-like
         The tile image ``{tile}_{band}.fits``.
+    names : set of str, optional
+        The names that exist in the image's folder (:func:`folder_names`, listed once):
+        looked up instead of asking the file system for each of the 27 possible
+        siblings (the workflow plans every tile and band with one listing).
 
     Returns
     -------
     list of pathlib.Path
     """
-    return _siblings(Path(path), SIBLING_SUFFIXES)
+    return _siblings(Path(path), SIBLING_SUFFIXES, names)
+
+
+def folder_names(folder):
+    """The names in ``folder`` that exist (as :meth:`pathlib.Path.exists` sees them: a
+    broken symbolic link does not), as a frozenset; empty if there is no such folder."""
+    try:
+        with os.scandir(folder) as it:
+            return frozenset(e.name for e in it
+                             if not e.is_symlink() or os.path.exists(e.path))
+    except (FileNotFoundError, NotADirectoryError):
+        return frozenset()
 
 
 @dataclass

@@ -8,7 +8,7 @@ from astropy.io import fits
 from astropy.table import Table
 from astropy.wcs import WCS
 
-from chitah.io.tiles import Tile, TileError, find_tiles, open_tile
+from chitah.io.tiles import Tile, TileError, find_tiles, folder_names, open_tile, sibling_files
 from chitah.method.psf import gaussian_psf, psf_fwhm
 from chitah.sim.render import point_sources
 from chitah.survey.cutouts import make_cutouts, resample_psf
@@ -205,3 +205,22 @@ def test_real_psfex_models(shared_data):
         assert psf.shape[0] % 2 == 1 and abs(psf.sum() - 1) < 1e-9
         fwhm = psf_fwhm(psf) * scale
         assert 0.7 < fwhm < 2.5, fwhm  # arcsec: ground-based seeing
+
+
+def test_sibling_files_from_one_folder_listing(tmp_path):
+    """The workflow looks siblings up in one listing of the folder (planning 31,000 tiles
+    without 27 file-system probes per tile, band and rule): the same files, in the same
+    order, as asking the file system; a broken link is no sibling."""
+    for n in ("a_g.fits", "a_g_var.fits", "a_g_mask.fits.fz", "a_g_ivar.fits.gz", "b_g.fits",
+              "ab_g_var.fits"):
+        (tmp_path / n).touch()
+    os.symlink(tmp_path / "nowhere", tmp_path / "b_g_var.fits")
+    os.symlink(tmp_path / "a_g_var.fits", tmp_path / "b_g_mask.fits")
+    names = folder_names(tmp_path)
+    for t in ("a", "b"):
+        image = tmp_path / f"{t}_g.fits"
+        assert sibling_files(image, names) == sibling_files(image)
+    assert [p.name for p in sibling_files(tmp_path / "a_g.fits", names)] == [
+        "a_g_var.fits", "a_g_ivar.fits.gz", "a_g_mask.fits.fz"]
+    assert [p.name for p in sibling_files(tmp_path / "b_g.fits", names)] == ["b_g_mask.fits"]
+    assert folder_names(tmp_path / "missing") == frozenset()

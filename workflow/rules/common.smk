@@ -1,9 +1,11 @@
 # Configuration look-ups and input functions of the chitah workflow.
 
+import functools
 import os
 import sys
 
-from chitah.io.tiles import TILE_NAME_PATTERN, TileError, check_tile_names, find_tiles, sibling_files
+from chitah.io.tiles import (TILE_NAME_PATTERN, TileError, check_tile_names, find_tiles,
+                             folder_names, sibling_files)
 from chitah.steps.config import ConfigError, check_config
 
 
@@ -46,19 +48,23 @@ def get_demo_options():
     return dict(config.get("demo", {}))
 
 
+@functools.cache
 def get_tiles(release):
-    """Tiles of a release: the config's list, the demo's names, or the folder's files."""
+    """Tiles of a release: the config's list, the demo's names, or the folder's files.
+
+    Found once per run (cached): the aggregation rules ask for them again for every
+    list of per-tile files."""
     rel = get_release(release)
     if rel.get("tiles"):
         try:
             check_tile_names(rel["tiles"], f"releases: {release}: tiles")
         except TileError as exc:
             sys.exit(f"chitah workflow: {exc}")
-        return list(rel["tiles"])
+        return tuple(rel["tiles"])
     if is_simulated(release):
         from chitah.sim.demo import DemoConfig, tile_names
 
-        return tile_names(DemoConfig(**get_demo_options()))
+        return tuple(tile_names(DemoConfig(**get_demo_options())))
     path = get_release_dir(release)
     if not os.path.isdir(path):
         sys.exit(f"chitah workflow: release {release!r}: folder {path!r} does not exist "
@@ -73,13 +79,22 @@ def get_tiles(release):
     if not tiles:
         sys.exit(f"chitah workflow: release {release!r}: no tiles *_{get_bands(release)[1]}.fits "
                  f"in {path!r}")
-    return tiles
+    return tuple(tiles)
+
+
+@functools.cache
+def _folder_names(folder):
+    """The names in a release folder, listed once per run: the siblings of every tile and
+    band are looked up in it (asking the file system for each of the 27 possible sibling
+    names of each tile, band and rule was most of our planning time)."""
+    return folder_names(folder)
 
 
 def get_tile_files(release, tile, band):
     """The image of a tile and band and its sibling noise / mask files."""
-    image = os.path.join(get_release_dir(release), f"{tile}_{band}.fits")
-    return [image] + [str(p) for p in sibling_files(image)]
+    folder = get_release_dir(release)
+    image = os.path.join(folder, f"{tile}_{band}.fits")
+    return [image] + [str(p) for p in sibling_files(image, _folder_names(folder))]
 
 
 def get_band_files(wildcards):
