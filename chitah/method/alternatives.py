@@ -57,7 +57,8 @@ class SourceFit:
     configuration : Configuration
         The quad/double rule applied to ``sources``.
     configure : callable
-        ``configure(sources) -> Configuration``: the rule for other sources.
+        ``configure(sources, center=None) -> Configuration``: the rule for other sources
+        (and another lens centre, arcsec; default the attempt's).
     """
 
     sources: PointSources

@@ -88,10 +88,11 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         att.status = "no_quasar"
         return att
 
-    def configure(sources):
+    def configure(sources, center=None):
         return classify_configuration((sources.x - cx) * pixel_scale,
                                       (sources.y - cy) * pixel_scale, sources.flux,
-                                      att.center, ratio=settings.double_ratio,
+                                      att.center if center is None else center,
+                                      ratio=settings.double_ratio,
                                       angle=settings.double_angle)
 
     try:
@@ -128,12 +129,11 @@ def _add_recentred(att, fit, lens, start, bad, base, settings):
             RECENTRED.min_move * fit.fwhm:
         return
     centre = np.array([(moved[0] - cx) * scale, (moved[1] - cy) * scale])
-    ps = fit.sources
-    conf = classify_configuration((ps.x - cx) * scale, (ps.y - cy) * scale, ps.flux, centre,
-                                  ratio=settings.double_ratio, angle=settings.double_angle)
+    conf = fit.configure(fit.sources, centre)
     if conf.kind[0] == "quad":
         b = replace(att, center=centre, alts=[])
-        att.alts.append(_alternative(b, ps, conf, FLAGS[RECENTRED.flag], base, settings))
+        att.alts.append(_alternative(b, fit.sources, conf, FLAGS[RECENTRED.flag], base,
+                                     settings))
 
 
 def _alternative(att, ps, conf, flag, base, settings):
