@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["COLUMNS", "DESCRIPTIONS", "FLAGS", "columns_markdown", "empty_rows",
-           "from_storage", "text_values", "to_storage"]
+__all__ = ["COLUMNS", "DESCRIPTIONS", "EXTRA_COLUMNS", "FLAGS", "UNITS", "column_info",
+           "columns_markdown", "describe_table", "empty_rows", "from_storage", "text_values",
+           "to_storage"]
 
 #: Bit flags of the ``flags`` column.
 FLAGS = {
@@ -31,65 +32,121 @@ FLAGS = {
 }
 
 _F = "f8"
+#: (name, dtype, unit, description) of every column the classifier writes; the unit is an
+#: astropy unit string, "" where there is none (counts, ratios, text, flags).
 COLUMNS = [
-    ("id", "U64", "input object id"),
-    ("kind", "U6", "quad, double or none (no fit possible)"),
-    ("case", "i1", "Table 1 case (1-4) of the accepted attempt, 0 if none"),
-    ("chi2", _F, "Eq. (10) chi^2 of the accepted attempt"),
-    ("is_lens", "?", "chi2 below the threshold of its kind"),
-    ("theta_e", _F, "Einstein radius of Eq. (6) (arcsec)"),
-    ("status", "U16", "ok, or why the object could not be classified"),
-    ("attempt", "i1", "accepted attempt: 1 quasar bluer (cases 1/2), 2 redder (3/4)"),
-    ("chi2_1", _F, "chi^2 of attempt 1 (NaN if it failed)"),
-    ("chi2_2", _F, "chi^2 of attempt 2 (NaN if not run or failed)"),
-    ("kind_1", "U6", "kind of attempt 1"),
-    ("kind_2", "U6", "kind of attempt 2"),
-    ("case_1", "i1", "case of attempt 1"),
-    ("case_2", "i1", "case of attempt 2"),
-    ("status_1", "U16", "status of attempt 1"),
-    ("status_2", "U16", "status of attempt 2"),
-    ("chi2_src", _F, "source-plane chi^2, Eq. (7)"),
-    ("chi2_c", _F, "lens-centre prior, Eq. (9)"),
-    ("chi2_source_fit", _F, "Eq. (10) of the source-plane fit (= chi2 unless image_plane)"),
-    ("chi2_image", _F, "image-plane chi^2 + Eq. (9) (NaN unless refined; inf: no fit)"),
-    ("chi2_flux", _F, "image magnitudes vs model magnifications (flux_sigma > 0 only)"),
-    ("ext_frac", _F, "quads: extended quasar-image flux about the lens (2 sigma lowered) "
-                     "over the images' flux"),
-    ("fifth_frac", _F, "quads: brightest residual point source about the lens over the "
-                       "faintest image's flux"),
-    ("flux_excess", _F, "doubles: how much brighter the demagnified image is, relative to the "
-                        "other, than the model allows (mag)"),
-    ("n_model_images", "i1", "images of the best model (image-plane refinement only)"),
-    ("theta_e_circ", _F, "circularised Einstein radius sqrt(q) theta_e (arcsec)"),
-    ("q", _F, "axis ratio of the mass (1 for the SIS)"),
-    ("pa", _F, "mass position angle (deg, counter-clockwise from +x)"),
-    ("gamma1", _F, "external shear (sie_shear model)"),
-    ("gamma2", _F, "external shear (sie_shear model)"),
-    ("mass_x", _F, "lens mass centre x (arcsec)"),
-    ("mass_y", _F, "lens mass centre y (arcsec)"),
-    ("source_x", _F, "model source position x (arcsec)"),
-    ("source_y", _F, "model source position y (arcsec)"),
-    ("light_x", _F, "lens-light centroid x (arcsec)"),
-    ("light_y", _F, "lens-light centroid y (arcsec)"),
-    ("img_x", (_F, 4), "point-source x, brightest first (arcsec)"),
-    ("img_y", (_F, 4), "point-source y, brightest first (arcsec)"),
-    ("img_flux", (_F, 4), "point-source brightness B1..B4 (quasar-image units)"),
-    ("img_snr", (_F, 4), "point-source flux signal-to-noise ratio"),
-    ("img_mu", (_F, 4), "model magnification at the fitted images (NaN where unused)"),
-    ("b4_b1", _F, "B4/B1"),
-    ("theta12", _F, "angle between B1 and B2 at the lens centre (deg)"),
-    ("alpha", _F, "scale factor of Eq. (3)"),
-    ("beta", _F, "scale factor of Eq. (4)"),
-    ("fwhm_blue", _F, "measured PSF FWHM of the blue band (pixels)"),
-    ("fwhm_red", _F, "measured PSF FWHM of the red band (pixels)"),
-    ("n_masked", "i4", "masked pixels after PSF matching"),
-    ("flags", "u4", "bit flags: " + ", ".join(f"{v}={k}" for k, v in FLAGS.items())),
-    ("time_ms", _F, "classification time of the object (ms)"),
-    ("note", "U80", "why it is not a lens: the check that vetoed it (its measurement and "
-                    "limit) or the failure"),
+    ("id", "U64", "", "input object id"),
+    ("kind", "U6", "", "quad, double or none (no fit possible)"),
+    ("case", "i1", "", "Table 1 case (1-4) of the accepted attempt, 0 if none"),
+    ("chi2", _F, "", "Eq. (10) chi^2 of the accepted attempt"),
+    ("is_lens", "?", "", "chi2 below the threshold of its kind"),
+    ("theta_e", _F, "arcsec", "Einstein radius of Eq. (6)"),
+    ("status", "U16", "", "ok, or why the object could not be classified"),
+    ("attempt", "i1", "", "accepted attempt: 1 quasar bluer (cases 1/2), 2 redder (3/4)"),
+    ("chi2_1", _F, "", "chi^2 of attempt 1 (NaN if it failed)"),
+    ("chi2_2", _F, "", "chi^2 of attempt 2 (NaN if not run or failed)"),
+    ("kind_1", "U6", "", "kind of attempt 1"),
+    ("kind_2", "U6", "", "kind of attempt 2"),
+    ("case_1", "i1", "", "case of attempt 1"),
+    ("case_2", "i1", "", "case of attempt 2"),
+    ("status_1", "U16", "", "status of attempt 1"),
+    ("status_2", "U16", "", "status of attempt 2"),
+    ("chi2_src", _F, "", "source-plane chi^2, Eq. (7)"),
+    ("chi2_c", _F, "", "lens-centre prior, Eq. (9)"),
+    ("chi2_source_fit", _F, "", "Eq. (10) of the source-plane fit (= chi2 unless "
+                                "image_plane)"),
+    ("chi2_image", _F, "", "image-plane chi^2 + Eq. (9) (NaN unless refined; inf: no fit)"),
+    ("chi2_flux", _F, "", "image magnitudes vs model magnifications (flux_sigma > 0 only)"),
+    ("ext_frac", _F, "", "quads: light the four point sources leave unexplained in the "
+                         "quasar image, in a disc about the lens reaching 1.5 FWHM past the "
+                         "farthest image (less 2 sigma of its noise, with variances), over "
+                         "the images' summed flux; high for rings, arms, colour gradients "
+                         "(the 'extended' veto: above max_extended)"),
+    ("fifth_frac", _F, "", "quads: the brightest point source left in the quasar image "
+                           "after the four (about the lens, over 1 FWHM from its centre and "
+                           "every image) over the faintest image's flux; a lens has four "
+                           "images, a ring or arm more knots (the 'fifth_source' veto: "
+                           "above max_fifth)"),
+    ("flux_excess", _F, "mag", "doubles: how much brighter the image of smaller "
+                               "magnification is, relative to the other, than the model "
+                               "allows: 2.5 log10 of the observed flux ratio over the "
+                               "model's magnification ratio; large when galaxy light was "
+                               "taken for the inner image (recorded, not a veto)"),
+    ("n_model_images", "i1", "", "images of the best model (image-plane refinement only)"),
+    ("theta_e_circ", _F, "arcsec", "circularised Einstein radius sqrt(q) theta_e"),
+    ("q", _F, "", "axis ratio of the mass (1 for the SIS)"),
+    ("pa", _F, "deg", "mass position angle, counter-clockwise from +x"),
+    ("gamma1", _F, "", "external shear (sie_shear model)"),
+    ("gamma2", _F, "", "external shear (sie_shear model)"),
+    ("mass_x", _F, "arcsec", "lens mass centre x"),
+    ("mass_y", _F, "arcsec", "lens mass centre y"),
+    ("source_x", _F, "arcsec", "model source position x"),
+    ("source_y", _F, "arcsec", "model source position y"),
+    ("light_x", _F, "arcsec", "lens-light centroid x"),
+    ("light_y", _F, "arcsec", "lens-light centroid y"),
+    ("img_x", (_F, 4), "arcsec", "point-source x, brightest first"),
+    ("img_y", (_F, 4), "arcsec", "point-source y, brightest first"),
+    ("img_flux", (_F, 4), "", "point-source brightness B1..B4, brightest first (flux units "
+                              "of the quasar image)"),
+    ("img_snr", (_F, 4), "", "point-source flux signal-to-noise ratio"),
+    ("img_mu", (_F, 4), "", "model magnification at the fitted images (NaN where unused)"),
+    ("b4_b1", _F, "", "brightness of the faintest of the four point sources over the "
+                      "brightest's, B4/B1; below double_ratio (0.2) with theta12 above "
+                      "double_angle (120 deg) the object is a potential double (Section "
+                      "2.3), else a potential quad"),
+    ("theta12", _F, "deg", "angle between the two brightest point sources B1 and B2 as "
+                           "seen from the lens-light centroid (0-180; a double's two images "
+                           "lie on opposite sides, near 180)"),
+    ("alpha", _F, "", "scale factor of Eq. (3)"),
+    ("beta", _F, "", "scale factor of Eq. (4)"),
+    ("fwhm_blue", _F, "pix", "measured PSF FWHM of the blue band"),
+    ("fwhm_red", _F, "pix", "measured PSF FWHM of the red band"),
+    ("n_masked", "i4", "", "masked pixels after PSF matching"),
+    ("flags", "u4", "", "bit flags: " + ", ".join(f"{v}={k}" for k, v in FLAGS.items())),
+    ("time_ms", _F, "ms", "classification time of the object"),
+    ("note", "U80", "", "why it is not a lens: the check that vetoed it (its measurement and "
+                        "limit) or the failure"),
 ]
-DESCRIPTIONS = {name: desc for name, _, desc in COLUMNS}
-DTYPE = np.dtype([(name, t) for name, t, _ in COLUMNS])
+
+#: (name, dtype, unit, description) of the columns the workflow's cutout stacks carry
+#: over into the catalogue (``/objects``), and of those the release and its summary add.
+EXTRA_COLUMNS = [
+    ("tile", "U", "", "tile the object was cut from"),
+    ("ra", _F, "deg", "right ascension of the cutout centre (the preselected galaxy "
+                      "centre; the frame of the tile's WCS)"),
+    ("dec", _F, "deg", "declination of the cutout centre"),
+    ("x", _F, "pix", "cutout centre in the red tile, column (0-based)"),
+    ("y", _F, "pix", "cutout centre in the red tile, row (0-based)"),
+    ("mag", _F, "mag", "red-band AB magnitude of the detection (for the light limit)"),
+    ("edge", "?", "", "the cutout crossed the tile's edge and was padded"),
+    ("edge_dist", _F, "pix", "distance of the cutout centre from the nearest tile edge"),
+    ("colour_gal", _F, "mag", "blue minus red AB colour of the galaxy (the preselection's "
+                              "decomposition)"),
+    ("composite", "?", "", "the decomposition found extended red light beside blue point "
+                           "sources"),
+    ("two_colour", "?", "", "the decomposition found light of a second colour (Cases 1/2 "
+                            "are tried; True without a decomposition)"),
+    ("red_point", "?", "", "that second colour's light is point-like (Cases 3/4 are tried; "
+                           "True without a decomposition)"),
+    ("cd1_1", _F, "deg / pix", "CD matrix of the red tile's WCS at the cutout: "
+                               "d(ra cos dec) / d(column)"),
+    ("cd1_2", _F, "deg / pix", "CD matrix: d(ra cos dec) / d(row)"),
+    ("cd2_1", _F, "deg / pix", "CD matrix: d(dec) / d(column)"),
+    ("cd2_2", _F, "deg / pix", "CD matrix: d(dec) / d(row)"),
+    ("ra_lens", _F, "deg", "release: right ascension of the lens-light centroid (the "
+                           "cutout centre where none was measured)"),
+    ("dec_lens", _F, "deg", "release: declination of the lens-light centroid"),
+    ("injected", "?", "", "summary of a simulated release: within the match radius of an "
+                          "injected lens of the truth table"),
+]
+
+_INFO = {name: (unit, desc) for name, _, unit, desc in COLUMNS}
+_INFO.update({name: (unit, desc) for name, _, unit, desc in EXTRA_COLUMNS})
+#: Description of every known column (:data:`COLUMNS`, :data:`EXTRA_COLUMNS`).
+DESCRIPTIONS = {name: desc for name, (_, desc) in _INFO.items()}
+#: Astropy unit string of every known column ("" for none).
+UNITS = {name: unit for name, (unit, _) in _INFO.items()}
+DTYPE = np.dtype([(name, t) for name, t, _, _ in COLUMNS])
 
 
 def empty_rows(n, *, id_width=None):
@@ -204,24 +261,81 @@ def from_storage(data):
     return out
 
 
+def column_info(name):
+    """The unit and description of a catalogue column.
+
+    Parameters
+    ----------
+    name : str
+        A column of :data:`COLUMNS` or :data:`EXTRA_COLUMNS`, a stack column renamed
+        ``in_<name>`` (it clashed with one of :data:`COLUMNS`), or any other passthrough
+        column of a cutout stack.
+
+    Returns
+    -------
+    unit : str
+        Astropy unit string, "" for none (also for an unknown column).
+    description : str
+        Never empty: "input column" for an unknown one.
+    """
+    if name in _INFO:
+        return _INFO[name]
+    if name.startswith("in_") and name[3:] in _INFO:
+        unit, desc = _INFO[name[3:]]
+        return unit, f"the cutout stack's {name[3:]!r}: {desc}"
+    return "", "input column"
+
+
+def describe_table(table, *, overwrite=False):
+    """Give the columns of an astropy Table their units and descriptions
+    (:func:`column_info`), in place.
+
+    Parameters
+    ----------
+    table : astropy.table.Table
+    overwrite : bool
+        Replace a unit or description a column has already (default: keep it).
+
+    Returns
+    -------
+    astropy.table.Table
+        ``table``.
+    """
+    for name in table.colnames:
+        col, (unit, desc) = table[name], column_info(name)
+        if unit and (overwrite or col.unit is None):
+            col.unit = unit
+        if overwrite or not col.description:
+            col.description = desc
+    return table
+
+
+def _row(name, kind, unit, desc):
+    return f"| `{name}` | {kind} | {unit} | {desc.replace('|', '/')} |"
+
+
 def columns_markdown():
-    """The catalogue's columns as a Markdown table (name, type, meaning), as
-    ``docs/formats.md`` lists them (``python -m chitah.columns``).
+    """The catalogue's columns as Markdown tables (name, type, unit, meaning), as
+    ``docs/formats.md`` lists them (``python -m chitah.columns``): :data:`COLUMNS`, then
+    :data:`EXTRA_COLUMNS`.
 
     Returns
     -------
     str
     """
     kinds = {"U": "string", "f": "float", "i": "integer", "u": "integer", "b": "bool"}
-    lines = ["| column | type | meaning |", "|---|---|---|"]
-    for name, t, desc in COLUMNS:
-        dt = np.dtype(t)
-        kind = kinds[dt.base.kind]
-        if dt.shape:
-            kind += f" [{dt.shape[0]}]"
-        lines.append(f"| `{name}` | {kind} | {desc.replace('|', '/')} |")
+    head = ["| column | type | unit | meaning |", "|---|---|---|---|"]
+    lines = list(head)
+    for k, columns in enumerate((COLUMNS, EXTRA_COLUMNS)):
+        if k:
+            lines += ["", "Columns of the workflow's cutout stacks (copied into the "
+                      "catalogue), and those the release and its summary add:", "", *head]
+        for name, t, unit, desc in columns:
+            dt = np.dtype(t)
+            kind = kinds[dt.base.kind] + (f" [{dt.shape[0]}]" if dt.shape else "")
+            lines.append(_row(name, kind, unit, desc))
     return "\n".join(lines) + "\n"
 
 
-if __name__ == "__main__":  # the table of docs/formats.md
+if __name__ == "__main__":  # the tables of docs/formats.md
     print(columns_markdown(), end="")
