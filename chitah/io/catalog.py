@@ -1,4 +1,11 @@
-"""Writing and reading classification catalogues (Contract 2), streamed and atomic."""
+"""Writing and reading classification catalogues (Contract 2), streamed and atomic.
+
+A catalogue describes itself: ``/candidates`` carries the attributes ``columns`` and
+``units`` (JSON ``{column: description}``, ``{column: astropy unit string}``), and the
+dataset ``/candidates.__table_column_meta__`` holds the YAML header with which astropy's
+HDF5 reader (``Table.read(path, path="candidates")``) gives every column its unit and
+description and the table its ``meta`` (the root attributes: provenance and settings).
+"""
 
 from __future__ import annotations
 
@@ -9,12 +16,17 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..columns import DESCRIPTIONS, from_storage, to_storage
+from ..columns import column_info, from_storage, to_storage
+from ..provenance import provenance
 from .files import AtomicOutput
 from .stack import check_version
 
-__all__ = ["CatalogError", "CatalogWriter", "failure_attrs", "open_catalog", "read_catalog",
-           "read_catalog_meta", "read_rows"]
+__all__ = ["META_DATASET", "CatalogError", "CatalogWriter", "describe_catalog",
+           "failure_attrs", "open_catalog", "read_catalog", "read_catalog_meta", "read_rows"]
+
+#: The dataset astropy's HDF5 reader takes the columns' units and descriptions and the
+#: table's meta from (``astropy.io.misc.hdf5.meta_path("candidates")``).
+META_DATASET = "candidates.__table_column_meta__"
 
 #: The damage h5py reports as these (a KeyError for a broken B-tree, an OSError mostly).
 _H5_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError)
@@ -68,6 +80,8 @@ class CatalogWriter:
         (:class:`chitah.io.files.AtomicOutput`).
     attrs : dict
         Root attributes (thresholds, version, settings); dicts are stored as JSON.
+        ``chitah_version``, ``git_commit`` and ``created`` (UTC, ISO 8601) are added
+        unless given (:func:`chitah.provenance.provenance`).
 
     Use as a context manager: on an exception the temporary file is removed and nothing
     is left at ``path``.
@@ -83,7 +97,7 @@ class CatalogWriter:
             raise self._out.failed(exc) from exc
         self.file.attrs["chitah_format"] = "candidates"
         self.file.attrs["format_version"] = 1
-        for k, v in (attrs or {}).items():
+        for k, v in {**provenance(), **(attrs or {})}.items():
             self.file.attrs[k] = json.dumps(v) if isinstance(v, dict | list) else v
         self.dset = None
         self.n = 0
@@ -100,8 +114,6 @@ class CatalogWriter:
                                                  dtype=stored.dtype, chunks=(1024,),
                                                  compression="gzip", compression_opts=1,
                                                  fletcher32=True)
-            self.dset.attrs["columns"] = json.dumps(
-                {k: DESCRIPTIONS.get(k, "input column") for k in stored.dtype.names})
         self.dset.resize(self.n + stored.size, axis=0)
         self.dset[self.n:] = stored
         self.n += stored.size
@@ -112,6 +124,7 @@ class CatalogWriter:
             if self.dset is None:  # no rows: still a valid, empty catalogue
                 self.file.create_dataset("candidates", data=to_storage(_empty()))
             self.file.attrs["n_objects"] = self.n
+            describe_catalog(self.file)
             self.file.close()
         except BaseException as exc:
             self.abort()
@@ -148,13 +161,100 @@ def _empty():
 def read_catalog(path):
     """The ``/candidates`` table as an astropy Table with ``str`` text columns.
 
-    Root attributes are in ``table.meta`` (JSON values decoded).
+    Root attributes are in ``table.meta`` (JSON values decoded); every column has its
+    description and, where it has one, its unit: the file's own (``/candidates``
+    attributes ``columns``, ``units``), else :func:`chitah.columns.column_info`'s (a file
+    written before catalogues described themselves).
     """
     from astropy.table import Table  # here: a classify job never reads a catalogue
 
-    table = Table(read_rows(path))
-    table.meta.update(read_catalog_meta(path))
+    with open_catalog(path) as f:
+        data = f["candidates"][()]
+        meta = _decode_attrs(f.attrs)
+        info = _stored_info(f["candidates"])
+    table = Table(from_storage(data))
+    table.meta.update(meta)
+    for name in table.colnames:
+        unit, desc = info[name]
+        if unit:
+            table[name].unit = unit
+        table[name].description = desc
     return table
+
+
+def _stored_info(dset):
+    """``{column: (unit, description)}`` of an open ``/candidates``: its attributes
+    ``units`` and ``columns`` where present, :func:`chitah.columns.column_info` else."""
+    stored = {}
+    for key in ("units", "columns"):
+        v = dset.attrs.get(key)
+        try:
+            stored[key] = json.loads(v.decode() if isinstance(v, bytes) else v) if v else {}
+        except (TypeError, json.JSONDecodeError):
+            stored[key] = {}
+    out = {}
+    for name in dset.dtype.names:
+        unit, desc = column_info(name)
+        out[name] = (str(stored["units"].get(name, unit)),
+                     str(stored["columns"].get(name) or desc))
+    return out
+
+
+def describe_catalog(f):
+    """Write what the columns of ``/candidates`` are into an open catalogue file ``f``.
+
+    Sets the attributes ``columns`` and ``units`` of ``/candidates`` (JSON) and (re)writes
+    :data:`META_DATASET`: astropy's YAML table header (the ``serialize_meta=True`` form of
+    ``astropy.io.misc.hdf5.write_table_hdf5``) with each column's unit and description
+    (:func:`chitah.columns.column_info`) and, as ``meta``, the root attributes as they are
+    now (JSON values decoded).  Call it after the last root attribute is set.
+
+    Parameters
+    ----------
+    f : h5py.File
+        Open for writing, with a ``/candidates`` dataset.
+    """
+    import yaml  # (PyYAML, astropy's dependency; astropy.table is slow to import)
+
+    dset = f["candidates"]
+    info = {name: column_info(name) for name in dset.dtype.names}
+    dset.attrs["columns"] = json.dumps({k: d for k, (_, d) in info.items()})
+    dset.attrs["units"] = json.dumps({k: u for k, (u, _) in info.items()})
+    header = {"datatype": [_datatype(k, dset.dtype[k], *info[k]) for k in info],
+              "meta": _plain(_decode_attrs(f.attrs))}
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+    text = yaml.dump(header, Dumper=dumper, sort_keys=False, allow_unicode=True)
+    if META_DATASET in f:
+        del f[META_DATASET]
+    f.create_dataset(META_DATASET, data=np.array([ln.encode() for ln in text.splitlines()]))
+
+
+def _datatype(name, t, unit, desc):
+    """A column's entry of the YAML header, as ``astropy.table.meta`` writes it."""
+    out = {"name": name}
+    base = t.base
+    text = base.kind in "SUO"
+    kind = "string" if text else "bool" if base.kind == "b" else base.name
+    out["datatype"] = "string" if t.shape else kind
+    if unit:
+        out["unit"] = unit
+    out["description"] = desc
+    if t.shape:  # a per-row array: ECSV's JSON-string form
+        out["subtype"] = kind + json.dumps(list(t.shape), separators=(",", ":"))
+    return out
+
+
+def _plain(v):
+    """``v`` as YAML's safe types (dict, list, str, int, float, bool, None)."""
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple | np.ndarray):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, bytes):
+        return v.decode("utf-8", "replace")
+    return v if v is None or isinstance(v, str | int | float | bool) else str(v)
 
 
 def failure_attrs(attrs):
@@ -177,16 +277,22 @@ def read_catalog_meta(path):
     -------
     dict
     """
-    meta = {}
     with open_catalog(path) as f:
-        for k, v in f.attrs.items():
-            v = v.decode() if isinstance(v, bytes) else v
-            if isinstance(v, str) and v[:1] in "{[":
-                try:
-                    v = json.loads(v)
-                except json.JSONDecodeError:
-                    pass
-            meta[k] = v.item() if isinstance(v, np.generic) else v
+        return _decode_attrs(f.attrs)
+
+
+def _decode_attrs(attrs):
+    """HDF5 attributes as a dict: text as ``str``, JSON text decoded, numpy scalars as
+    Python numbers."""
+    meta = {}
+    for k, v in attrs.items():
+        v = v.decode() if isinstance(v, bytes) else v
+        if isinstance(v, str) and v[:1] in "{[":
+            try:
+                v = json.loads(v)
+            except json.JSONDecodeError:
+                pass
+        meta[k] = v.item() if isinstance(v, np.generic) else v
     return meta
 
 

@@ -21,7 +21,7 @@ from astropy.table import Table
 
 from ..columns import text_values
 from ..evaluation.evaluate import accepted, quad_over_double_of
-from ..io.catalog import CatalogError, read_catalog_meta
+from ..io.catalog import CatalogError, describe_catalog, read_catalog_meta
 from ..io.files import AtomicOutput, check_not_input
 
 __all__ = ["redecide_catalogue"]
@@ -71,6 +71,7 @@ def redecide_catalogue(path, out_path, *, chi2_quad=None, chi2_double=None, allo
             f.attrs["chi2_quad"], f.attrs["chi2_double"] = q, d
             f.attrs["redecided"] = json.dumps({"from": os.path.basename(path), "chi2_quad": q,
                                                "chi2_double": d, "allow": list(allow)})
+            describe_catalog(f)  # the astropy header's meta: these attributes
     return counts
 
 

@@ -12,9 +12,8 @@ from astropy.coordinates import SkyCoord
 from astropy.io import fits
 from astropy.table import Table
 
-from .. import __version__
 from ..columns import empty_rows, to_storage
-from ..io.catalog import failure_attrs, read_catalog, read_rows
+from ..io.catalog import describe_catalog, failure_attrs, read_catalog, read_rows
 from ..io.files import (
     AtomicOutput,
     read_truth,
@@ -25,6 +24,7 @@ from ..io.files import (
     write_text,
 )
 from ..io.stack import CutoutStack
+from ..provenance import provenance
 
 __all__ = ["TRUTH_COLUMNS", "aggregate_release", "compare_releases", "concatenate_rows",
            "export_candidates", "failed_tiles", "gallery", "load_candidate",
@@ -70,7 +70,8 @@ def _write_release(tmp, catalogues, stacks, rows, failed, *, release, config, in
         f.attrs["chitah_format"] = "candidates"
         f.attrs["format_version"] = 1
         f.attrs["release"] = release
-        f.attrs["chitah_version"] = __version__
+        for k, v in provenance().items():  # chitah_version, git_commit, created
+            f.attrs[k] = v
         f.attrs["config"] = json.dumps(config, default=str)
         f.attrs["inputs"] = json.dumps({os.path.basename(p): sha256(p) for p in inputs})
         if rows:
@@ -96,6 +97,7 @@ def _write_release(tmp, catalogues, stacks, rows, failed, *, release, config, in
         _write_cutouts(f, stacks, set(cands))
         f.attrs["n_objects"] = int(all_rows.size)
         f.attrs["n_candidates"] = len(cands)
+        describe_catalog(f)
     return len(cands)
 
 
