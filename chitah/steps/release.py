@@ -12,7 +12,7 @@ from astropy.coordinates import SkyCoord
 from astropy.io import fits
 from astropy.table import Table
 
-from ..columns import empty_rows, to_storage
+from ..columns import describe_table, empty_rows, to_storage
 from ..io.catalog import describe_catalog, failure_attrs, read_catalog, read_rows
 from ..io.files import (
     AtomicOutput,
@@ -24,15 +24,20 @@ from ..io.files import (
     write_text,
 )
 from ..io.stack import CutoutStack
-from ..provenance import provenance
+from ..provenance import provenance, utc_now
 
-__all__ = ["TRUTH_COLUMNS", "aggregate_release", "compare_releases", "concatenate_rows",
-           "export_candidates", "failed_tiles", "gallery", "load_candidate",
-           "summarize_release"]
+__all__ = ["CSV_PROVENANCE", "TRUTH_COLUMNS", "aggregate_release", "compare_releases",
+           "concatenate_rows", "export_candidates", "failed_tiles", "gallery",
+           "load_candidate", "summarize_release"]
 
 #: Columns of a release's truth table (``truth:`` in the workflow config) that the summary
 #: reads.
 TRUTH_COLUMNS = ("id", "type", "group", "sep", "expected_case", "ra", "dec")
+
+#: Root attributes of the release catalogue that the candidates' CSV repeats in its header.
+CSV_PROVENANCE = ("release", "chitah_version", "git_commit", "created", "chi2_quad",
+                  "chi2_double", "settings_hash", "settings", "area_deg2", "n_objects",
+                  "n_candidates", "n_failed_tiles", "redecided")
 
 
 def aggregate_release(catalogues, stacks, out, *, release, config, inputs=()):
@@ -384,7 +389,7 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
                        "case": int(r["expected_case"])} for f, r in zip(fates, t, strict=True)]})
         table["injected"] = [bool(x) for x in _is_injected(table, t[lenses], match)]
     write_json(s, out_json)
-    write_table(table, out_table)
+    write_table(describe_table(table), out_table)
     if funnel_png:
         from ..evaluation.plots import funnel_figure
 
@@ -407,6 +412,16 @@ def _is_injected(cands, lenses, match):
     d = SkyCoord(cands["ra"], cands["dec"], unit="deg").match_to_catalog_sky(
         SkyCoord(lenses["ra"], lenses["dec"], unit="deg"))[1].arcsec
     return d < match
+
+
+#: Descriptions of the columns of :func:`compare_releases`'s table (``ra``, ``dec``: the
+#: catalogue's).
+_COMPARE_COLUMNS = {
+    "change": "new (a candidate only in the new release), lost (only in the old) or "
+              "changed (kind or case differ)",
+    "id_new": "id in the new release", "id_old": "id in the old release",
+    "kind_new": "kind in the new release", "kind_old": "kind in the old release",
+    "chi2_new": "chi2 in the new release", "chi2_old": "chi2 in the old release"}
 
 
 def compare_releases(old, new, out, *, match=1.0):
@@ -445,6 +460,9 @@ def compare_releases(old, new, out, *, match=1.0):
                    "n_new": int(np.sum(t["change"] == "new")),
                    "n_lost": int(np.sum(t["change"] == "lost")),
                    "n_changed": int(np.sum(t["change"] == "changed"))})
+    describe_table(t)
+    for name, desc in _COMPARE_COLUMNS.items():
+        t[name].description = desc
     write_table(t, out)
     return t.meta
 
@@ -518,14 +536,29 @@ def _cutout_wcs(obj, shape):
 
 
 def export_candidates(catalogue, out_csv, out_reg, *, radius=2.0):
-    """The lens candidates as CSV (key columns) and as a DS9 region file (fk5 circles)."""
+    """The lens candidates as CSV (key columns) and as a DS9 region file (fk5 circles).
+
+    The CSV opens with ``#`` lines (:mod:`chitah.io.commented_csv`; read it with
+    ``comment="#"``): each column's unit and description, then the provenance of the
+    catalogue (:data:`CSV_PROVENANCE` of its root attributes) and the export time.
+
+    Returns
+    -------
+    int
+        The candidates written.
+    """
+    from ..io.commented_csv import csv_comments, write_csv
+
     cat = read_catalog(catalogue)
     c = cat[cat["is_lens"]]
     cols = [k for k in ("id", "tile", "ra", "dec", "kind", "case", "chi2", "theta_e", "q",
                         "pa", "b4_b1", "theta12", "attempt") if k in c.colnames]
     t = c[cols]
-    with AtomicOutput(out_csv) as target:
-        t.write(target.tmp, format="ascii.csv", overwrite=True)
+    prov = {"catalogue": os.path.basename(str(catalogue)),
+            **{k: cat.meta[k] for k in CSV_PROVENANCE if k in cat.meta},
+            "exported": utc_now()}
+    write_csv(t, out_csv, [f"chitah lens candidates of {prov['catalogue']} (read with "
+                           f'comment="#")', *csv_comments(t, prov)])
     lines = ["# Region file format: DS9 version 4.1", "global color=green width=2", "fk5"]
     for r in t:
         colour = "red" if r["kind"] == "quad" else "cyan"

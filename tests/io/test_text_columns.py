@@ -10,7 +10,12 @@ from synth import make_system
 from chitah.io.catalog import read_catalog, read_rows
 from chitah.io.stack import CutoutStack, StackError, write_stack
 from chitah.steps.classify import classify_stack
-from chitah.steps.release import aggregate_release, export_candidates, load_candidate
+from chitah.steps.release import (
+    aggregate_release,
+    export_candidates,
+    load_candidate,
+    summarize_release,
+)
 
 SHORT = "demo01"
 LONG = "demo01_longer_name_" + "x" * 26  # 45 characters
@@ -75,9 +80,30 @@ def test_the_release_and_its_exports_keep_every_tile_name_and_id(release, tmp_pa
     for i in ids:
         assert load_candidate(release / "rel.h5", i)["row"]["id"] == i
     export_candidates(release / "rel.h5", tmp_path / "c.csv", tmp_path / "c.reg")
-    csv = Table.read(tmp_path / "c.csv", format="ascii.csv")
+    csv = Table.read(tmp_path / "c.csv", format="ascii.csv", comment="#")
     assert csv["id"].tolist() == ids and csv["tile"].tolist() == [SHORT] * 2 + [LONG] * 2
     assert all(i in (tmp_path / "c.reg").read_text(encoding="utf-8") for i in ids)
+
+
+def test_the_release_and_its_tables_carry_units_descriptions_and_provenance(release,
+                                                                            tmp_path):
+    rel = Table.read(release / "rel.h5", path="candidates")
+    assert rel["ra"].unit == "deg" and rel["theta_e"].unit == "arcsec"
+    assert rel["tile"].description == "tile the object was cut from"
+    assert all(rel[c].description for c in rel.colnames)
+    assert rel.meta["release"] == "r" and rel.meta["config"] == {}
+    assert rel.meta["git_commit"] and rel.meta["created"] and "settings" in rel.meta
+    summarize_release(release / "rel.h5", tmp_path / "s.json", tmp_path / "s.ecsv")
+    ecsv = Table.read(tmp_path / "s.ecsv", format="ascii.ecsv")
+    assert ecsv["theta_e"].unit == "arcsec" and ecsv["pa"].unit == "deg"
+    assert all(ecsv[c].description for c in ecsv.colnames)
+    assert ecsv.meta["git_commit"] == rel.meta["git_commit"] and ecsv.meta["settings"]
+    export_candidates(release / "rel.h5", tmp_path / "c.csv", tmp_path / "c.reg")
+    head = [ln for ln in (tmp_path / "c.csv").read_text(encoding="utf-8").splitlines()
+            if ln.startswith("#")]
+    assert "# theta_e: arcsec: Einstein radius of Eq. (6)" in head
+    assert "# release: r" in head and f"# git_commit: {rel.meta['git_commit']}" in head
+    assert any(ln.startswith("# created: ") for ln in head)
 
 
 @pytest.mark.parametrize(("ids", "match"), [
