@@ -146,11 +146,24 @@ class Recentred(Step):
     brightest one; a disc centred on the lens light leaves its centroid where it was.
     The attempt with the new centre is an alternative where the centre moved by more than
     :attr:`min_move` FWHM and the configuration stays a potential quad (a double fits any
-    centre too easily to be a test)."""
+    centre too easily to be a test), and where it moved back towards the cutout's centre
+    (the catalogue position of the galaxy the cutout was made for): a centre that masking
+    the images carries away from the galaxy has lost the galaxy's own light, not a quasar
+    image's pull (:meth:`towards_centre`)."""
 
     settings, flag = ("recentre_fwhm",), "recentred"
     #: The move (PSF FWHM) from which the recentred attempt is tried.
     min_move = 0.5
+
+    def towards_centre(self, moved, old, centre, fwhm):
+        """Whether a recentred centroid ``moved`` is tried: more than :attr:`min_move`
+        FWHM from the ``old`` one, and nearer the cutout ``centre`` than it was or within
+        :attr:`min_move` FWHM of it (all ``(x, y)`` pixels; ``fwhm`` pixels)."""
+        step = np.hypot(moved[0] - old[0], moved[1] - old[1])
+        d_new = np.hypot(moved[0] - centre[0], moved[1] - centre[1])
+        d_old = np.hypot(old[0] - centre[0], old[1] - centre[1])
+        return bool(step > self.min_move * fwhm
+                    and (d_new < d_old or d_new <= self.min_move * fwhm))
 
     def centre(self, lens, sources, start, radius, fwhm, bad, settings):
         """The centroid ``(x, y)`` (pixels) of ``lens`` in an aperture of ``radius``

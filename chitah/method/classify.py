@@ -125,8 +125,7 @@ def _add_recentred(att, fit, lens, start, bad, base, settings):
     cx, cy, scale = base.cx, base.cy, base.scale
     moved = RECENTRED.centre(lens, fit.sources, start, settings.centroid_radius / scale,
                              fit.fwhm, bad, settings)
-    if moved is None or np.hypot(moved[0] - fit.lens[0], moved[1] - fit.lens[1]) <= \
-            RECENTRED.min_move * fit.fwhm:
+    if moved is None or not RECENTRED.towards_centre(moved, fit.lens, (cx, cy), fit.fwhm):
         return
     centre = np.array([(moved[0] - cx) * scale, (moved[1] - cy) * scale])
     conf = fit.configure(fit.sources, centre)

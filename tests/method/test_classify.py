@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from synth import QSO_RED_GZ, SCALE, make_system
 
+from chitah.columns import FLAGS
+from chitah.method.alternatives import Recentred
 from chitah.method.classify import classify_batch, classify_object
 from chitah.method.settings import Settings
 
@@ -316,6 +318,28 @@ def test_centroid_start_at_the_cutout_centre_finds_a_quad():
     assert centre["is_lens"] and centre["kind"] == "quad"
     with pytest.raises(ValueError, match="centroid_start"):
         Settings(centroid_start="middle")
+
+
+def test_the_recentred_centroid_must_move_back_towards_the_galaxy():
+    """Survey tile object demo01-00338 (bench_survey seed 202): a field galaxy with blue
+    clumps.  Masking the clumps fitted as images carries the centroid 1" away from the
+    cutout centre (the galaxy the preselection found): the recentred attempt is then a
+    false quad (chi2 1.3 against 4).  Only a move back towards the cutout centre is tried."""
+    m = np.load(DATA / "survey_clump_quad_202.npz")
+    args = [m[k].astype(float)[None] for k in ("g", "z")] + [
+        m[k].astype(float) for k in ("psf_g", "psf_z")]
+    kw = dict(var_g=m["var_g"].astype(float)[None], var_z=m["var_z"].astype(float)[None],
+              hypotheses=np.array([[bool(m["two_colour"]), bool(m["red_point"])]]),
+              mag=np.array([float(m["mag"])]))
+    row = classify_batch(*args, float(m["pixel_scale"]), **kw)[0]
+    assert not row["is_lens"]
+    assert not row["flags"] & FLAGS["recentred"]
+    rec = Recentred()
+    fwhm = 4.0
+    assert rec.towards_centre((21.0, 21.0), (25.0, 21.0), (21.0, 21.0), fwhm)  # back home
+    assert not rec.towards_centre((27.0, 21.0), (23.0, 21.0), (21.0, 21.0), fwhm)  # away
+    assert not rec.towards_centre((22.0, 21.0), (21.5, 21.0), (21.0, 21.0), fwhm)  # too small
+    assert rec.towards_centre((22.0, 21.0), (19.0, 21.0), (21.0, 21.0), fwhm)  # near centre
 
 
 def test_case_conflict_rejects_a_galaxy_core_taken_for_a_cross():
