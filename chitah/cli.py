@@ -172,9 +172,13 @@ def _cmd_evaluate(args):
 def _print_headline(result):
     q = result["headline"]["quad_bright_large_chi2_4"]
     d = result["headline"]["double_bright_large_chi2_1"]
-    print(f"bright large-separation quads, chi2_th = 4: TPR {q['tpr']:.3f}, FPR {q['fpr']:.3f}",
-          file=sys.stderr)
-    print(f"bright large-separation doubles, chi2_th = 1: TPR {d['tpr']:.3f}, "
+    def right(m):  # the TPR of lenses found with their own model (evaluate.right_model)
+        r = m.get("tpr_right_model")
+        return "" if r is None else f" (with the right model {r:.3f})"
+
+    print(f"bright large-separation quads, chi2_th = 4: TPR {q['tpr']:.3f}{right(q)}, "
+          f"FPR {q['fpr']:.3f}", file=sys.stderr)
+    print(f"bright large-separation doubles, chi2_th = 1: TPR {d['tpr']:.3f}{right(d)}, "
           f"FPR {d['fpr']:.3f}", file=sys.stderr)
 
 

@@ -24,7 +24,7 @@ from ..method.checks import VETOES
 from ..sim.simulate import BRIGHTNESS_GROUPS
 
 __all__ = ["DEFAULT_THRESHOLDS", "TRUTH_COLUMNS", "accepted", "diagnose", "evaluate",
-           "quad_over_double_of", "rates"]
+           "quad_over_double_of", "rates", "right_model"]
 
 DEFAULT_THRESHOLDS = np.unique(np.concatenate([np.geomspace(0.01, 1000.0, 121), [1, 4, 7]]))
 MARKED = (1.0, 4.0, 7.0)
@@ -214,6 +214,47 @@ def diagnose(truth, cat, *, chi2_quad=4.0, chi2_double=1.0, match=0.2):
     return out
 
 
+def right_model(truth, cat, *, theta_tol=0.3, centre_tol=0.3):
+    """Which mock lenses are found, at the default thresholds, with their own lens model.
+
+    A lens counts in the TPR when it is accepted as its kind, whatever the model: a quad
+    of spurious sources about a lens mock is "found" too.  This asks also that the fitted
+    circularised Einstein radius (``theta_e_circ``, else ``theta_e``) is within
+    ``theta_tol`` of the truth's (relative; ``sqrt(q) theta_e`` where the truth has the
+    mass's ``q``: the semi-major ``theta_e`` trades against ``q`` and an unmodelled shear,
+    the equal-area radius does not) and the mass centre within ``centre_tol`` arcsec.
+
+    Parameters
+    ----------
+    truth, cat : tables, same row order
+        The truth needs ``theta_e``, ``mass_x``, ``mass_y`` (arcsec); the catalogue
+        ``mass_x``, ``mass_y`` and ``theta_e_circ`` or ``theta_e`` (arcsec).
+    theta_tol : float
+        Largest relative error of the Einstein radius.
+    centre_tol : float
+        Largest offset of the mass centre (arcsec).
+
+    Returns
+    -------
+    ndarray of bool or None
+        Per row; None where a column is missing.
+    """
+    names = set(getattr(cat, "colnames", None) or cat.dtype.names)
+    tnames = set(getattr(truth, "colnames", None) or truth.dtype.names)
+    if not {"mass_x", "mass_y"} <= names or not {"mass_x", "mass_y", "theta_e"} <= tnames:
+        return None
+    k, lens, _ = accepted(cat)
+    theta = np.asarray(cat["theta_e_circ" if "theta_e_circ" in names else "theta_e"], float)
+    true = np.asarray(truth["theta_e"], float)
+    if "q" in tnames:  # both circularised: sqrt(q) theta_e (the mass's axis ratio q)
+        true = true * np.sqrt(np.asarray(truth["q"], float))
+    off = np.hypot(np.asarray(cat["mass_x"], float) - np.asarray(truth["mass_x"], float),
+                   np.asarray(cat["mass_y"], float) - np.asarray(truth["mass_y"], float))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        close = (np.abs(theta / true - 1.0) < theta_tol) & (off < centre_tol)
+    return lens & (k == _col(truth, "type")) & close
+
+
 def _at(thresholds, curve, t):
     return float(curve[int(np.argmin(np.abs(np.asarray(thresholds) - t)))])
 
@@ -226,7 +267,8 @@ def evaluate(truth, cat, *, thresholds=DEFAULT_THRESHOLDS, theta_bins=None):
     dict
         JSON-serialisable: ``thresholds``; ``roc[kind][group][sep]`` with ``tpr``,
         ``fpr``, ``n_pos``, ``n_neg`` and ``marked`` (TPR/FPR at chi2_th = 1, 4, 7);
-        ``tpr_theta_e[kind][group]``; ``headline`` (the paper's quoted numbers);
+        ``tpr_theta_e[kind][group]``; ``headline`` (the paper's quoted numbers, with
+        ``tpr_right_model``, :func:`right_model`, where the tables have the columns);
         ``failures`` (counts per stage and kind) and ``false_positives`` per dud kind.
     """
     from ..io.files import check_columns
@@ -250,6 +292,14 @@ def evaluate(truth, cat, *, thresholds=DEFAULT_THRESHOLDS, theta_bins=None):
     q = res["roc"]["quad"]["bright"]["large"]["marked"]["4.0"]
     d = res["roc"]["double"]["bright"]["large"]["marked"]["1.0"]
     res["headline"] = {"quad_bright_large_chi2_4": q, "double_bright_large_chi2_1": d}
+    right = right_model(truth, cat)
+    if right is not None:  # the fraction of each panel's lenses found with their own model
+        ttype, group, sep = _col(truth, "type"), _col(truth, "group"), _col(truth, "sep")
+        for kind, key in (("quad", "quad_bright_large_chi2_4"),
+                          ("double", "double_bright_large_chi2_1")):
+            pos = (ttype == kind) & (group == "bright") & (sep == "large")
+            res["headline"][key]["tpr_right_model"] = \
+                float(right[pos].mean()) if pos.any() else float("nan")
     stage = diagnose(truth, cat)
     ttype = _col(truth, "type")
     res["failures"] = {kind: {s: int(np.sum((stage == s) & (ttype == kind)))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from astropy.table import Table
 
-from chitah.evaluation.evaluate import accepted, diagnose, evaluate, rates
+from chitah.evaluation.evaluate import accepted, diagnose, evaluate, rates, right_model
 from chitah.method.classify import Attempt, decide
 from chitah.method.settings import Settings
 
@@ -209,3 +209,27 @@ def test_a_release_truth_table_without_ra_dec_or_that_is_not_there_is_named(tmp_
         read_truth(path, TRUTH_COLUMNS)
     with pytest.raises(ValueError, match=r"nowhere\.ecsv: cannot read the truth table"):
         read_truth(tmp_path / "nowhere.ecsv", TRUTH_COLUMNS)
+
+
+def test_a_lens_found_with_a_model_that_is_not_its_own_is_not_a_right_model():
+    """Two quads found at chi2_th = 4: one with its own theta_e and centre, one with
+    theta_e three times the truth (a configuration of spurious sources); a double found
+    with its centre 0.5" off."""
+    cat = _cat([("quad", 0.5, "ok", "quad", 9.0, "ok"),
+                ("quad", 1.0, "ok", "quad", 9.0, "ok"),
+                ("double", 0.3, "ok", "double", 3.0, "ok"),
+                ("quad", 9.0, "ok", "quad", 9.0, "ok")])
+    cat["theta_e_circ"] = [1.4, 4.5, 1.5, 1.5]
+    cat["mass_x"] = [0.05, 0.0, 0.5, 0.0]
+    cat["mass_y"] = [0.0, 0.0, 0.0, 0.0]
+    truth = _truth(["quad", "quad", "double", "dud"])
+    truth["mass_x"] = [0.0, 0.0, 0.0, np.nan]
+    truth["mass_y"] = [0.0, 0.0, 0.0, np.nan]
+    assert right_model(truth, cat).tolist() == [True, False, False, False]
+    assert right_model(truth, cat, centre_tol=0.6).tolist() == [True, False, True, False]
+    head = evaluate(truth, cat)["headline"]
+    assert head["quad_bright_large_chi2_4"]["tpr"] == 1.0
+    assert head["quad_bright_large_chi2_4"]["tpr_right_model"] == 0.5
+    assert head["double_bright_large_chi2_1"]["tpr_right_model"] == 0.0
+    assert right_model(TRUTH, CAT) is None  # no mass columns: not computed
+    assert "tpr_right_model" not in evaluate(TRUTH, CAT)["headline"]["quad_bright_large_chi2_4"]
