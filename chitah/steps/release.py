@@ -339,7 +339,7 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
     """
     from astropy.table import vstack
 
-    from ..survey.funnel import lens_fates, release_funnel, score_release
+    from ..survey.funnel import lens_fates, match_truth, release_funnel, score_release
 
     cat = read_catalog(catalogue)
     names, counts = np.unique(np.asarray(cat["status"]), return_counts=True)
@@ -380,7 +380,8 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
                   "lost_at": _lost_at(fates, t), "injected": [
                       {**f, "group": str(r["group"]), "sep": str(r["sep"]),
                        "case": int(r["expected_case"])} for f, r in zip(fates, t, strict=True)]})
-        table["injected"] = [bool(x) for x in _is_injected(table, t[lenses], match)]
+        table["injected"] = [m["type"] in ("quad", "double")
+                             for m in match_truth(cands, t, match=match)]
     write_json(s, out_json)
     write_table(table, out_table)
     if funnel_png:
@@ -397,14 +398,6 @@ def _lost_at(fates, truth):
         d = out.setdefault(f["type"], {})
         d[f["stage"]] = d.get(f["stage"], 0) + 1
     return out
-
-
-def _is_injected(cands, lenses, match):
-    if not len(cands) or not len(lenses):
-        return [False] * len(cands)
-    d = SkyCoord(cands["ra"], cands["dec"], unit="deg").match_to_catalog_sky(
-        SkyCoord(lenses["ra"], lenses["dec"], unit="deg"))[1].arcsec
-    return d < match
 
 
 def compare_releases(old, new, out, *, match=1.0):
@@ -528,7 +521,7 @@ def export_candidates(catalogue, out_csv, out_reg, *, radius=2.0):
     for r in t:
         colour = "red" if r["kind"] == "quad" else "cyan"
         lines.append(f'circle({r["ra"]:.7f},{r["dec"]:+.7f},{radius}") # color={colour} '
-                     f'text={{{r["id"]} {r["kind"]} chi2={r["chi2"]:.2f}}}')
+                     f'text={{{r["id"]} {r["kind"]} chi2={r["chi2"]:.3g}}}')
     write_text("\n".join(lines) + "\n", out_reg)
     return len(t)
 
@@ -545,41 +538,65 @@ def _release_candidates(catalogue):
         arrays = {name: f[f"cutouts/{name}"][()] for name in _STORED.values()
                   if f"cutouts/{name}" in f}
         scale = float(f.attrs.get("pixel_scale", np.nan))
+        bands = tuple(str(f.attrs.get(k, d)) for k, d in (("blue_band", "blue"),
+                                                           ("red_band", "red")))
+    zeropoints = _zeropoints(cat.meta, bands)
     rows = {str(r["id"]): r for r in cat}
     for k, oid in enumerate(ids):
         row = rows[oid]
         out[oid] = {**{key: _stored(arrays, name, k) for key, name in _STORED.items()},
                     "pixel_scale": scale, "row": {c: row[c] for c in cat.colnames},
-                    "wcs": _cutout_wcs(row, arrays["red"][k].shape)}
+                    "wcs": _cutout_wcs(row, arrays["red"][k].shape), "bands": bands,
+                    "zeropoints": zeropoints}
     return cat, out
+
+
+def _zeropoints(meta, bands):
+    """(blue, red) zeropoints of a release from its configuration (``zeropoint:``), or None
+    where not both are given (the colour composites then take them equal)."""
+    config = meta.get("config") or {}
+    if isinstance(config, str):
+        config = json.loads(config)
+    rel = (config.get("releases") or {}).get(str(meta.get("release", "")), {}) or {}
+    zp = rel.get("zeropoint") or {}
+    if all(b in zp for b in bands):
+        return tuple(float(zp[b]) for b in bands)
+    return None
 
 
 def _draw(task):
     from ..evaluation.figures import candidate_figure
 
-    path, c, settings = task
+    path, c, settings, truth = task
     a = {k: None if c[k] is None else np.asarray(c[k], float) for k in _STORED}
     candidate_figure(path, a["g"], a["z"], c["row"], pixel_scale=c["pixel_scale"],
                      psf_g=a["psf_g"], psf_z=a["psf_z"], var_g=a["var_g"], var_z=a["var_z"],
-                     wcs=c["wcs"], title=str(c["row"]["id"]), settings=settings)
+                     wcs=c["wcs"], title=str(c["row"]["id"]), settings=settings, truth=truth,
+                     bands=c["bands"], zeropoints=c["zeropoints"])
 
 
-def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs=1):
+def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs=1,
+            truth=None, match=1.5):
     """Figures of every candidate in ``out_dir``, contact sheets of the best ``top`` per
     kind (``sheets``: {"quad": path, "double": path}) and the chi^2 histograms.
 
-    The catalogue and its cutouts are read once; ``jobs`` processes draw the figures
-    (~0.2 s each).  Returns the number of candidate figures drawn.
+    With the ``truth`` table of a simulated release, every figure and thumbnail says whether
+    the candidate is an injected lens or a false candidate
+    (:func:`chitah.survey.funnel.match_truth`, within ``match`` arcsec).  The catalogue and
+    its cutouts are read once; ``jobs`` processes draw the figures (~0.3 s each).  Returns
+    the number of candidate figures drawn.
     """
     from concurrent.futures import ProcessPoolExecutor
 
-    from ..evaluation.figures import chi2_figure, contact_sheet
+    from ..evaluation.figures import chi2_figure
     from ..progress import Progress
 
     cat, cands = _release_candidates(catalogue)
+    truths = candidate_truths(cat, truth, match=match)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = [(str(out / f"{safe_filename(oid)}.png"), c, settings) for oid, c in cands.items()]
+    tasks = [(str(out / f"{safe_filename(oid)}.png"), c, settings, truths.get(oid))
+             for oid, c in cands.items()]
     progress = Progress(len(tasks), "candidate figures", unit="figures")
     if jobs > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
@@ -591,17 +608,69 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
             progress.update()
     progress.close()
     for kind, path in sheets.items():
-        sel = cat[cat["is_lens"] & (cat["kind"] == kind)]
-        sel = sel[np.argsort(np.asarray(sel["chi2"]))][:top]
-        thumbs, labels = [], []
-        for r in sel:
-            if str(r["id"]) in cands:
-                c = cands[str(r["id"])]
-                thumbs.append((np.asarray(c["g"], float), np.asarray(c["z"], float)))
-                labels.append(f"{r['id']}\nchi2={r['chi2']:.2f}")
-        contact_sheet(path, thumbs, labels, title=f"{kind} candidates, best {len(thumbs)} by "
-                      f"chi^2")
+        _sheet(path, cat, cands, truths, kind, top)
     meta = cat.meta
+    release = str(meta.get("release", "") or "")
     chi2_figure(chi2_png, cat["chi2"], cat["kind"], float(meta.get("chi2_quad", 4.0)),
-                float(meta.get("chi2_double", 1.0)), title=os.path.basename(str(catalogue)))
+                float(meta.get("chi2_double", 1.0)), is_lens=cat["is_lens"],
+                title=r"$\chi^2$ of the fitted objects" + (f" of release {release}"
+                                                           if release else ""))
     return len(tasks)
+
+
+def candidate_truths(cat, truth, *, match=1.5):
+    """{id: what the truth table says of it} of a release's candidates
+    (:func:`chitah.survey.funnel.match_truth`); {} without a truth table."""
+    from ..survey.funnel import match_truth
+
+    if truth is None:
+        return {}
+    t = read_truth(truth, TRUTH_COLUMNS)
+    cands = cat[np.asarray(cat["is_lens"], bool)] if len(cat) else cat
+    return {str(r["id"]): m for r, m in zip(cands, match_truth(cands, t, match=match),
+                                            strict=True)}
+
+
+def _sheet(path, cat, cands, truths, kind, top):
+    """The contact sheet of the best ``top`` candidates of a kind by chi^2: id, chi^2, the
+    truth (a frame: green an injected lens, red a false candidate) and warning flags."""
+    from ..evaluation.figures import (
+        FALSE_COLOUR,
+        FLAG_NOTES,
+        INJECTED_COLOUR,
+        contact_sheet,
+        flag_names,
+        format_chi2,
+    )
+
+    sel = cat[cat["is_lens"] & (cat["kind"] == kind)]
+    sel = sel[np.argsort(np.asarray(sel["chi2"]))][:top]
+    thumbs, labels, frames = [], [], []
+    bands, zps = ("blue", "red"), None
+    for r in sel:
+        oid = str(r["id"])
+        if oid not in cands:
+            continue
+        c = cands[oid]
+        bands, zps = c["bands"], c["zeropoints"]
+        thumbs.append((np.asarray(c["g"], float), np.asarray(c["z"], float)))
+        lines = [oid, f"\u03c7\u00b2 = {format_chi2(r['chi2'])}"]
+        frame = None
+        if truths:
+            t = truths.get(oid, {"type": ""})
+            injected = t["type"] in ("quad", "double")
+            lines.append(f"injected {t['type']}" if injected else "false" +
+                         (" (look-alike)" if t["type"] == "dud" else ""))
+            frame = INJECTED_COLOUR if injected else FALSE_COLOUR
+        lines += [f"WARNING {n}" for n in flag_names(r["flags"]) if FLAG_NOTES[n][0]]
+        labels.append("\n".join(lines))
+        frames.append(frame)
+    legend = [(INJECTED_COLOUR, "injected lens"), (FALSE_COLOUR, "false candidate")] \
+        if truths else []
+    n_all = int(np.sum(cat["is_lens"] & (cat["kind"] == kind)))
+    best = f"the best {len(thumbs)} of {n_all} by \u03c7\u00b2" if len(thumbs) < n_all else \
+        f"all {n_all}, by \u03c7\u00b2"
+    release = str(cat.meta.get("release", "") or "")
+    contact_sheet(path, thumbs, labels, frames=frames, legend=legend, zeropoints=zps,
+                  title=f"{kind} candidates" + (f" of release {release}" if release else "")
+                  + f": {best} ({bands[0]}, {bands[1]} true colour)")

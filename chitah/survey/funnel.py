@@ -14,7 +14,8 @@ from astropy.coordinates import SkyCoord
 
 from .preselect import CUTS
 
-__all__ = ["STAGES", "catalogue_positions", "lens_fates", "release_funnel", "score_release"]
+__all__ = ["STAGES", "catalogue_positions", "lens_fates", "match_truth", "release_funnel",
+           "score_release"]
 
 #: Where an injected object can end, in the order of the pipeline.
 STAGES = ("not detected", *CUTS, "not classified", "rejected", "candidate")
@@ -113,6 +114,45 @@ def catalogue_positions(catalogue):
     if "ra_lens" in catalogue.colnames:
         return SkyCoord(catalogue["ra_lens"], catalogue["dec_lens"], unit="deg")
     return SkyCoord(catalogue["ra"], catalogue["dec"], unit="deg")
+
+
+def match_truth(rows, truth, *, match=1.5):
+    """What a simulated release's truth table says of each catalogue row: the injected lens
+    within ``match`` arcsec of its lens position (:func:`catalogue_positions`), else the
+    injected look-alike (``dud``) there, else nothing -- a false candidate, as
+    :func:`score_release` counts them.
+
+    Parameters
+    ----------
+    rows : astropy.table.Table
+        Catalogue rows (``ra``, ``dec``; ``ra_lens``, ``dec_lens`` where present).
+    truth : astropy.table.Table
+        Injected objects: ``id``, ``type``, ``ra``, ``dec``.
+
+    Returns
+    -------
+    list of dict
+        Per row: ``type`` ("quad", "double", "dud", or "" for none) and ``id`` of the
+        injected object.
+    """
+    out = [{"type": "", "id": ""} for _ in range(len(rows))]
+    if not len(rows) or not len(truth):
+        return out
+    pos = catalogue_positions(rows)
+    types = np.asarray(truth["type"]).astype(str)
+    ids = np.asarray(truth["id"]).astype(str)
+    sky = SkyCoord(truth["ra"], truth["dec"], unit="deg")
+    lens = np.isin(types, ("quad", "double"))
+    for sel in (lens, ~lens):  # an injected lens first, then a look-alike
+        if not sel.any():
+            continue
+        which = np.flatnonzero(sel)
+        idx, d, _ = pos.match_to_catalog_sky(sky[which])
+        for i in range(len(rows)):
+            if not out[i]["type"] and d[i].arcsec <= match:
+                j = which[idx[i]]
+                out[i] = {"type": str(types[j]), "id": str(ids[j])}
+    return out
 
 
 def score_release(truth, catalogue, fates, area_deg2, *, match=1.5):

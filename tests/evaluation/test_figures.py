@@ -7,7 +7,17 @@ from PIL import Image
 from synth import make_system
 
 from chitah.columns import FLAGS
-from chitah.evaluation.figures import candidate_figure, chi2_figure, contact_sheet, separated_images
+from chitah.evaluation.figures import (
+    FLAG_NOTES,
+    candidate_figure,
+    chi2_figure,
+    contact_sheet,
+    flag_names,
+    format_chi2,
+    separated_images,
+    true_colour,
+    truth_words,
+)
 from chitah.method.classify import classify_object, replay_image_stage
 from chitah.method.settings import Settings
 
@@ -19,7 +29,7 @@ def test_candidate_figure_draws_the_catalogue_numbers(tmp_path):
     drawn = candidate_figure(out, s.g, s.z, row, pixel_scale=0.186, psf_g=s.psf_g,
                              psf_z=s.psf_z, dpi=100)
     with Image.open(out) as im:
-        assert im.format == "PNG" and im.size == (2000, 380)  # 20 x 3.8 inches at 100 dpi
+        assert im.format == "PNG" and im.size == (1400, 820)  # 14 x 8.2 inches at 100 dpi
     assert np.array_equal(drawn["images"][0], row["img_x"])
     assert np.array_equal(drawn["images"][1], row["img_y"])
     assert drawn["center"] == (row["light_x"], row["light_y"])
@@ -38,6 +48,87 @@ def test_candidate_figure_draws_the_catalogue_numbers(tmp_path):
     ff = drawn["fifth"][2]  # no fifth source: noise, well below the faintest image
     assert ff / np.min(row["img_flux"]) == pytest.approx(row["fifth_frac"], abs=0.1)
     assert row["fifth_frac"] < 0.3
+    # the model's images of its source fall on the fitted ones
+    mx, my = drawn["model_images"]
+    ix, iy = np.asarray(row["img_x"]), np.asarray(row["img_y"])
+    d = np.hypot(mx[:, None] - ix[None], my[:, None] - iy[None])
+    assert len(mx) >= 4 and np.all(d.min(axis=0) < 0.1)
+    # every marker drawn has its legend entry
+    assert set(drawn["legend"]) >= {
+        "lens-light centroid", "fitted point sources (area ~ flux)", "critical curve",
+        "caustic (source plane)", "mass centre", "images mapped to the source plane",
+        "model images of its source", "point sources (on the residual)",
+        "brightest point source left"}
+    assert drawn["heading"][1].startswith("quad lens candidate")
+    assert format_chi2(row["chi2"]) in drawn["heading"][1]
+
+
+def test_the_heading_says_what_a_candidate_is_and_what_puts_it_in_doubt(tmp_path):
+    s = make_system("double", seed=2)
+    row = dict(classify_object(s.g, s.z, s.psf_g, s.psf_z, 0.186))
+    row.update(id="d1", kind="double", is_lens=True, chi2=5.24e-8,
+               flags=FLAGS["theta_e_beyond"] | FLAGS["templates"])
+    d = candidate_figure(tmp_path / "d.png", s.g, s.z, row, pixel_scale=0.186, psf_g=s.psf_g,
+                         psf_z=s.psf_z, truth={"type": "dud", "id": "inj7"})
+    title, verdict, truth, *warnings = d["heading"]
+    assert title == "d1" and "5.24e-08" in verdict and "0.00" not in verdict
+    assert truth == "false candidate: an injected look-alike (inj7)"
+    # the flag that puts the fit in doubt is a warning line; the one of how it was fitted
+    # (templates) is not
+    assert warnings == ["WARNING theta_e_beyond: " + FLAG_NOTES["theta_e_beyond"][1]]
+    assert truth_words({"type": "quad", "id": "inj1"})[0] == "injected quad lens (inj1)"
+    assert truth_words({"type": "", "id": ""})[0] == "false candidate: no injected lens here"
+    assert truth_words(None) is None
+
+
+def test_flags_and_chi2_in_words():
+    assert set(FLAG_NOTES) == set(FLAGS)  # a new flag needs its words on the figures
+    assert FLAG_NOTES["at_bound"][0] and FLAG_NOTES["theta_e_beyond"][0]
+    assert not FLAG_NOTES["templates"][0]
+    assert flag_names(FLAGS["at_bound"] | FLAGS["edge"]) == ["edge", "at_bound"]
+    assert [format_chi2(v) for v in (5.24e-8, 0.0012, 0.36, 12.345, 1234.5)] == \
+        ["5.24e-08", "0.0012", "0.36", "12.3", "1.23e+03"]
+
+
+def test_true_colour_shows_g_minus_z_on_one_stretch():
+    rng = np.random.default_rng(0)
+    yy, xx = np.mgrid[:43, :43]
+    blob = np.exp(-((xx - 21) ** 2 + (yy - 21) ** 2) / 8.0)
+
+    def colour(flux_g, flux_z, noise):
+        g = flux_g * blob + rng.normal(0, noise, blob.shape)
+        z = flux_z * blob + rng.normal(0, noise, blob.shape)
+        rgb = true_colour(g, z)
+        assert rgb.shape == (43, 43, 3) and rgb.min() >= 0 and rgb.max() <= 1
+        r, _, b = rgb[19:24, 19:24].reshape(-1, 3).mean(axis=0)
+        return r / b
+
+    red = colour(100.0, 600.0, 1.0)  # g - z ~ 1.9: a red galaxy
+    grey = colour(300.0, 300.0, 1.0)  # g - z = 0
+    assert red > 3 and grey == pytest.approx(1, abs=0.1)
+    # the colour is the object's, not each band's signal-to-noise: the same object at
+    # another brightness has the same colour
+    assert colour(1000.0, 6000.0, 1.0) == pytest.approx(red, rel=0.1)
+    # zeropoints put the bands on one scale: g counts at zeropoint 31 are 2.5x those at 30
+    g, z = 250.0 * blob, 100.0 * blob
+    r, _, b = true_colour(g, z, (31.0, 30.0))[21, 21]
+    assert r == pytest.approx(b, rel=0.05)
+
+
+def test_contact_sheet_frames_and_the_chi2_figure(tmp_path):
+    s = make_system("quad", seed=1)
+    contact_sheet(tmp_path / "sheet.png", [(s.g, s.z)] * 3,
+                  ["a\n\u03c7\u00b2 = 0.36\ninjected quad", "b\nfalse", "c\nWARNING at_bound"],
+                  frames=["green", "red", None], legend=[("green", "injected lens")], ncol=3)
+    chi2_figure(tmp_path / "chi2.png", [0.5, 2.0, 9.0, 0.2], ["quad", "quad", "double", "double"],
+                is_lens=[True, False, False, True])
+    for name in ("sheet.png", "chi2.png"):
+        with Image.open(tmp_path / name) as im:
+            assert im.format == "PNG" and im.size[0] > 500
+    with Image.open(tmp_path / "sheet.png") as im:  # the frames are drawn in their colours
+        px = np.asarray(im.convert("RGB")).reshape(-1, 3).astype(int)
+    assert np.sum((px[:, 1] > 100) & (px[:, 0] < 50) & (px[:, 2] < 50)) > 500  # green
+    assert np.sum((px[:, 0] > 200) & (px[:, 1] < 50) & (px[:, 2] < 50)) > 500  # red
 
 
 def test_figure_of_a_failed_object_and_sheets(tmp_path):

@@ -7,7 +7,7 @@ from astropy.table import Table
 from astropy.wcs import WCS
 
 from chitah.steps.release import release_area, unique_objects
-from chitah.survey.funnel import STAGES, lens_fates, release_funnel, score_release
+from chitah.survey.funnel import STAGES, lens_fates, match_truth, release_funnel, score_release
 
 ARCSEC = 1 / 3600.0
 
@@ -39,6 +39,25 @@ def test_every_injected_object_ends_at_one_stage():
     assert s["recall"]["double bright large"] == [1, 2]
     assert s["false_candidates"] == 1 and s["false_per_deg2"] == pytest.approx(2.0)
     assert s["bright_reached_classification"] == [2, 4]
+
+
+def test_what_the_truth_says_of_each_candidate_agrees_with_the_false_count():
+    t = _truth()
+    # on lens b; on the look-alike e; nowhere; on lens d by its cutout centre but 3" off by
+    # its lens position (what counts); 1" from lens a
+    cat = Table({"id": ["x1", "x2", "x3", "x4", "x5"],
+                 "ra": [t["ra"][1], t["ra"][4], 151.0, t["ra"][3], t["ra"][0] + ARCSEC],
+                 "dec": [2.0] * 5, "ra_lens": [t["ra"][1], t["ra"][4], 151.0,
+                                               t["ra"][3] + 3 * ARCSEC, t["ra"][0] + ARCSEC],
+                 "dec_lens": [2.0] * 5, "kind": ["double"] * 5, "status": ["ok"] * 5,
+                 "is_lens": [True] * 5})
+    m = match_truth(cat, t)
+    assert m == [{"type": "double", "id": "b"}, {"type": "dud", "id": "e"},
+                 {"type": "", "id": ""}, {"type": "", "id": ""}, {"type": "quad", "id": "a"}]
+    fates = lens_fates(t, Table(names=("ra", "dec", "ra_det", "dec_det", "cut")), cat)
+    false = score_release(t, cat, fates, 1.0)["false_candidates"]
+    assert false == sum(x["type"] not in ("quad", "double") for x in m) == 3
+    assert match_truth(cat[:0], t) == [] and match_truth(cat, t[:0])[0]["type"] == ""
 
 
 def test_funnel_counts_add_up_over_tiles():

@@ -89,7 +89,8 @@ rule compare:
 
 rule gallery:
     input:
-        "results/{release}/candidates.h5",
+        catalogue="results/{release}/candidates.h5",
+        truth=get_truth,
     output:
         figures=report(
             directory("results/{release}/figures"),
