@@ -1,6 +1,7 @@
 # chitah: a survey pipeline for strongly lensed quasars (Chan et al. 2015).
 # Stages: tiles -> detect/preselect -> PSF -> cutouts -> classify (Cases 1/2, then 3/4)
-#         -> per-release catalogue -> summary, comparison of releases, report.
+#         -> per-release catalogue -> summary, comparison of releases, report
+#         (its front page: workflow/report/workflow.rst).
 
 from snakemake.utils import min_version, validate
 
@@ -13,12 +14,17 @@ configfile: "config.yaml"
 validate(config, "workflow/schemas/config.schema.yaml")
 
 
+# snakemake --report report.html opens on this page: what ran, the funnel, the candidates
+report: "workflow/report/workflow.rst"
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/demo.smk"
 include: "workflow/rules/preselect.smk"
 include: "workflow/rules/psf.smk"
 include: "workflow/rules/cutouts.smk"
 include: "workflow/rules/classify.smk"
+include: "workflow/rules/report.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/validate.smk"
 

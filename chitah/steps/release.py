@@ -313,7 +313,7 @@ def _write_cutouts(f, stacks, wanted):
 
 
 def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected=(),
-                      funnel_png=None, match=1.5):
+                      funnel_png=None, match=1.5, page=None, links=None):
     """Counts of the release, its loss funnel, and with a truth table the fate of every
     injected object (:mod:`chitah.survey.funnel`).
 
@@ -331,6 +331,10 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
         A figure of the funnel.
     match : float
         Arcsec within which a candidate is an injected object.
+    page : path, optional
+        The release's section of the report's front page (HTML,
+        :func:`chitah.steps.report.summary_section`), linking to ``links``
+        ({words: path} of report items).
 
     Returns
     -------
@@ -388,6 +392,10 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
         from ..evaluation.plots import funnel_figure
 
         funnel_figure(funnel_png, s["funnel"], fates, title=str(cat.meta.get("release", "")))
+    if page:
+        from .report import summary_section
+
+        summary_section(s, cat, page, release=str(cat.meta.get("release", "")), links=links)
     return s
 
 
@@ -576,9 +584,11 @@ def _draw(task):
 
 
 def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs=1,
-            truth=None, match=1.5):
+            truth=None, match=1.5, page=None, index=None):
     """Figures of every candidate in ``out_dir``, contact sheets of the best ``top`` per
-    kind (``sheets``: {"quad": path, "double": path}) and the chi^2 histograms.
+    kind (``sheets``: {"quad": path, "double": path}) and the chi^2 histograms; with
+    ``page`` and ``index``, the candidates' section of the report's front page (HTML) and
+    their record (JSON) that labels the figures in the report (:mod:`chitah.steps.report`).
 
     With the ``truth`` table of a simulated release, every figure and thumbnail says whether
     the candidate is an injected lens or a false candidate
@@ -615,6 +625,23 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
                 float(meta.get("chi2_double", 1.0)), is_lens=cat["is_lens"],
                 title=r"$\chi^2$ of the fitted objects" + (f" of release {release}"
                                                            if release else ""))
+    if page or index:
+        from ..evaluation.figures import flag_names
+        from .report import candidates_section, write_candidate_index
+
+        rows = {str(r["id"]): r for r in cat[np.asarray(cat["is_lens"], bool)]} \
+            if len(cat) else {}
+        entries = [{"id": oid, "figure": t[0], "kind": str(rows[oid]["kind"]),
+                    "chi2": float(rows[oid]["chi2"]), "theta_e": float(rows[oid]["theta_e"]),
+                    "tile": str(rows[oid]["tile"]) if "tile" in cat.colnames else "",
+                    "flags": flag_names(rows[oid]["flags"]),
+                    "truth": truths.get(oid) if truth is not None else None}
+                   for oid, t in zip(cands, tasks, strict=True)]
+        if index:
+            write_candidate_index(entries, index)
+        if page:
+            candidates_section(entries, page, release=release, sheets=sheets,
+                               chi2_png=chi2_png)
     return len(tasks)
 
 

@@ -70,3 +70,11 @@ def demo_run(tmp_path_factory):
               "demo": TINY_DEMO}
     res = run_snakemake(wd, config, "--cores", "2")
     return wd, config, res
+
+
+@pytest.fixture(scope="session")
+def demo_report(demo_run):
+    """report.html of the tiny demo run (``snakemake --report``), made once."""
+    wd, config, _ = demo_run
+    run_snakemake(wd, config, "--report", "report.html")
+    return wd / "report.html"

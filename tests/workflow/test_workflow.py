@@ -107,11 +107,13 @@ def test_nothing_to_do_after_a_run(demo_run):
     assert jobs_of(res.stdout) == []
 
 
-def test_report(demo_run):
-    wd, config, _ = demo_run
-    run_snakemake(wd, config, "--report", "report.html")
-    html = (wd / "report.html").read_text(errors="replace")
+def test_report(demo_report):
+    html = demo_report.read_text(errors="replace")
     assert "candidates" in html and len(html) > 10000
+    # the front page takes in each release's sections (tests/workflow/test_report.py
+    # looks at it in a browser)
+    assert "chitah: lensed-quasar candidates" in html and "Release demo" in html
+    assert "chitah-candidates" in html
 
 
 def test_new_tiles_and_releases_rerun_only_what_is_new(demo_tiles, tmp_path):

@@ -12,6 +12,7 @@ rule aggregate:
             "results/{release}/candidates.h5",
             caption="../report/candidates.rst",
             category="Catalogue",
+            subcategory="{release}",
         ),
     params:
         config=config,
@@ -39,17 +40,21 @@ rule summary:
             "results/{release}/summary.json",
             caption="../report/summary.rst",
             category="Summary",
+            subcategory="{release}",
         ),
         table=report(
             "results/{release}/candidates.ecsv",
             caption="../report/table.rst",
             category="Catalogue",
+            subcategory="{release}",
         ),
         funnel=report(
             "results/{release}/funnel.png",
             caption="../report/funnel.rst",
             category="Summary",
+            subcategory="{release}",
         ),
+        page="results/{release}/report/summary.html",  # on the report's front page
     log:
         "logs/{release}/summary.log",
     threads: 1
@@ -97,23 +102,29 @@ rule gallery:
             patterns=["{id}.png"],
             caption="../report/figure.rst",
             category="Candidates",
-            subcategory="{release}",
+            subcategory=report_figure_subcategory,
+            labels=report_figure_labels,
         ),
         quads=report(
             "results/{release}/gallery_quads.png",
             caption="../report/gallery.rst",
-            category="Candidates",
+            category="Galleries",
+            subcategory="{release}",
         ),
         doubles=report(
             "results/{release}/gallery_doubles.png",
             caption="../report/gallery.rst",
-            category="Candidates",
+            category="Galleries",
+            subcategory="{release}",
         ),
         chi2=report(
             "results/{release}/chi2.png",
             caption="../report/chi2.rst",
             category="Summary",
+            subcategory="{release}",
         ),
+        page="results/{release}/report/candidates.html",  # on the report's front page
+        index="results/{release}/report/candidates.json",  # labels the figures
     params:
         settings=get_classify_settings(),
     log:

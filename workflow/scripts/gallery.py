@@ -1,5 +1,6 @@
 """Figures of every candidate, contact sheets and chi^2 histograms of a release (with a
-truth table: injected lenses and false candidates marked)."""
+truth table: injected lenses and false candidates marked), and their section of the
+report's front page."""
 
 import sys
 
@@ -12,5 +13,6 @@ sm = snakemake  # noqa: F821
 n = gallery(sm.input.catalogue, sm.output.figures, {"quad": sm.output.quads,
                                                      "double": sm.output.doubles},
             sm.output.chi2, settings=Settings.from_dict(sm.params.settings), jobs=sm.threads,
-            truth=sm.input.truth[0] if sm.input.truth else None)
+            truth=sm.input.truth[0] if sm.input.truth else None, page=sm.output.page,
+            index=sm.output.index)
 print(f"{n} candidate figures", file=sys.stderr)
