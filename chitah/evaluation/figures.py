@@ -267,7 +267,7 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
         else:
             ax.imshow(_stretch(img), origin="lower", cmap="gray", extent=ext,
                       interpolation="nearest")
-        ax.set_title(name, fontsize=10.5)
+        ax.set_title(name, fontsize=10.5, y=1.0)  # (a fixed place: no layout search)
         ax.set_aspect("equal")
         ax.set_xlabel('x (arcsec)', fontsize=9)
         ax.tick_params(labelsize=8)
@@ -472,7 +472,8 @@ def contact_sheet(path, cutouts, labels, *, ncol=8, title="", dpi=100, frames=No
                 sp.set_linewidth(4)
         parts = str(label).split("\n")
         ax.set_title("\n".join(p for p in parts if not p.startswith("WARNING")), fontsize=9,
-                     pad=4, color=frame if frame is not None else "black", linespacing=1.1)
+                     pad=4, color=frame if frame is not None else "black", linespacing=1.1,
+                     y=1.0)
         warn = [p for p in parts if p.startswith("WARNING")]
         if warn:
             ax.text(0.5, 0.04, "\n".join(w.replace("WARNING ", "! ") for w in warn),

@@ -391,7 +391,9 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
     if funnel_png:
         from ..evaluation.plots import funnel_figure
 
-        funnel_figure(funnel_png, s["funnel"], fates, title=str(cat.meta.get("release", "")))
+        release = str(cat.meta.get("release", "") or "")
+        funnel_figure(funnel_png, s["funnel"], fates,
+                      title="loss funnel" + (f" of release {release}" if release else ""))
     if page:
         from .report import summary_section
 
