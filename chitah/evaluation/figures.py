@@ -232,7 +232,7 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
     fig = plt.figure(figsize=(14, 8.2))
     drawn["heading"], below = _heading(fig, row, title, settings, truth)
     grid = fig.add_gridspec(2, 4, left=0.05, right=0.985, bottom=0.06,
-                            top=below - 0.4 / fig.get_figheight(), wspace=0.3, hspace=0.28)
+                            top=below - 0.4 / fig.get_figheight(), wspace=0.3, hspace=0.16)
     axes = [fig.add_subplot(grid[i, j]) for i in range(2) for j in range(3 if i else 4)]
     legend = []  # (handle, label) of every marker drawn
 
@@ -247,6 +247,8 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
              "lens light L", "quasar images Q and the best model",
              "Q - point sources (PSF-smoothed)")
     images = (None, g, z, l_img, q_img, r_img)
+    step = max(1, int(np.ceil((ext[1] - ext[0]) / 9)))
+    ticks = np.arange(np.ceil(ext[0] / step) * step, ext[1], step)
     for k, (ax, img, name) in enumerate(zip(axes[:6], images, names, strict=True)):
         if k == 0:
             ax.imshow(true_colour(g, z, zeropoints), origin="lower", extent=ext,
@@ -269,8 +271,12 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
                       interpolation="nearest")
         ax.set_title(name, fontsize=10.5, y=1.0)  # (a fixed place: no layout search)
         ax.set_aspect("equal")
-        ax.set_xlabel('x (arcsec)', fontsize=9)
+        # whole arcsec, labelled on the left and at the bottom of each row (one frame)
+        ax.set_xticks(ticks, labels=[f"{t:g}" for t in ticks] if k >= 4 else [])
+        ax.set_yticks(ticks, labels=[f"{t:g}" for t in ticks] if k in (0, 4) else [])
         ax.tick_params(labelsize=8)
+    for ax in axes[4:6]:
+        ax.set_xlabel('x (arcsec)', fontsize=9)
     for ax in (axes[0], axes[4]):
         ax.set_ylabel('y (arcsec)', fontsize=9)
     lx, ly = _value(row, "light_x"), _value(row, "light_y")
