@@ -98,6 +98,7 @@ def funnel_figure(path, funnel, fates=(), *, title=""):
     ax.set_yticks(range(len(names)), names, fontsize=9)
     ax.invert_yaxis()
     ax.set_xscale("log")
+    ax.set_xlim(right=max(vals) * 2.5)  # room for the counts
     ax.set_xlabel("objects left (log scale)")
     ax.set_title("objects after each step", fontsize=10)
     if fates:
@@ -107,13 +108,14 @@ def funnel_figure(path, funnel, fates=(), *, title=""):
         width = 0.8 / max(len(kinds), 1)
         for j, kind in enumerate(kinds):
             c = [sum(f["type"] == kind and f["stage"] == st for f in fates) for st in STAGES]
+            names = {"quad": "quads", "double": "doubles", "dud": "look-alikes (duds)"}
             ax.barh(np.arange(len(STAGES)) + (j - (len(kinds) - 1) / 2) * width, c, width,
-                    color=colours[kind], label=f"{kind} ({sum(c)})")
+                    color=colours[kind], label=f"injected {names[kind]} ({sum(c)})")
         ax.set_yticks(range(len(STAGES)), [f"lost: {s}" if s != "candidate" else s
                                           for s in STAGES], fontsize=9)
         ax.invert_yaxis()
         ax.set_xlabel("injected objects")
-        ax.legend(fontsize=9, loc="lower right")
+        ax.legend(fontsize=9, loc="center right")
         ax.set_title("where each injected object ended", fontsize=10)
     fig.suptitle(title or "loss funnel", fontsize=11)
     fig.tight_layout()
