@@ -168,3 +168,14 @@ def test_the_figure_replays_the_image_stage_the_row_was_classified_with():
     assert np.nanmax(np.abs(tpl.phot.points_only() - tpl.phot.q)) > 0
     assert replay_image_stage(s.g, s.z, s.psf_g, s.psf_z, 0.186, {"case": 0, "flags": 0}) \
         is None
+
+
+def test_funnel_figure_with_and_without_the_fates(tmp_path):
+    from chitah.evaluation.plots import funnel_figure
+
+    funnel = {"detected": 1168, "after magnitude": 515, "cut out": 330, "candidates": 36}
+    fates = [{"type": "quad", "stage": "candidate"}, {"type": "dud", "stage": "rejected"}]
+    funnel_figure(tmp_path / "f1.png", funnel, fates, title="loss funnel of release r")
+    funnel_figure(tmp_path / "f2.png", funnel)
+    with Image.open(tmp_path / "f1.png") as a, Image.open(tmp_path / "f2.png") as b:
+        assert a.size[0] > b.size[0] > 300  # the fates panel beside the counts
