@@ -41,6 +41,9 @@ __all__ = ["FLAG_NOTES", "candidate_figure", "chi2_figure", "contact_sheet", "fl
 #: What each flag of the ``flags`` column (:data:`chitah.columns.FLAGS`) means on a figure:
 #: ``(warning, words)``.  A warning is a reason to doubt the fit, shown in red under the
 #: figure's heading and marked on the contact sheets; the others say how it was fitted.
+#: Size (inches) of :func:`candidate_figure`'s figure; pixels are this times its ``dpi``.
+CANDIDATE_FIGSIZE = (14, 8.2)
+
 FLAG_NOTES = {
     "masked": (True, "some pixels were masked (non-finite, zero variance or the mask)"),
     "edge": (True, "the cutout crosses a tile edge and was padded"),
@@ -229,7 +232,7 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
         r_img, drawn["fifth"] = _residual(quasar, row, replayed.fwhm / pixel_scale,
                                           pixel_scale)
         drawn["residual"] = r_img
-    fig = plt.figure(figsize=(14, 8.2))
+    fig = plt.figure(figsize=CANDIDATE_FIGSIZE)
     drawn["heading"], below = _heading(fig, row, title, settings, truth)
     grid = fig.add_gridspec(2, 4, left=0.05, right=0.985, bottom=0.06,
                             top=below - 0.4 / fig.get_figheight(), wspace=0.3, hspace=0.16)

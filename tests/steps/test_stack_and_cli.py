@@ -153,6 +153,9 @@ def test_release_gallery_draws_every_candidate_once_in_parallel(stack, tmp_path)
 def test_show_draws_several_objects_and_names_an_unknown_id(stack, tmp_path, capsys):
     from PIL import Image
 
+    from chitah.evaluation.figures import CANDIDATE_FIGSIZE
+
+    size = tuple(round(v * 100) for v in CANDIDATE_FIGSIZE)  # at the default 100 dpi
     cat = tmp_path / "cat.h5"
     assert main(["classify", str(stack), "-o", str(cat), "--quiet"]) == 0
     out = tmp_path / "figs"
@@ -160,7 +163,7 @@ def test_show_draws_several_objects_and_names_an_unknown_id(stack, tmp_path, cap
                  str(out)]) == 0
     for name in ("obj-0.png", "obj-1.png"):
         with Image.open(out / name) as im:
-            assert im.format == "PNG" and im.size == (2000, 380)
+            assert im.format == "PNG" and im.size == size
     one = tmp_path / "one.png"
     assert main(["show", str(cat), "nope", "obj-3", "--stack", str(stack), "-o",
                  str(tmp_path / "more")]) == 1
@@ -168,7 +171,7 @@ def test_show_draws_several_objects_and_names_an_unknown_id(stack, tmp_path, cap
     assert (tmp_path / "more" / "obj-3.png").exists()
     assert main(["show", str(cat), "obj-3", "--stack", str(stack), "-o", str(one)]) == 0
     with Image.open(one) as im:
-        assert im.size == (2000, 380)
+        assert im.size == size
 
 
 def test_redecide_changes_only_the_decision_and_names_what_it_did(stack, tmp_path, capsys):
