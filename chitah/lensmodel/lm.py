@@ -42,8 +42,9 @@ def levenberg_marquardt(fun, p0, *, max_iter=100, ftol=1e-6, atol=1e-14,
     ----------
     fun : callable
         ``fun(p, rows) -> (res, jac)`` with ``p`` of shape (R, n) holding the current
-        parameters of problems ``rows`` (indices into ``p0``), ``res`` (R, m) and ``jac``
-        (R, m, n).
+        parameters of problems ``rows`` (indices into ``p0``, increasing), ``res`` (R, m)
+        and ``jac`` (R, m, n).  The solver keeps the arrays it is given: ``fun`` must return
+        new ones at every call.
     p0 : ndarray, (S, n)
         Starting points.
     max_iter : int
@@ -69,48 +70,75 @@ def levenberg_marquardt(fun, p0, *, max_iter=100, ftol=1e-6, atol=1e-14,
     p = np.array(p0, dtype=float)
     S, n = p.shape
     res, jac = fun(p, np.arange(S))
-    f = np.sum(res * res, axis=1)
+    f = (res * res).sum(axis=1)  # the method: np.sum's wrapper costs as much again
     lam = np.full(S, lam0)
     nu = np.full(S, 2.0)
     done = ~np.isfinite(f) | (f < atol)
     eye = np.eye(n)
+    pruning = prune is not None and groups is not None
+    if pruning:
+        n_groups = int(groups.max()) + 1
     it = 0
+    # Rows are stepped together; while every row is active the arrays are used whole
+    # (no gathers and scatters), which is most of the cost for the few rows of one fit.
     for it in range(1, max_iter + 1):  # noqa: B007 - reported below
-        act = np.flatnonzero(~done)
+        act = (~done).nonzero()[0]
         if act.size == 0:
             break
-        ja, ra = jac[act], res[act]
+        full = act.size == S
+        if full:
+            ja, ra, pa, fa, la = jac, res, p, f, lam
+        else:
+            ja, ra, pa, fa, la = jac[act], res[act], p[act], f[act], lam[act]
         jt = ja.transpose(0, 2, 1)
         a = jt @ ja
         g = (jt @ ra[..., None])[..., 0]
         d = a.diagonal(axis1=1, axis2=2)
         d = np.maximum(d, 1e-12 * np.maximum(d.max(axis=1, keepdims=True), 1e-300))
-        lam_d = lam[act, None] * d
+        lam_d = la[:, None] * d
         lhs = a + lam_d[:, :, None] * eye
         step = np.linalg.solve(lhs, -g[..., None])[..., 0]
         # predicted decrease of sum(res^2) by the linear model (Nielsen 1999)
         js = (ja @ step[..., None])[..., 0]
-        pred = np.sum(js * js, axis=1) + 2.0 * np.sum(lam_d * step * step, axis=1)
-        trial = p[act] + step
+        pred = (js * js).sum(axis=1) + 2.0 * (lam_d * step * step).sum(axis=1)
+        trial = pa + step
         rn, jn = fun(trial, act)
-        fn = np.sum(rn * rn, axis=1)
-        better = np.isfinite(fn) & (fn < f[act])
-        good = act[better]
-        gain = f[good] - fn[better]
-        rho = gain / np.maximum(pred[better], 1e-300)
-        p[good], res[good], jac[good] = trial[better], rn[better], jn[better]
-        small = gain <= ftol * fn[better] + atol
-        f[good] = fn[better]
-        lam[good] = np.maximum(lam[good] * np.maximum(1 / 3, 1 - (2 * rho - 1) ** 3), 1e-12)
-        nu[good] = 2.0
-        bad = act[~better]
-        lam[bad] *= nu[bad]
-        nu[bad] *= 2.0
-        done[good[small | (f[good] < atol)]] = True
-        done[bad[lam[bad] > 1e10]] = True
-        if prune is not None and groups is not None:
+        fn = (rn * rn).sum(axis=1)
+        better = np.isfinite(fn) & (fn < fa)
+        if better.all():  # every step accepted: no selection needed
+            gain = fa - fn
+            rho = gain / np.maximum(pred, 1e-300)
+            small = gain <= ftol * fn + atol
+            new_lam = np.maximum(la * np.maximum(1 / 3, 1 - (2 * rho - 1) ** 3), 1e-12)
+            if full:
+                p, res, jac, f, lam = trial, rn, jn, fn, new_lam
+                nu[:] = 2.0
+            else:
+                p[act], res[act], jac[act], f[act], lam[act] = trial, rn, jn, fn, new_lam
+                nu[act] = 2.0
+            done[act[small | (fn < atol)]] = True
+        else:
+            good = act[better]
+            gain = fa[better] - fn[better]
+            rho = gain / np.maximum(pred[better], 1e-300)
+            p[good], res[good], jac[good] = trial[better], rn[better], jn[better]
+            small = gain <= ftol * fn[better] + atol
+            f[good] = fn[better]
+            lam[good] = np.maximum(lam[good] * np.maximum(1 / 3, 1 - (2 * rho - 1) ** 3),
+                                   1e-12)
+            nu[good] = 2.0
+            bad = act[~better]
+            lam[bad] *= nu[bad]
+            nu[bad] *= 2.0
+            done[good[small | (f[good] < atol)]] = True
+            done[bad[lam[bad] > 1e10]] = True
+        if pruning:
             conv = done & np.isfinite(f)
-            best = np.full(groups.max() + 1, np.inf)
-            np.minimum.at(best, groups[conv], f[conv])
-            done |= f > best[groups] * (1 + prune) + prune
+            if n_groups == 1:
+                if conv.any():
+                    done |= f > f[conv].min() * (1 + prune) + prune
+            else:
+                best = np.full(n_groups, np.inf)
+                np.minimum.at(best, groups[conv], f[conv])
+                done |= f > best[groups] * (1 + prune) + prune
     return LMResult(p, f, done & np.isfinite(f), it)
