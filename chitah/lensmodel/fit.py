@@ -214,6 +214,17 @@ def _prepare(x, y, center, sigma_image, sigma_center, n_images, what, errors):
 # --- starts ------------------------------------------------------------------------------
 
 
+def _median_distance(x, y, center):
+    """Median image distance from the light centre of every row (``np.median``'s value).
+
+    By sorting: ``np.median`` costs ~10x more for these few images per row.  The
+    positions are finite (checked by :func:`_prepare`).
+    """
+    r = np.sort(np.hypot(x - center[:, :1], y - center[:, 1:]), axis=1)
+    k = r.shape[1]
+    return r[:, k // 2] if k % 2 else (r[:, k // 2 - 1] + r[:, k // 2]) / 2.0
+
+
 def _config_pa_q(x, y, center):
     """Orientation (radians) and axis ratio of the configurations' second moments."""
     dx, dy = x - center[:, :1], y - center[:, 1:]
@@ -235,7 +246,7 @@ def sie_starts(x, y, center, q_min=0.2):
     """
     x, y, center = np.atleast_2d(x), np.atleast_2d(y), np.atleast_2d(center)
     n = x.shape[0]
-    r0 = np.median(np.hypot(x - center[:, :1], y - center[:, 1:]), axis=1)
+    r0 = _median_distance(x, y, center)
     phi_c, q_c = _config_pa_q(x, y, center)
     grid_q = np.repeat([max(v, q_min + 0.02) for v in (0.75, 0.5, q_min + 0.05)], 6)
     grid_phi = np.tile(np.deg2rad(np.arange(0, 180, 30)), 3)
@@ -286,7 +297,7 @@ class SourcePlaneProblem:
     def __init__(self, spec, x, y, center, sigma, sigma_c, kind, q_min, gamma_max,
                  sigma_e=None):
         self.spec, self.x, self.y = spec, x, y
-        r0 = np.median(np.hypot(x - center[:, :1], y - center[:, 1:]), axis=1)
+        r0 = _median_distance(x, y, center)
         self.log_c, self.log_h = np.log(np.maximum(r0, 1e-6)), np.log(30.0)
         self.center, self.sigma, self.sigma_c, self.kind = center, sigma, sigma_c, kind
         self.sigma_e = sigma_e
@@ -370,23 +381,30 @@ def _run(prob, starts, max_iter, groups=None, prune=None):
 
 
 def _best_distinct(params, chi2, n_cfg, per, n_keep):
-    """Row indices of the best ``n_keep`` distinct starts of every configuration."""
+    """Row indices of the best ``n_keep`` distinct starts of every configuration.
+
+    Greedy, best first: a start is kept if every parameter differs by more than 1e-3 from
+    those of every start kept before it; duplicates of the best pad a configuration with
+    fewer distinct starts.
+    """
     chi2 = np.where(np.isfinite(chi2), chi2, np.inf).reshape(n_cfg, per)
     order = np.argsort(chi2, axis=1, kind="stable")
-    rows = []
+    p = params.reshape(n_cfg, per, -1)
+    rows = np.empty((n_cfg, n_keep), dtype=int)
     for i in range(n_cfg):
-        base = i * per
-        keep = [base + order[i, 0]]
-        for j in order[i, 1:]:
+        po = p[i, order[i]]
+        # far[j][k]: starts j and k (in order of chi2) are distinct
+        far = (np.abs(po[:, None] - po[None]).max(axis=2) > 1e-3).tolist()
+        keep = [0]
+        for j in range(1, per):
             if len(keep) == n_keep:
                 break
-            cand = params[base + j]
-            if all(np.max(np.abs(cand - params[k])) > 1e-3 for k in keep):
-                keep.append(base + j)
-        while len(keep) < n_keep:  # pad with duplicates to keep a rectangular batch
-            keep.append(keep[0])
-        rows.append(keep)
-    return np.array(rows)
+            fj = far[j]
+            if all(fj[k] for k in keep):
+                keep.append(j)
+        keep += [0] * (n_keep - len(keep))  # pad with duplicates: a rectangular batch
+        rows[i] = i * per + order[i, keep]
+    return rows
 
 
 def _search(spec, x, y, center, sig, sigc, kind, starts, q_min, gamma_max, max_iter,
