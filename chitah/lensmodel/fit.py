@@ -18,6 +18,7 @@ import numpy as np
 
 from .batch import MODELS, ellipticity_to_q_phi, q_phi_to_ellipticity
 from .chi2 import CHI2_KINDS, residuals
+from .fused import sie_paper
 from .lm import levenberg_marquardt
 
 __all__ = ["LensFit", "LensFitBatch", "fit_sie", "fit_sie_batch", "fit_sie_double_batch",
@@ -292,6 +293,12 @@ class SourcePlaneProblem:
     modulus, the centre unchanged.  Bounds hold by construction.  With ``sigma_e`` the
     ellipticity has a Gaussian prior of that width per component (two residual rows after
     the centre's).
+
+    ``prob(u, rows)`` returns the residuals and ``d res / d u`` of the rows ``rows`` (an
+    index array or a slice) at ``u``.  For the SIE with the paper's chi^2 (``fused``) they
+    come from the one-pass :func:`chitah.lensmodel.fused.sie_paper`; otherwise, and always
+    from :meth:`generic`, from the model, the chi^2 and the chain rule composed.  The two
+    agree to rounding.
     """
 
     def __init__(self, spec, x, y, center, sigma, sigma_c, kind, q_min, gamma_max,
@@ -305,6 +312,12 @@ class SourcePlaneProblem:
         self.pairs = [(1, 2, (1.0 - q_min) / (1.0 + q_min))] if spec.name != "sis" else []
         if spec.name == "sie_shear":
             self.pairs.append((5, 6, gamma_max))
+        # the SIE with the paper's chi^2 has a one-pass evaluation (chitah.lensmodel.fused)
+        self.fused = spec.name == "sie" and kind == "paper"
+        if self.fused:
+            self.const_jac = np.zeros((x.shape[0], 2, spec.n_params))
+            self.const_jac[:, 0, self.ic] = self.const_jac[:, 1, self.ic + 1] = 1.0 / sigma_c
+            self._all = np.arange(x.shape[0])
 
     def to_physical(self, u, with_jac=False, rows=slice(None)):
         p = u.copy()
@@ -359,6 +372,17 @@ class SourcePlaneProblem:
         return ev, (res, jsrc, src, mu)
 
     def __call__(self, u, rows):
+        if self.fused:
+            if isinstance(rows, np.ndarray) and rows.size == self._all.size \
+                    and (rows == self._all).all():
+                rows = slice(None)  # every row, in order: views instead of copies
+            return sie_paper(u, self.x[rows], self.y[rows], self.center[rows], self.sigma[rows],
+                             self.sigma_c[rows], self.log_c[rows], self.log_h,
+                             self.pairs[0][2], self.const_jac[rows], self.sigma_e)
+        return self.generic(u, rows)
+
+    def generic(self, u, rows):
+        """Residuals and ``d res / d u``: the model, the chi^2 and the chain rule composed."""
         p, dp = self.to_physical(u, with_jac=True, rows=rows)
         _, (res, jsrc, _, _) = self.evaluate(p, rows)
         S, n = p.shape
