@@ -18,7 +18,7 @@ import numpy as np
 
 from .batch import MODELS, ellipticity_to_q_phi, q_phi_to_ellipticity
 from .chi2 import CHI2_KINDS, residuals
-from .fused import sie_paper
+from .fused import sie_paper, sis_paper
 from .lm import levenberg_marquardt
 
 __all__ = ["LensFit", "LensFitBatch", "fit_sie", "fit_sie_batch", "fit_sie_double_batch",
@@ -295,8 +295,8 @@ class SourcePlaneProblem:
     the centre's).
 
     ``prob(u, rows)`` returns the residuals and ``d res / d u`` of the rows ``rows`` (an
-    index array or a slice) at ``u``.  For the SIE with the paper's chi^2 (``fused``) they
-    come from the one-pass :func:`chitah.lensmodel.fused.sie_paper`; otherwise, and always
+    index array or a slice) at ``u``.  For the SIE and the SIS with the paper's chi^2
+    (``fused``) they come from the one-pass :mod:`chitah.lensmodel.fused`; otherwise, and always
     from :meth:`generic`, from the model, the chi^2 and the chain rule composed.  The two
     agree to rounding.
     """
@@ -312,8 +312,10 @@ class SourcePlaneProblem:
         self.pairs = [(1, 2, (1.0 - q_min) / (1.0 + q_min))] if spec.name != "sis" else []
         if spec.name == "sie_shear":
             self.pairs.append((5, 6, gamma_max))
-        # the SIE with the paper's chi^2 has a one-pass evaluation (chitah.lensmodel.fused)
-        self.fused = spec.name == "sie" and kind == "paper"
+        # the SIE and the SIS with the paper's chi^2 have one-pass evaluations
+        # (chitah.lensmodel.fused)
+        self.fused = kind == "paper" and (spec.name == "sie"
+                                          or (spec.name == "sis" and sigma_e is None))
         if self.fused:
             self.const_jac = np.zeros((x.shape[0], 2, spec.n_params))
             self.const_jac[:, 0, self.ic] = self.const_jac[:, 1, self.ic + 1] = 1.0 / sigma_c
@@ -376,6 +378,10 @@ class SourcePlaneProblem:
             if isinstance(rows, np.ndarray) and rows.size == self._all.size \
                     and (rows == self._all).all():
                 rows = slice(None)  # every row, in order: views instead of copies
+            if self.spec.name == "sis":
+                return sis_paper(u, self.x[rows], self.y[rows], self.center[rows],
+                                 self.sigma[rows], self.sigma_c[rows], self.log_c[rows],
+                                 self.log_h, self.const_jac[rows])
             return sie_paper(u, self.x[rows], self.y[rows], self.center[rows], self.sigma[rows],
                              self.sigma_c[rows], self.log_c[rows], self.log_h,
                              self.pairs[0][2], self.const_jac[rows], self.sigma_e)

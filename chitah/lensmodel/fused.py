@@ -1,4 +1,5 @@
-"""The SIE fit's objective in one pass: residuals and Jacobian of Eq. (10) in solver space.
+"""The SIE and SIS fits' objective in one pass: residuals and Jacobian of Eq. (10) in
+solver space.
 
 :class:`chitah.lensmodel.fit.SourcePlaneProblem` composes three steps for every solver
 iteration: the bounded reparametrisation (``u -> p`` and its Jacobian ``dp/du``), the lens
@@ -16,10 +17,12 @@ the images once (same-shape operations are cheaper than broadcasting ones), the 
 vectors to rotate are rotated together, derivatives are built with the parameter axis
 leading, sums over the images are products with a vector of ones, and the constant rows
 of the centre prior are precomputed.  It is about 1.5-1.8x faster than the composition for
-1-40 rows.  The formulas are those of the three modules (see them for the derivations);
-the rounding differs (~1e-15 relative) and the tests check the two paths against each
-other.  :class:`~chitah.lensmodel.fit.SourcePlaneProblem` uses it for ``"sie"`` with
-``chi2="paper"``; every other model and chi^2 takes the composition.
+1-40 rows.  :func:`sis_paper` does the same for the SIS of doubles (~1.5x).  The
+formulas are those of the three modules (see them for the derivations); the rounding
+differs (~1e-15 relative) and the tests check the two paths against each other.
+:class:`~chitah.lensmodel.fit.SourcePlaneProblem` uses them for ``"sie"`` and ``"sis"``
+(without a prior) with ``chi2="paper"``; every other model and chi^2 (the SIE + shear, the
+tensor chi^2) takes the composition.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from .batch import E_MIN
 from .chi2 import MU_MAX
 from .profiles import R_MIN
 
-__all__ = ["sie_paper"]
+__all__ = ["sie_paper", "sis_paper"]
 
 _DET_FLOOR = 1.0 / MU_MAX
 
@@ -158,32 +161,73 @@ def sie_paper(u, x, y, light, sigma, sigma_c, log_c, log_h, m_e, const_jac, sigm
     # the derivatives of (alpha_x, alpha_y, kappa) with respect to u, (5, 3, R, K)
     d = np.array([w0 * np.array([ax, ay, kappa]), qu1 * vq + pu1 * vp, qu2 * vq + pu2 * vp,
                   np.array([-hx * dy, hx * dx, gx[2]]), np.array([hy * dy, -hy * dx, gy[2]])])
-    # --- the paper's chi^2 (chi2._paper) -----------------------------------------------
-    det = 1.0 - k2
-    ad = np.abs(det)
-    keep = ad >= _DET_FLOOR
-    adf = np.maximum(ad, _DET_FLOOR)
-    s = 1.0 / np.sqrt(adf)
-    ds = ((s / np.copysign(adf, det)) * keep) * d[:, 2]  # (5, R, K)
-    ones = np.ones(K)  # sums over the images as products (cheaper than reductions)
-    ssum = np.repeat((s @ ones)[:, None], K, axis=1)
-    beta = np.array([x - ax, y - ay])
-    sb = s * beta
-    dev = beta - np.repeat((sb @ ones)[..., None], K, axis=2) / ssum
-    # d (s dev) / d u before the model source's own derivative, (5, 2, R, K)
-    tt = ds[:, None] * dev - s * d[:, :2]
-    jsrc = (tt - s * ((tt @ ones)[..., None] / ssum)) / sigma
-    npair = 1 if sigma_e is None else 2
-    rb = np.empty((R, K + npair, 2))
-    rb[:, :K] = ((s / sigma) * dev).transpose(1, 2, 0)
-    rb[:, K] = (u[:, 3:5] - light) / sigma_c[:, None]
-    jb = np.empty((R, K + npair, 2, 5))
-    jb[:, :K] = jsrc.transpose(2, 3, 1, 0)
-    jb[:, K] = const_jac
+    rb, jb = _paper(u[:, 3:5], x, y, ax, ay, k2, d, light, sigma, sigma_c, const_jac,
+                    1 if sigma_e is None else 2)
     if sigma_e is not None:
         rb[:, K + 1, 0] = pe1 / sigma_e
         rb[:, K + 1, 1] = pe2 / sigma_e
         jb[:, K + 1] = 0.0
         jb[:, K + 1, 0, 1], jb[:, K + 1, 0, 2] = j11 / sigma_e, j12 / sigma_e
         jb[:, K + 1, 1, 1], jb[:, K + 1, 1, 2] = j12 / sigma_e, j22 / sigma_e
-    return rb.reshape(R, 2 * (K + npair)), jb.reshape(R, 2 * (K + npair), 5)
+    return rb.reshape(R, -1), jb.reshape(R, rb.shape[1] * 2, 5)
+
+
+def sis_paper(u, x, y, light, sigma, sigma_c, log_c, log_h, const_jac):
+    """Residuals and Jacobian (in solver coordinates) of the SIS fit with the paper's chi^2.
+
+    Parameters as in :func:`sie_paper`, with ``u`` of shape (R, 3) (``theta_e``'s solver
+    coordinate and the centre) and ``const_jac`` of shape (R, 2, 3).
+    """
+    R, K = x.shape
+    t0 = np.tanh((u[:, 0] - log_c) / log_h)
+    th = np.exp(log_c + log_h * t0)
+    rk = np.repeat(np.array([th, 1.0 - t0 * t0, u[:, 1], u[:, 2]])[:, :, None], K, axis=2)
+    th, w0, xc, yc = rk
+    # --- the SIS (batch._eval_sis): alpha = theta_e n, 2 kappa = theta_e / r ----------------
+    dx = x - xc
+    dy = y - yc
+    ir2 = 1.0 / np.maximum(dx * dx + dy * dy, R_MIN**2)
+    ir = np.sqrt(ir2)
+    n1, n2 = dx * ir, dy * ir
+    k2 = th * ir
+    fi = k2 * ir2
+    h11, h22, h12 = fi * (dy * dy), fi * (dx * dx), fi * -(dx * dy)
+    ax, ay = th * n1, th * n2
+    kr = 0.5 * k2 * ir  # d kappa / d center = kappa n / r
+    d = np.array([w0 * np.array([ax, ay, 0.5 * k2]), np.array([-h11, -h12, kr * n1]),
+                  np.array([-h12, -h22, kr * n2])])
+    rb, jb = _paper(u[:, 1:3], x, y, ax, ay, k2, d, light, sigma, sigma_c, const_jac, 1)
+    return rb.reshape(R, -1), jb.reshape(R, rb.shape[1] * 2, 3)
+
+
+def _paper(center, x, y, ax, ay, k2, d, light, sigma, sigma_c, const_jac, n_pairs):
+    """The paper's chi^2 (chi2._paper) and the centre prior, as residual and Jacobian pairs.
+
+    ``d`` holds the derivatives of (alpha_x, alpha_y, kappa) with respect to the n solver
+    coordinates, (n, 3, R, K); ``k2 = 2 kappa``.  Returns buffers of shapes (R, K + n_pairs,
+    2) and (R, K + n_pairs, 2, n): the images' (x, y) residuals, the centre prior's, and
+    ``n_pairs - 1`` pairs left for the caller.
+    """
+    R, K = x.shape
+    n = d.shape[0]
+    det = 1.0 - k2
+    ad = np.abs(det)
+    keep = ad >= _DET_FLOOR
+    adf = np.maximum(ad, _DET_FLOOR)
+    s = 1.0 / np.sqrt(adf)
+    ds = ((s / np.copysign(adf, det)) * keep) * d[:, 2]  # d sqrt|mu| / d u, (n, R, K)
+    ones = np.ones(K)  # sums over the images as products (cheaper than reductions)
+    ssum = np.repeat((s @ ones)[:, None], K, axis=1)
+    beta = np.array([x - ax, y - ay])
+    sb = s * beta
+    dev = beta - np.repeat((sb @ ones)[..., None], K, axis=2) / ssum
+    # d (s dev) / d u before the model source's own derivative, (n, 2, R, K)
+    tt = ds[:, None] * dev - s * d[:, :2]
+    jsrc = (tt - s * ((tt @ ones)[..., None] / ssum)) / sigma
+    rb = np.empty((R, K + n_pairs, 2))
+    rb[:, :K] = ((s / sigma) * dev).transpose(1, 2, 0)
+    rb[:, K] = (center - light) / sigma_c[:, None]
+    jb = np.empty((R, K + n_pairs, 2, n))
+    jb[:, :K] = jsrc.transpose(2, 3, 1, 0)
+    jb[:, K] = const_jac
+    return rb, jb

@@ -1,13 +1,13 @@
-"""The one-pass SIE objective (chitah.lensmodel.fused) against the composed one, and the
-single-configuration fit against the batch."""
+"""The one-pass SIE and SIS objectives (chitah.lensmodel.fused) against the composed ones,
+and the single-configuration fits against the batch."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from chitah.lensmodel import fit_sie, fit_sie_batch
+from chitah.lensmodel import fit_sie, fit_sie_batch, fit_sis, fit_sis_batch
 from chitah.lensmodel.batch import MODELS, q_phi_to_ellipticity
-from chitah.lensmodel.fit import SourcePlaneProblem, _prepare, sie_starts
+from chitah.lensmodel.fit import SourcePlaneProblem, _prepare, sie_starts, sis_starts
 from chitah.lensmodel.solve import solve_lens_equation
 
 
@@ -62,11 +62,41 @@ def test_one_pass_jacobian_matches_finite_differences():
     assert np.max(np.abs(jac - num)) < 1e-5 * np.max(np.abs(jac))
 
 
+def test_one_pass_sis_equals_the_composition_and_finite_differences():
+    rng = np.random.default_rng(4)
+    n = 12
+    r, t = rng.uniform(0.3, 2.0, (n, 2)), rng.uniform(0, 2 * np.pi, (n, 2))
+    x, y, c, sig, sigc, _ = _prepare(r * np.cos(t), r * np.sin(t), rng.normal(0, 0.1, (n, 2)),
+                                     rng.uniform(0.05, 0.3, (n, 2)), 0.2, 2, "test", "raise")
+    starts = sis_starts(x, y, c)
+    m = starts.shape[1]
+    prob = SourcePlaneProblem(MODELS["sis"], *(np.repeat(a, m, 0) for a in (x, y, c, sig, sigc)),
+                              "paper", 0.5, 0.1)
+    assert prob.fused
+    u = prob.to_internal(starts.reshape(n * m, 3)) + rng.normal(0, 0.2, (n * m, 3))
+    u[0, 1:] = prob.x[0, 0] + 2e-3, prob.y[0, 0]  # an image near the mass: |det A| floored
+    rows = np.arange(n * m)
+    res, jac = prob(u, rows)
+    ref_res, ref_jac = prob.generic(u, rows)
+    assert_allclose(res, ref_res, rtol=1e-10, atol=1e-12 * np.max(np.abs(ref_res)))
+    assert np.max(np.abs(jac - ref_jac) / np.max(np.abs(ref_jac), axis=(1, 2),
+                                                  keepdims=True)) < 1e-10
+    num = np.zeros_like(jac)
+    for k in range(3):
+        d = np.zeros_like(u)
+        d[:, k] = 1e-6
+        num[:, :, k] = (prob(u + d, rows)[0] - prob(u - d, rows)[0]) / 2e-6
+    ok = np.ones(n * m, bool)
+    ok[0] = False  # the floor makes sqrt|mu| constant there: no derivative across it
+    assert np.max(np.abs(jac - num)[ok]) < 1e-5 * np.max(np.abs(jac))
+
+
 def test_other_models_and_chi2_take_the_composition():
     prob, _ = _problem(3)
-    for spec, kind in [("sie", "tensor"), ("sie_shear", "paper"), ("sis", "paper")]:
+    for spec, kind, se in [("sie", "tensor", None), ("sie_shear", "paper", None),
+                           ("sis", "tensor", None), ("sis", "paper", 0.1)]:
         p = SourcePlaneProblem(MODELS[spec], prob.x, prob.y, prob.center, prob.sigma,
-                               prob.sigma_c, kind, 0.2, 0.3)
+                               prob.sigma_c, kind, 0.2, 0.3, se)
         assert not p.fused
 
 
@@ -99,6 +129,11 @@ def test_single_fit_agrees_with_the_batch():
         assert_allclose(one.source, batch.source[i], atol=1e-9)
         assert_allclose(one.magnification, batch.magnification[i], rtol=1e-7)
         assert one.n_starts == batch.n_starts == 40
+    doubles = fit_sis_batch(x[:, :2], y[:, :2], c)
+    for i in range(len(confs)):
+        one = fit_sis(x[i, :2], y[i, :2], c[i])
+        assert_allclose(one.chi2, doubles.chi2[i], rtol=1e-9, atol=1e-12)
+        assert_allclose(one.params, doubles.params[i], rtol=1e-7, atol=1e-9)
 
 
 def test_single_fit_finds_a_noiseless_quad():
