@@ -8,18 +8,27 @@ explore-then-converge strategy; the peer evaluates the lens with lenstronomy's
 
 Usage::
 
-    python benchmarks/bench_lensmodel.py [--n 300] [--n-peer 60] [--seed 1]
+    python benchmarks/bench_lensmodel.py [--n 300] [--n-peer 60] [--seed 1] [--baseline REV]
 
 Prints median wall time per configuration for ``fit_sie`` (one call per configuration),
 for ``fit_sie_batch`` (all configurations in one call) and for the peer, the ratios, and
-the median chi^2 of each on the configurations both fitted.
+the median chi^2 of each on the configurations both fitted.  With ``--baseline REV`` the
+``fit_sie`` of git revision REV (checked out in a temporary worktree, run in a second
+process) fits the same configurations, interleaved with this checkout's in blocks of ten
+(the machine being shared): its time, its ratio to the peer, and whether this checkout
+finds the same minima (chi^2 no higher than the baseline's by more than 1e-6 relative).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -31,6 +40,55 @@ from chitah.lensmodel import fit_sie, fit_sie_batch
 from chitah.lensmodel.batch import MODELS
 from chitah.lensmodel.fit import FTOL, SourcePlaneProblem, _best_distinct, _prepare, sie_starts
 from chitah.lensmodel.solve import solve_lens_equation
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The baseline's fit_sie, in its own process: "a b" on stdin fits configurations a..b-1
+WORKER = """
+import json, sys, time
+import numpy as np
+from chitah.lensmodel import fit_sie
+d = np.load(sys.argv[1])
+xs, ys, cs = d["x"], d["y"], d["c"]
+fit_sie(xs[0], ys[0], cs[0])
+print("ready", flush=True)
+for line in sys.stdin:
+    a, b = map(int, line.split())
+    out = []
+    for i in range(a, b):
+        t0 = time.perf_counter()
+        chi2 = fit_sie(xs[i], ys[i], cs[i]).chi2
+        out.append((time.perf_counter() - t0, chi2))
+    print(json.dumps(out), flush=True)
+"""
+
+
+class Baseline:
+    """``fit_sie`` of another git revision, in a worktree and a process of its own."""
+
+    def __init__(self, rev, confs):
+        self.tmp = Path(tempfile.mkdtemp(prefix="chitah-bench-lensmodel-"))
+        self.wt = self.tmp / "baseline"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(self.wt),
+                        rev], check=True, capture_output=True)
+        data = self.tmp / "confs.npz"
+        np.savez(data, **{k: np.array([cf[i] for cf in confs]) for i, k in enumerate("xyc")})
+        env = {**os.environ, "PYTHONPATH": str(self.wt)}
+        self.proc = subprocess.Popen([sys.executable, "-c", WORKER, str(data)], env=env,
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                     cwd=self.tmp)
+        assert self.proc.stdout.readline().strip() == "ready"
+
+    def fit(self, a, b):
+        self.proc.stdin.write(f"{a} {b}\n")
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait()
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(self.wt)],
+                       capture_output=True)
 
 
 def configurations(n, seed):
@@ -101,17 +159,31 @@ def main():
     ap.add_argument("--n-peer", type=int, default=60,
                     help="of which the peer fits this many (it is slow; default 60)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--baseline", help="git revision whose fit_sie to time beside this one")
     args = ap.parse_args()
     confs = configurations(args.n, args.seed)
     step = max(1, len(confs) // args.n_peer)
     peer_idx = list(range(0, len(confs), step))[: args.n_peer]
 
+    base = Baseline(args.baseline, confs) if args.baseline else None
     fit_sie(*confs[0])  # warm-up
-    t_single, chi_single = [], []
-    for x, y, c in confs:
-        t0 = time.perf_counter()
-        chi_single.append(fit_sie(x, y, c).chi2)
-        t_single.append(time.perf_counter() - t0)
+    t_single, chi_single, t_base, chi_base = [], [], [], []
+    for a in range(0, len(confs), 10):
+        b = min(a + 10, len(confs))
+        if base is not None and a % 20 == 0:  # alternate which goes first
+            for t, chi2 in base.fit(a, b):
+                t_base.append(t)
+                chi_base.append(chi2)
+        for x, y, c in confs[a:b]:
+            t0 = time.perf_counter()
+            chi_single.append(fit_sie(x, y, c).chi2)
+            t_single.append(time.perf_counter() - t0)
+        if base is not None and a % 20 != 0:
+            for t, chi2 in base.fit(a, b):
+                t_base.append(t)
+                chi_base.append(chi2)
+    if base is not None:
+        base.close()
     xs, ys, cs = (np.array([cf[k] for cf in confs]) for k in range(3))
     t0 = time.perf_counter()
     batch = fit_sie_batch(xs, ys, cs)
@@ -135,8 +207,22 @@ def main():
           f"random {np.median(ts[len(ts) // 2:]) * 1e3:.2f})")
     print(f"fit_sie_batch  mean   {t_batch * 1e3:8.2f} ms/config   (all {len(confs)} in one call)")
     print(f"lenstronomy    median {np.median(tp) * 1e3:8.2f} ms/config")
-    print(f"speed-up vs peer: fit_sie {np.median(tp) / np.median(ts[peer_idx]):.1f}x, "
-          f"fit_sie_batch {np.median(tp) / t_batch:.1f}x")
+    ratios = (f"speed-up vs peer: fit_sie {np.median(tp) / np.median(ts[peer_idx]):.1f}x, "
+              f"fit_sie_batch {np.median(tp) / t_batch:.1f}x")
+    if base is not None:
+        tb, cb = np.array(t_base), np.array(chi_base)
+        print(f"fit_sie of {args.baseline} (baseline, interleaved) median "
+              f"{np.median(tb) * 1e3:8.2f} ms/config   (mock quads "
+              f"{np.median(tb[: len(tb) // 2]) * 1e3:.2f}, random "
+              f"{np.median(tb[len(tb) // 2:]) * 1e3:.2f}); this checkout "
+              f"{np.median(tb) / np.median(ts):.2f}x faster (median of per-configuration "
+              f"ratios {np.median(tb / ts):.2f}x)")
+        ratios += f", baseline fit_sie {np.median(tp) / np.median(tb[peer_idx]):.1f}x"
+        rel = (cs_ - cb) / np.maximum(np.abs(cb), 1e-12)
+        print(f"chi2 vs baseline: this checkout's no higher (within 1e-6 relative) in "
+              f"{np.sum(rel <= 1e-6)} of {rel.size}, max |relative difference| "
+              f"{np.max(np.abs(rel)):.1e}")
+    print(ratios)
     rel = (both - cp) / np.maximum(cp, 1e-3)
     print(f"median chi2 on the shared configurations: chitah {np.median(both):.4f}, "
           f"peer {np.median(cp):.4f}; chitah lower or equal (within 1e-4 relative) in "
