@@ -47,12 +47,17 @@ ROOT = Path(__file__).resolve().parents[1]
 WORKER = """
 import json, sys, time
 import numpy as np
-from chitah.lensmodel import fit_sie
+from chitah.lensmodel import fit_sie, fit_sie_batch
 d = np.load(sys.argv[1])
 xs, ys, cs = d["x"], d["y"], d["c"]
 fit_sie(xs[0], ys[0], cs[0])
 print("ready", flush=True)
 for line in sys.stdin:
+    if line.strip() == "batch":
+        t0 = time.perf_counter()
+        chi2 = fit_sie_batch(xs, ys, cs).chi2
+        print(json.dumps([time.perf_counter() - t0, chi2.tolist()]), flush=True)
+        continue
     a, b = map(int, line.split())
     out = []
     for i in range(a, b):
@@ -80,7 +85,14 @@ class Baseline:
         assert self.proc.stdout.readline().strip() == "ready"
 
     def fit(self, a, b):
+        """Times and chi^2 of fit_sie on configurations a..b-1."""
         self.proc.stdin.write(f"{a} {b}\n")
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())
+
+    def batch(self):
+        """Time and chi^2 of fit_sie_batch on all configurations."""
+        self.proc.stdin.write("batch\n")
         self.proc.stdin.flush()
         return json.loads(self.proc.stdout.readline())
 
@@ -182,12 +194,13 @@ def main():
             for t, chi2 in base.fit(a, b):
                 t_base.append(t)
                 chi_base.append(chi2)
-    if base is not None:
-        base.close()
     xs, ys, cs = (np.array([cf[k] for cf in confs]) for k in range(3))
     t0 = time.perf_counter()
     batch = fit_sie_batch(xs, ys, cs)
     t_batch = (time.perf_counter() - t0) / len(confs)
+    if base is not None:
+        t_batch_base = base.batch()[0] / len(confs)
+        base.close()
 
     peer = LenstronomyPeer()
     peer.fit(*confs[0])  # numba compilation
@@ -217,7 +230,10 @@ def main():
               f"{np.median(tb[len(tb) // 2:]) * 1e3:.2f}); this checkout "
               f"{np.median(tb) / np.median(ts):.2f}x faster (median of per-configuration "
               f"ratios {np.median(tb / ts):.2f}x)")
-        ratios += f", baseline fit_sie {np.median(tp) / np.median(tb[peer_idx]):.1f}x"
+        print(f"fit_sie_batch of {args.baseline} mean {t_batch_base * 1e3:8.2f} ms/config; "
+              f"this checkout {t_batch_base / t_batch:.2f}x faster")
+        ratios += (f"; baseline fit_sie {np.median(tp) / np.median(tb[peer_idx]):.1f}x, "
+                   f"fit_sie_batch {np.median(tp) / t_batch_base:.1f}x")
         rel = (cs_ - cb) / np.maximum(np.abs(cb), 1e-12)
         print(f"chi2 vs baseline: this checkout's no higher (within 1e-6 relative) in "
               f"{np.sum(rel <= 1e-6)} of {rel.size}, max |relative difference| "
