@@ -3,8 +3,11 @@
 The objective is Eq. (10) of Chan et al. (2015), ``chi2 = chi2_src + chi2_c``, minimised
 over the lens parameters by a batched Levenberg-Marquardt search.  Every start of the
 multi-start search, for every configuration of a batch, is one row of one vectorised
-problem: ``fit_sie_batch`` fits thousands of configurations for little more than the
-cost of a single ``fit_sie`` call per hundred.  Everything is deterministic.
+problem: ``fit_sie_batch`` fits thousands of configurations for a fraction of the cost
+of one ``fit_sie`` call each.  ``fit_sie`` is that batch with one configuration (its 40
+starts are the rows); at so few rows the cost is numpy's overhead per call, which the
+one-pass objective of :mod:`chitah.lensmodel.fused` and the solver's whole-array steps
+keep down.  Everything is deterministic.
 
 Search strategy (SIE): 40 starts seeded by the geometry (see :func:`sie_starts`) are
 iterated briefly; the best distinct few per configuration are then converged.

@@ -27,6 +27,8 @@ tensor chi^2) takes the composition.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .batch import E_MIN
@@ -36,12 +38,19 @@ from .profiles import R_MIN
 __all__ = ["sie_paper", "sis_paper"]
 
 _DET_FLOOR = 1.0 / MU_MAX
+#: Coefficients of the series of (fn(t) - t) / t^3 = sign/3 + t^2/5 + sign t^4/7 + t^6/9
+#: for fn = arctan (sign -1, first component) and arctanh (+1, second)
+_SERIES3 = np.array([-1.0 / 3.0, 1.0 / 3.0])[:, None, None]
+_SERIES7 = np.array([-1.0 / 7.0, 1.0 / 7.0])[:, None, None]
 
 
-def _cubic_series(t, sign):
-    """``(fn(t) - t) / t^3`` near 0 (fn = arctan for sign -1, arctanh for +1)."""
-    t2 = t * t
-    return sign / 3 + t2 / 5 + sign * t2**2 / 7 + t2**3 / 9
+@functools.cache
+def _ones(k):
+    """A read-only vector of k ones: sums over the images as products, cheaper than
+    reductions."""
+    out = np.ones(k)
+    out.flags.writeable = False
+    return out
 
 
 def sie_paper(u, x, y, light, sigma, sigma_c, log_c, log_h, m_e, const_jac, sigma_e=None):
@@ -124,28 +133,31 @@ def sie_paper(u, x, y, light, sigma, sigma_c, log_c, log_h, m_e, const_jac, sigm
     # --- the SIE, per image -------------------------------------------------------------
     dx = x - xc
     dy = y - yc
-    xl, yl = cs * dx + sn * dy, cs * dy - sn * dx
+    lf = np.array([cs * dx + sn * dy, cs * dy - sn * dx])  # the lens frame, (2, R, K)
+    xl, yl = lf
     psi = np.maximum(np.sqrt(qq * xl * xl + yl * yl), R_MIN)
-    ux, uy = xl / psi, yl / psi
-    fx, fy = qp * ux, qp * uy
-    atx, aty = np.arctan(fx), np.arctanh(fy)
+    ul = lf / psi
+    fl = qp * ul
+    at = np.empty_like(fl)  # (arctan fx, arctanh fy)
+    np.arctan(fl[0], out=at[0])
+    np.arctanh(fl[1], out=at[1])
     kappa = hb / psi
     k2 = kappa + kappa
     ir2 = k2 / np.maximum(dx * dx + dy * dy, R_MIN**2)  # 2 kappa / r^2
     # d alpha / d q in the lens frame is th (ux + ux^3 C(fx), uy^3 C_h(fy)) with the cubic
     # remainders C(t) = (arctan(t) - t) / t^3, C_h(t) = (arctanh(t) - t) / t^3, and
     # ux^3 / fx^3 = 1 / qp^3; their series below |t| = 0.05 (profiles.arctan_cubic)
-    rx = (atx - fx) / qp3
-    ry = (aty - fy) / qp3
-    sx, sy = np.abs(fx) < 0.05, np.abs(fy) < 0.05
-    if sx.any():
-        rx[sx] = ux[sx] ** 3 * _cubic_series(fx[sx], -1.0)
-    if sy.any():
-        ry[sy] = uy[sy] ** 3 * _cubic_series(fy[sy], 1.0)
+    rem = (at - fl) / qp3
+    small_t = np.abs(fl) < 0.05
+    if small_t.any():
+        t2 = fl * fl
+        rem = np.where(small_t, ul**3 * (_SERIES3 + t2 * (0.2 + t2 * (_SERIES7 + t2 / 9.0))),
+                       rem)
+    rem[0] += ul[0]
     kp = kappa / (psi * psi)
     # lens-frame vectors (alpha, d alpha / d q, -grad kappa), rotated to the sky together
-    vx = np.array([bq * atx, th * (ux + rx), kp * qq * xl])
-    vy = np.array([bq * aty, th * ry, kp * yl])
+    vx = np.array([bq * at[0], th * rem[0], kp * qq * xl])
+    vy = np.array([bq * at[1], th * rem[1], kp * yl])
     gx = cs * vx - sn * vy
     gy = sn * vx + cs * vy
     ax, ay = gx[0], gy[0]
@@ -216,7 +228,7 @@ def _paper(center, x, y, ax, ay, k2, d, light, sigma, sigma_c, const_jac, n_pair
     adf = np.maximum(ad, _DET_FLOOR)
     s = 1.0 / np.sqrt(adf)
     ds = ((s / np.copysign(adf, det)) * keep) * d[:, 2]  # d sqrt|mu| / d u, (n, R, K)
-    ones = np.ones(K)  # sums over the images as products (cheaper than reductions)
+    ones = _ones(K)
     ssum = np.repeat((s @ ones)[:, None], K, axis=1)
     beta = np.array([x - ax, y - ay])
     sb = s * beta
