@@ -3,8 +3,11 @@
 The objective is Eq. (10) of Chan et al. (2015), ``chi2 = chi2_src + chi2_c``, minimised
 over the lens parameters by a batched Levenberg-Marquardt search.  Every start of the
 multi-start search, for every configuration of a batch, is one row of one vectorised
-problem: ``fit_sie_batch`` fits thousands of configurations for little more than the
-cost of a single ``fit_sie`` call per hundred.  Everything is deterministic.
+problem: ``fit_sie_batch`` fits thousands of configurations for a fraction of the cost
+of one ``fit_sie`` call each.  ``fit_sie`` is that batch with one configuration (its 40
+starts are the rows); at so few rows the cost is numpy's overhead per call, which the
+one-pass objective of :mod:`chitah.lensmodel.fused` and the solver's whole-array steps
+keep down.  Everything is deterministic.
 
 Search strategy (SIE): 40 starts seeded by the geometry (see :func:`sie_starts`) are
 iterated briefly; the best distinct few per configuration are then converged.
@@ -18,6 +21,7 @@ import numpy as np
 
 from .batch import MODELS, ellipticity_to_q_phi, q_phi_to_ellipticity
 from .chi2 import CHI2_KINDS, residuals
+from .fused import sie_paper, sis_paper
 from .lm import levenberg_marquardt
 
 __all__ = ["LensFit", "LensFitBatch", "fit_sie", "fit_sie_batch", "fit_sie_double_batch",
@@ -214,6 +218,17 @@ def _prepare(x, y, center, sigma_image, sigma_center, n_images, what, errors):
 # --- starts ------------------------------------------------------------------------------
 
 
+def _median_distance(x, y, center):
+    """Median image distance from the light centre of every row (``np.median``'s value).
+
+    By sorting: ``np.median`` costs ~10x more for these few images per row.  The
+    positions are finite (checked by :func:`_prepare`).
+    """
+    r = np.sort(np.hypot(x - center[:, :1], y - center[:, 1:]), axis=1)
+    k = r.shape[1]
+    return r[:, k // 2] if k % 2 else (r[:, k // 2 - 1] + r[:, k // 2]) / 2.0
+
+
 def _config_pa_q(x, y, center):
     """Orientation (radians) and axis ratio of the configurations' second moments."""
     dx, dy = x - center[:, :1], y - center[:, 1:]
@@ -235,7 +250,7 @@ def sie_starts(x, y, center, q_min=0.2):
     """
     x, y, center = np.atleast_2d(x), np.atleast_2d(y), np.atleast_2d(center)
     n = x.shape[0]
-    r0 = np.median(np.hypot(x - center[:, :1], y - center[:, 1:]), axis=1)
+    r0 = _median_distance(x, y, center)
     phi_c, q_c = _config_pa_q(x, y, center)
     grid_q = np.repeat([max(v, q_min + 0.02) for v in (0.75, 0.5, q_min + 0.05)], 6)
     grid_phi = np.tile(np.deg2rad(np.arange(0, 180, 30)), 3)
@@ -281,12 +296,18 @@ class SourcePlaneProblem:
     modulus, the centre unchanged.  Bounds hold by construction.  With ``sigma_e`` the
     ellipticity has a Gaussian prior of that width per component (two residual rows after
     the centre's).
+
+    ``prob(u, rows)`` returns the residuals and ``d res / d u`` of the rows ``rows`` (an
+    index array or a slice) at ``u``.  For the SIE and the SIS with the paper's chi^2
+    (``fused``) they come from the one-pass :mod:`chitah.lensmodel.fused`; otherwise, and always
+    from :meth:`generic`, from the model, the chi^2 and the chain rule composed.  The two
+    agree to rounding.
     """
 
     def __init__(self, spec, x, y, center, sigma, sigma_c, kind, q_min, gamma_max,
                  sigma_e=None):
         self.spec, self.x, self.y = spec, x, y
-        r0 = np.median(np.hypot(x - center[:, :1], y - center[:, 1:]), axis=1)
+        r0 = _median_distance(x, y, center)
         self.log_c, self.log_h = np.log(np.maximum(r0, 1e-6)), np.log(30.0)
         self.center, self.sigma, self.sigma_c, self.kind = center, sigma, sigma_c, kind
         self.sigma_e = sigma_e
@@ -294,6 +315,14 @@ class SourcePlaneProblem:
         self.pairs = [(1, 2, (1.0 - q_min) / (1.0 + q_min))] if spec.name != "sis" else []
         if spec.name == "sie_shear":
             self.pairs.append((5, 6, gamma_max))
+        # the SIE and the SIS with the paper's chi^2 have one-pass evaluations
+        # (chitah.lensmodel.fused)
+        self.fused = kind == "paper" and (spec.name == "sie"
+                                          or (spec.name == "sis" and sigma_e is None))
+        if self.fused:
+            self.const_jac = np.zeros((x.shape[0], 2, spec.n_params))
+            self.const_jac[:, 0, self.ic] = self.const_jac[:, 1, self.ic + 1] = 1.0 / sigma_c
+            self._all = np.arange(x.shape[0])
 
     def to_physical(self, u, with_jac=False, rows=slice(None)):
         p = u.copy()
@@ -348,6 +377,21 @@ class SourcePlaneProblem:
         return ev, (res, jsrc, src, mu)
 
     def __call__(self, u, rows):
+        if self.fused:
+            if isinstance(rows, np.ndarray) and rows.size == self._all.size \
+                    and (rows == self._all).all():
+                rows = slice(None)  # every row, in order: views instead of copies
+            if self.spec.name == "sis":
+                return sis_paper(u, self.x[rows], self.y[rows], self.center[rows],
+                                 self.sigma[rows], self.sigma_c[rows], self.log_c[rows],
+                                 self.log_h, self.const_jac[rows])
+            return sie_paper(u, self.x[rows], self.y[rows], self.center[rows], self.sigma[rows],
+                             self.sigma_c[rows], self.log_c[rows], self.log_h,
+                             self.pairs[0][2], self.const_jac[rows], self.sigma_e)
+        return self.generic(u, rows)
+
+    def generic(self, u, rows):
+        """Residuals and ``d res / d u``: the model, the chi^2 and the chain rule composed."""
         p, dp = self.to_physical(u, with_jac=True, rows=rows)
         _, (res, jsrc, _, _) = self.evaluate(p, rows)
         S, n = p.shape
@@ -370,23 +414,30 @@ def _run(prob, starts, max_iter, groups=None, prune=None):
 
 
 def _best_distinct(params, chi2, n_cfg, per, n_keep):
-    """Row indices of the best ``n_keep`` distinct starts of every configuration."""
+    """Row indices of the best ``n_keep`` distinct starts of every configuration.
+
+    Greedy, best first: a start is kept if every parameter differs by more than 1e-3 from
+    those of every start kept before it; duplicates of the best pad a configuration with
+    fewer distinct starts.
+    """
     chi2 = np.where(np.isfinite(chi2), chi2, np.inf).reshape(n_cfg, per)
     order = np.argsort(chi2, axis=1, kind="stable")
-    rows = []
+    p = params.reshape(n_cfg, per, -1)
+    rows = np.empty((n_cfg, n_keep), dtype=int)
     for i in range(n_cfg):
-        base = i * per
-        keep = [base + order[i, 0]]
-        for j in order[i, 1:]:
+        po = p[i, order[i]]
+        # far[j][k]: starts j and k (in order of chi2) are distinct
+        far = (np.abs(po[:, None] - po[None]).max(axis=2) > 1e-3).tolist()
+        keep = [0]
+        for j in range(1, per):
             if len(keep) == n_keep:
                 break
-            cand = params[base + j]
-            if all(np.max(np.abs(cand - params[k])) > 1e-3 for k in keep):
-                keep.append(base + j)
-        while len(keep) < n_keep:  # pad with duplicates to keep a rectangular batch
-            keep.append(keep[0])
-        rows.append(keep)
-    return np.array(rows)
+            fj = far[j]
+            if all(fj[k] for k in keep):
+                keep.append(j)
+        keep += [0] * (n_keep - len(keep))  # pad with duplicates: a rectangular batch
+        rows[i] = i * per + order[i, keep]
+    return rows
 
 
 def _search(spec, x, y, center, sig, sigc, kind, starts, q_min, gamma_max, max_iter,
