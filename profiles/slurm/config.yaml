@@ -1,5 +1,5 @@
 # Run the workflow on a SLURM cluster:  snakemake --profile profiles/slurm
-# (needs `pip install snakemake-executor-plugin-slurm`; activate the environment first:
+# (needs `pip install -e ".[slurm]"`, the executor plugin; activate the environment first:
 # sbatch passes it on to the jobs).  Site settings: partition, account, QoS below.
 executor: slurm
 jobs: 100                       # jobs in the queue at once
