@@ -2,7 +2,13 @@
 # Stages: tiles -> detect/preselect -> PSF -> cutouts -> classify (Cases 1/2, then 3/4)
 #         -> per-release catalogue -> summary, comparison of releases, report.
 
+import sys
+
 from snakemake.utils import min_version, validate
+
+# this repository's chitah for the checks and input functions below, as for the jobs
+# (workflow/scripts/*.py): an installed copy of another version must not win
+sys.path.insert(0, workflow.basedir)
 
 min_version("9.0")
 

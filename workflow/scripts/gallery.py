@@ -1,8 +1,12 @@
 """Figures of every candidate, contact sheets and chi^2 histograms of a release."""
 
 import sys
+from pathlib import Path
 
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
+# this repository's chitah first, in whichever environment runs the job (the conda env
+# envs/chitah.yaml installs none; a stale installed copy must not win)
+sys.path.insert(0, str(Path(snakemake.scriptdir).resolve().parents[1]))  # noqa: F821
 
 from chitah.method.settings import Settings  # noqa: E402
 from chitah.steps.release import gallery  # noqa: E402
