@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress"]
+__all__ = ["Progress", "Tee"]
 
 
 class Progress:
@@ -44,3 +44,33 @@ class Progress:
     def close(self):
         if self.enabled and self.tty and self.done < self.total:
             self.stream.write("\n")
+
+
+class Tee:
+    """A stream that writes to several (a workflow job's log and the console).
+
+    Never a terminal, so a :class:`Progress` on it writes whole lines, not a line redrawn
+    in place (the console is shared with Snakemake's own messages and the other jobs).
+
+    >>> import io
+    >>> log, console = io.StringIO(), io.StringIO()
+    >>> p = Progress(2, "classify demo/t0", stream=Tee(log, console), every=0.0)
+    >>> p.update(2)
+    >>> print(console.getvalue().split(" (")[0], log.getvalue() == console.getvalue())
+    classify demo/t0: 2/2 objects True
+    """
+
+    def __init__(self, *streams):
+        self.streams = streams
+
+    def write(self, text):
+        for s in self.streams:
+            s.write(text)
+        return len(text)
+
+    def flush(self):
+        for s in self.streams:
+            s.flush()
+
+    def isatty(self):
+        return False

@@ -98,8 +98,10 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
         Worker processes (1: in this process).  Results are identical for any value.
     chunk_size : int
         Objects per work unit (memory stays ~ jobs * chunk_size cutouts).
-    progress : bool
-        Report progress on stderr.
+    progress : bool or callable
+        Report progress on stderr; or ``progress(n_objects)`` makes the reporter (an
+        object with ``update(n)`` and ``close()``, as :class:`chitah.progress.Progress`:
+        the workflow's reports to its log and the console).
     extra_attrs : dict, optional
         More root attributes for the catalogue (provenance).
 
@@ -122,7 +124,7 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
              "settings_hash": settings.digest(), "input": os.path.basename(stack_path),
              **failure, **(extra_attrs or {})}
     bounds = [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
-    bar = Progress(n, "classify", enabled=progress)
+    bar = progress(n) if callable(progress) else Progress(n, "classify", enabled=progress)
     counts = Counter()
     t0 = time.perf_counter()
     with CatalogWriter(out_path, attrs) as writer:

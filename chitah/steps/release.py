@@ -564,12 +564,15 @@ def _draw(task):
                      wcs=c["wcs"], title=str(c["row"]["id"]), settings=settings)
 
 
-def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs=1):
+def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs=1,
+            progress=None):
     """Figures of every candidate in ``out_dir``, contact sheets of the best ``top`` per
     kind (``sheets``: {"quad": path, "double": path}) and the chi^2 histograms.
 
     The catalogue and its cutouts are read once; ``jobs`` processes draw the figures
-    (~0.2 s each).  Returns the number of candidate figures drawn.
+    (~0.2 s each), ``progress(n_figures)``, if given, makes their progress reporter (as
+    :class:`chitah.progress.Progress`; default one on stderr).  Returns the number of
+    candidate figures drawn.
     """
     from concurrent.futures import ProcessPoolExecutor
 
@@ -580,16 +583,17 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tasks = [(str(out / f"{safe_filename(oid)}.png"), c, settings) for oid, c in cands.items()]
-    progress = Progress(len(tasks), "candidate figures", unit="figures")
+    bar = progress(len(tasks)) if progress else Progress(len(tasks), "candidate figures",
+                                                         unit="figures")
     if jobs > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
             for _ in ex.map(_draw, tasks, chunksize=max(1, len(tasks) // (8 * jobs))):
-                progress.update()
+                bar.update()
     else:
         for t in tasks:
             _draw(t)
-            progress.update()
-    progress.close()
+            bar.update()
+    bar.close()
     for kind, path in sheets.items():
         sel = cat[cat["is_lens"] & (cat["kind"] == kind)]
         sel = sel[np.argsort(np.asarray(sel["chi2"]))][:top]

@@ -1,5 +1,5 @@
 # Local runs: `snakemake --profile profiles/default` (the same as the plain defaults).
 cores: 2
 rerun-incomplete: true
-printshellcmds: true
+printshellcmds: false              # every rule runs a script: the command would print as "None"
 keep-going: false

@@ -5,7 +5,7 @@ executor: slurm
 jobs: 100                       # jobs in the queue at once
 latency-wait: 30                # shared file systems can be slow to show new files
 rerun-incomplete: true
-printshellcmds: true
+printshellcmds: false              # every rule runs a script: the command would print as "None"
 default-resources:
   slurm_partition: debug        # your partition
   # slurm_account: myproject    # clusters with accounting: your account, and remove

@@ -150,6 +150,41 @@ def test_release_gallery_draws_every_candidate_once_in_parallel(stack, tmp_path)
         assert np.array_equal(img, drawn[2][name]), name
 
 
+class _Reporter:
+    """A progress reporter that records what it is told."""
+
+    def __init__(self, total):
+        self.total, self.done, self.closed = total, 0, False
+
+    def update(self, n=1):
+        self.done += n
+
+    def close(self):
+        self.closed = True
+
+
+def test_classify_and_gallery_report_progress_to_the_reporter_they_are_given(stack, tmp_path):
+    """The workflow's scripts hand their own reporter (the log and the console)."""
+    from chitah.steps.classify import classify_stack
+    from chitah.steps.release import aggregate_release, gallery
+
+    made = []
+
+    def make(total):
+        made.append(_Reporter(total))
+        return made[-1]
+
+    cat = tmp_path / "t0.h5"
+    classify_stack(stack, cat, chunk_size=2, progress=make)
+    assert [(r.total, r.done, r.closed) for r in made] == [(5, 5, True)]
+    release = tmp_path / "candidates.h5"
+    n_cand = aggregate_release([cat], [stack], release, release="r", config={})
+    made.clear()
+    gallery(release, tmp_path / "fig", {"quad": tmp_path / "q.png", "double": tmp_path / "d.png"},
+            tmp_path / "chi.png", progress=make)
+    assert [(r.total, r.done, r.closed) for r in made] == [(n_cand, n_cand, True)]
+
+
 def test_show_draws_several_objects_and_names_an_unknown_id(stack, tmp_path, capsys):
     from PIL import Image
 

@@ -1,6 +1,7 @@
 """The Snakemake workflow, end to end, in a temporary folder (slow: ~3 minutes)."""
 
 import json
+import re
 
 import astropy.units as u
 import h5py
@@ -42,6 +43,25 @@ def test_demo_run_finds_the_injected_lenses(demo_run):
     assert sum(x["stage"] == "candidate" for x in s["injected"] if x["type"] != "dud") == \
         s["recovered"]
     assert (wd / "results/demo/funnel.png").stat().st_size > 10000
+
+
+def test_the_console_shows_each_classify_job_and_ends_with_the_summary(demo_run):
+    """What ``snakemake --cores 2`` shows (the console is its stderr, which the jobs share):
+    each classify job's progress and result, no "Shell command: None" per job (every rule
+    runs a script; profiles/default), and after the last step the candidates, the funnel
+    and where the results are."""
+    _, _, res = demo_run
+    out = res.stderr
+    assert "Shell command" not in out
+    for tile in ("demo00", "demo01"):
+        assert re.search(rf"^classify demo/{tile}: (\d+)/\1 objects \(100%\)", out, re.M)
+        assert re.search(rf"^classify demo/{tile}: \d+ quad and \d+ double lenses of \d+ "
+                         rf"objects in \d+ s$", out, re.M)
+    assert re.search(r"^gallery demo: candidate figures: (\d+)/\1 figures", out, re.M)
+    end = out[out.rindex("steps (100%) done"):]
+    assert re.search(r"chitah: release 'demo': \d+ quad and \d+ double candidates", end)
+    assert "funnel: detected" in end and "injected lenses found:" in end
+    assert "results: results/demo/" in end and "snakemake --report" in end
 
 
 def test_objects_in_tile_overlaps_are_classified_once(demo_run):

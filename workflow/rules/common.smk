@@ -265,5 +265,7 @@ def print_run_summary():
         if "injected_lenses" in s:
             print(f"  injected lenses found: {s['recovered']} of {s['injected_lenses']}; "
                   f"false candidates: {s['false_candidates']}", file=sys.stderr)
-        print(f"  results: results/{r}/ (candidates.h5, candidates.csv, summary.json, "
-              f"funnel.png, figures/)", file=sys.stderr)
+        print(f"  results: results/{r}/ (candidates.h5 and .csv, summary.json, funnel.png, "
+              f"gallery_quads.png, gallery_doubles.png, figures/); logs: logs/{r}/",
+              file=sys.stderr)
+    print("  all in one page: snakemake --report report.html", file=sys.stderr)
