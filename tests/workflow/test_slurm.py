@@ -13,14 +13,16 @@ from slurm_cluster import ClusterUnavailable, start, stop
 
 from chitah.io.catalog import read_catalog
 
-pytestmark = [pytest.mark.slow, pytest.mark.slurm]
+# skipped by a mark, not in the fixture: the session's demo_run fixture (a workflow run) is
+# set up before a module-scoped one, so a skip there came after a minute's run
+pytestmark = [pytest.mark.slow, pytest.mark.slurm, pytest.mark.skipif(
+    os.environ.get("CHITAH_SLURM_TEST") != "1",
+    reason="the real SLURM test installs slurm-wlm and munge with apt and starts their "
+           "daemons: set CHITAH_SLURM_TEST=1 to run it (.ci/run does)")]
 
 
 @pytest.fixture(scope="module")
 def cluster():
-    if os.environ.get("CHITAH_SLURM_TEST") != "1":
-        pytest.skip("the real SLURM test installs slurm-wlm and munge with apt and starts "
-                    "their daemons: set CHITAH_SLURM_TEST=1 to run it (.ci/run does)")
     try:
         start()
     except ClusterUnavailable as exc:
