@@ -466,12 +466,39 @@ def config_schema():
         "additionalProperties": False, "properties": props}
 
 
+def schema_yaml():
+    """The text of ``workflow/schemas/classify.schema.yaml``: :func:`config_schema` as YAML,
+    every description a quoted string (a reader, or a YAML tool less careful than
+    PyYAML, never ends one at a comma, a colon or a ``#``; folded lines stay one string).
+
+    Returns
+    -------
+    str
+    """
+    import yaml
+
+    class Quoted(str):
+        pass
+
+    class Dumper(yaml.SafeDumper):
+        pass
+
+    Dumper.add_representer(Quoted, lambda d, s: d.represent_scalar(
+        "tag:yaml.org,2002:str", str(s), style="'"))
+
+    def quote(o):
+        if isinstance(o, dict):
+            return {k: Quoted(v) if k == "description" else quote(v) for k, v in o.items()}
+        return [quote(v) for v in o] if isinstance(o, list) else o
+
+    return ("# Generated from chitah.method.settings.Settings by "
+            "`python -m chitah.method.settings`: do not edit.\n"
+            "# The classify: block of config.yaml (config.schema.yaml refers to it).\n"
+            + yaml.dump(quote(config_schema()), Dumper=Dumper, sort_keys=False, width=100,
+                        allow_unicode=True))
+
+
 if __name__ == "__main__":  # write the workflow's schema of the classify: block
     import sys
 
-    import yaml
-
-    print("# Generated from chitah.method.settings.Settings by "
-          "`python -m chitah.method.settings`: do not edit.\n"
-          "# The classify: block of config.yaml (config.schema.yaml refers to it).")
-    yaml.safe_dump(config_schema(), sys.stdout, sort_keys=False, width=100)
+    sys.stdout.write(schema_yaml())

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from chitah.method.settings import CHOICES, GROUPS, RANGES, Settings, config_schema
+from chitah.method.settings import CHOICES, GROUPS, RANGES, Settings, config_schema, schema_yaml
 
 _WRONG = {"float": "4", "int": 4.5, "bool": 1, "str": 3}
 
@@ -118,5 +118,6 @@ def test_the_schema_rejects_unknown_keys_and_names_and_accepts_both_presets():
 
 def test_the_workflow_schema_file_is_the_generated_one():
     path = Path(__file__).resolve().parents[2] / "workflow/schemas/classify.schema.yaml"
-    assert yaml.safe_load(path.read_text()) == config_schema(), \
-        "regenerate it: python -m chitah.method.settings > workflow/schemas/classify.schema.yaml"
+    fix = "regenerate it: python -m chitah.method.settings > workflow/schemas/classify.schema.yaml"
+    assert yaml.safe_load(path.read_text()) == config_schema(), fix
+    assert path.read_text() == schema_yaml(), fix  # the text too: every description quoted

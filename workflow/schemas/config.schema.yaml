@@ -1,5 +1,5 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
-description: Configuration of the chitah survey workflow.
+description: "Configuration of the chitah survey workflow."
 type: object
 additionalProperties: false
 properties:
@@ -11,23 +11,23 @@ properties:
     patternProperties:
       "^[A-Za-z0-9_-]+$":
         type: object
-        description: One data release.
+        description: "One data release."
         additionalProperties: false
         required: [path]
         properties:
           path:
-            description: Folder of tiles {tile}_{band}.fits (optional noise and mask extensions or sibling files).
+            description: "Folder of tiles {tile}_{band}.fits (optional noise and mask extensions or sibling files)."
             type: string
           truth:
             description: "Optional truth table (ECSV/FITS with id, type, group, sep, expected_case, ra, dec) of injected objects: the summary then follows each to where it was lost."
             type: [string, "null"]
             default: null
           simulate:
-            description: Simulate the demo release into path when the folder does not exist.
+            description: "Simulate the demo release into path when the folder does not exist."
             type: boolean
             default: false
           bands:
-            description: Names of the blue and red bands (file suffixes).
+            description: "Names of the blue and red bands (file suffixes)."
             type: object
             additionalProperties: false
             properties:
@@ -35,7 +35,7 @@ properties:
               red: {type: string, pattern: "^[A-Za-z0-9]+$", default: z, description: "Red band (lens-light side; detection band). Must differ from blue (checked at load, chitah.steps.config)."}
             default: {blue: g, red: z}
           zeropoint:
-            description: AB zero point per band (used for preselection magnitudes).
+            description: "AB zero point per band (used for preselection magnitudes)."
             type: object
             additionalProperties: {type: number, minimum: 0, maximum: 40}
             default: {}
@@ -44,16 +44,16 @@ properties:
             type: array
             items: {type: string, minLength: 1}
           catalogue:
-            description: Optional survey catalogue per tile, a pattern with {tile} (FITS/ECSV with ra, dec, mag, colour, fwhm); default detection.
+            description: "Optional survey catalogue per tile, a pattern with {tile} (FITS/ECSV with ra, dec, mag, colour, fwhm); default detection."
             type: [string, "null"]
             default: null
           psf_files:
-            description: User PSFs per band instead of field stars, patterns with {tile} (FITS stamp or PSFEx model).
+            description: "User PSFs per band instead of field stars, patterns with {tile} (FITS stamp or PSFEx model)."
             type: [object, "null"]
             additionalProperties: {type: string}
             default: null
   demo:
-    description: The simulated demo release (chitah.sim.demo.DemoConfig).
+    description: "The simulated demo release (chitah.sim.demo.DemoConfig)."
     type: object
     additionalProperties: false
     default: {}
@@ -67,17 +67,17 @@ properties:
       galaxy_density: {type: number, minimum: 0, maximum: 1000000, default: 90000.0, description: "Field galaxies per deg^2 (z 17-24.5; chitah.sim.field)."}
       star_density: {type: number, minimum: 0, maximum: 1000000, default: 5000.0, description: "Field stars per deg^2 (z 14-24)."}
       saturation: {type: number, exclusiveMinimum: 0, default: 10000.0, description: "Saturation level (counts per pixel; saturated pixels are flagged in MASK)."}
-      seed: {type: integer, minimum: 0, default: 1, description: Seed of every random draw of the demo.}
+      seed: {type: integer, minimum: 0, default: 1, description: "Seed of every random draw of the demo."}
   detect:
-    description: Source detection on the red band (chitah.survey.detect.detect_tile).
+    description: "Source detection on the red band (chitah.survey.detect.detect_tile)."
     type: object
     additionalProperties: false
     default: {}
     properties:
-      nsigma: {type: number, minimum: 1, maximum: 100, default: 3.0, description: Threshold per smoothed pixel (sigma).}
-      npixels: {type: integer, minimum: 1, maximum: 1000, default: 8, description: Minimum source area (pixels).}
-      background: {type: boolean, default: false, description: Subtract a median sky per block (tiles not sky-subtracted).}
-      block: {type: integer, minimum: 128, maximum: 8192, default: 1024, description: Block side for detection (pixels); memory scales with it, not with the tile.}
+      nsigma: {type: number, minimum: 1, maximum: 100, default: 3.0, description: "Threshold per smoothed pixel (sigma)."}
+      npixels: {type: integer, minimum: 1, maximum: 1000, default: 8, description: "Minimum source area (pixels)."}
+      background: {type: boolean, default: false, description: "Subtract a median sky per block (tiles not sky-subtracted)."}
+      block: {type: integer, minimum: 128, maximum: 8192, default: 1024, description: "Block side for detection (pixels); memory scales with it, not with the tile."}
   preselect:
     description: "Cuts for potential lens galaxies (chitah.survey.preselect): magnitude of the object, then colour and extendedness of its galaxy after a two-colour decomposition."
     type: object
@@ -90,17 +90,17 @@ properties:
       colour_max: {type: number, minimum: -5, maximum: 10, default: 3.5, description: "Reddest colour of the galaxy."}
       spread_min: {type: number, minimum: -1, maximum: 1, default: 0.0015, description: "Least SPREAD_MODEL of the galaxy's red light (0 for point sources; extended galaxies above)."}
   psf:
-    description: PSF from field stars (chitah.survey.starpsf.build_psf).
+    description: "PSF from field stars (chitah.survey.starpsf.build_psf)."
     type: object
     additionalProperties: false
     default: {}
     properties:
       size: {type: integer, minimum: 11, maximum: 101, default: 31, description: "PSF stamp side (odd, pixels; an even size is named at load)."}
-      min_stars: {type: integer, minimum: 1, maximum: 1000, default: 5, description: Fewer usable stars fails the tile (or uses the fallback).}
+      min_stars: {type: integer, minimum: 1, maximum: 1000, default: 5, description: "Fewer usable stars fails the tile (or uses the fallback)."}
       fallback_fwhm: {type: [number, "null"], minimum: 0.1, maximum: 10, default: null, description: "FWHM (arcsec) of a Gaussian PSF used when a tile has too few stars; null fails instead."}
       method: {type: string, enum: [stack, epsf], default: stack, description: "stack: stars centred (photutils centroid_2dg), Fourier-shifted and median-stacked; epsf: photutils EPSFBuilder (needs some 20+ bright stars per tile to be accurate)."}
   cutouts:
-    description: Cutouts of the preselected objects.
+    description: "Cutouts of the preselected objects."
     type: object
     additionalProperties: false
     default: {}
@@ -111,12 +111,12 @@ properties:
     default: {}
     $ref: classify.schema.yaml
   validation:
-    description: The validation target (snakemake validate).
+    description: "The validation target (snakemake validate)."
     type: object
     additionalProperties: false
     default: {}
     properties:
-      data: {type: string, default: ../shared/data, description: Folder of the real validation data (lensed_quasars/, real_imaging/).}
+      data: {type: string, default: ../shared/data, description: "Folder of the real validation data (lensed_quasars/, real_imaging/, real_lenses/): the project's shared data folder beside the clone, not part of this repository; tests that need it skip without it."}
   compare:
     description: "Pairs of release names whose catalogues are compared (new, lost, changed candidates): two different releases of `releases` (checked at load)."
     type: array
