@@ -482,16 +482,30 @@ def load_candidate(catalogue, object_id, stack=None):
     else:
         with h5py.File(catalogue) as f:
             if "cutouts/ids" not in f:
-                raise ValueError(f"{catalogue} holds no cutouts: give the cutout stack")
+                raise ValueError(f"{catalogue} holds no cutouts (a tile's classify catalogue?): "
+                                 f"{_give_stack(catalogue, row)}")
             ids = _cutout_ids(f)
             if str(object_id) not in ids:
-                raise ValueError(f"{catalogue}: object {object_id!r} is not a candidate with "
-                                 f"stored cutouts; give its cutout stack")
+                raise ValueError(f"{catalogue}: object {object_id!r} is not a candidate, and a "
+                                 f"release catalogue keeps the cutouts of its candidates only: "
+                                 f"{_give_stack(catalogue, row)}")
             out.update(_stored_cutout(f["cutouts"], ids.index(str(object_id))),
                        pixel_scale=float(f.attrs["pixel_scale"]))
         obj = row
     out["wcs"] = _cutout_wcs(obj, out["z"].shape)
     return out
+
+
+def _give_stack(catalogue, row):
+    """What to do for an object without stored cutouts: the option, and the stack of its
+    tile where the workflow writes it (``results/<release>/cutouts/<tile>.h5``, beside a
+    release catalogue or a ``classify/`` folder of tile catalogues)."""
+    p = Path(catalogue)
+    tile = str(row["tile"]) if "tile" in row.colnames else p.stem
+    stack = (p.parent.parent if p.parent.name == "classify" else p.parent) / "cutouts" / \
+        f"{tile}.h5"
+    where = "" if stack.is_file() else " (no such file here: the cutouts rule writes it)"
+    return f"give the cutout stack of its tile {tile!r}: --stack {stack}{where}"
 
 
 def _cutout_ids(f):

@@ -206,6 +206,39 @@ def test_show_draws_several_objects_and_names_an_unknown_id(stack, tmp_path, cap
         assert im.size == (2000, 380)
 
 
+def test_show_of_an_object_without_stored_cutouts_names_the_stack_to_give(stack, tmp_path,
+                                                                         capsys):
+    """A release catalogue keeps the candidates' cutouts only, a tile's classify catalogue
+    none: ``chitah show`` names ``--stack`` and the tile's stack where the workflow writes it
+    (``results/<release>/cutouts/<tile>.h5``), and says when that file is not there."""
+    import shutil
+
+    from chitah.steps.release import aggregate_release
+
+    rel = tmp_path / "results" / "r"
+    (rel / "classify").mkdir(parents=True)
+    (rel / "cutouts").mkdir()
+    cat = rel / "classify" / "t0.h5"
+    assert main(["classify", str(stack), "-o", str(cat), "--quiet"]) == 0
+    shutil.copy(stack, rel / "cutouts" / "t0.h5")
+    release = rel / "candidates.h5"
+    aggregate_release([cat], [rel / "cutouts" / "t0.h5"], release, release="r", config={})
+    rows = read_catalog(release)
+    other = str(rows["id"][~rows["is_lens"]][0])
+    png = tmp_path / "x.png"
+    assert main(["show", str(release), other, "-o", str(png)]) == 1
+    err = capsys.readouterr().err
+    assert f"object {other!r} is not a candidate" in err
+    assert f"--stack {rel / 'cutouts' / 't0.h5'}" in err and "no such file" not in err
+    assert main(["show", str(cat), other, "-o", str(png)]) == 1  # a classify catalogue
+    err = capsys.readouterr().err
+    assert "holds no cutouts" in err and f"--stack {rel / 'cutouts' / 't0.h5'}" in err
+    (rel / "cutouts" / "t0.h5").unlink()
+    assert main(["show", str(release), other, "-o", str(png)]) == 1
+    assert "no such file here" in capsys.readouterr().err
+    assert main(["show", str(release), other, "--stack", str(stack), "-o", str(png)]) == 0
+
+
 def test_redecide_changes_only_the_decision_and_names_what_it_did(stack, tmp_path, capsys):
     cat = tmp_path / "cat.h5"
     assert main(["classify", str(stack), "-o", str(cat)]) == 0
