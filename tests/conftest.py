@@ -12,5 +12,6 @@ SHARED_DATA = ROOT.parent / "shared" / "data"
 def shared_data():
     """Path of ``../shared/data``; tests that need it skip when it is absent."""
     if not SHARED_DATA.is_dir():
-        pytest.skip(f"real data folder {SHARED_DATA} is absent (clone with ../shared beside it)")
+        pytest.skip(f"real data folder {SHARED_DATA} is absent: the project's shared data, not "
+                    f"in this repository (README, 'Real data'); lay ../shared beside the clone")
     return SHARED_DATA
