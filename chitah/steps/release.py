@@ -505,16 +505,30 @@ def load_candidate(catalogue, object_id, stack=None):
     else:
         with h5py.File(catalogue) as f:
             if "cutouts/ids" not in f:
-                raise ValueError(f"{catalogue} holds no cutouts: give the cutout stack")
+                raise ValueError(f"{catalogue} holds no cutouts (a tile's classify catalogue?): "
+                                 f"{_give_stack(catalogue, row)}")
             ids = _cutout_ids(f)
             if str(object_id) not in ids:
-                raise ValueError(f"{catalogue}: object {object_id!r} is not a candidate with "
-                                 f"stored cutouts; give its cutout stack")
+                raise ValueError(f"{catalogue}: object {object_id!r} is not a candidate, and a "
+                                 f"release catalogue keeps the cutouts of its candidates only: "
+                                 f"{_give_stack(catalogue, row)}")
             out.update(_stored_cutout(f["cutouts"], ids.index(str(object_id))),
                        pixel_scale=float(f.attrs["pixel_scale"]))
         obj = row
     out["wcs"] = _cutout_wcs(obj, out["z"].shape)
     return out
+
+
+def _give_stack(catalogue, row):
+    """What to do for an object without stored cutouts: the option, and the stack of its
+    tile where the workflow writes it (``results/<release>/cutouts/<tile>.h5``, beside a
+    release catalogue or a ``classify/`` folder of tile catalogues)."""
+    p = Path(catalogue)
+    tile = str(row["tile"]) if "tile" in row.colnames else p.stem
+    stack = (p.parent.parent if p.parent.name == "classify" else p.parent) / "cutouts" / \
+        f"{tile}.h5"
+    where = "" if stack.is_file() else " (no such file here: the cutouts rule writes it)"
+    return f"give the cutout stack of its tile {tile!r}: --stack {stack}{where}"
 
 
 def _cutout_ids(f):
@@ -621,7 +635,7 @@ def _draw(task):
 
 
 def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs=1,
-            truth=None, match=1.5, page=None, index=None):
+            truth=None, match=1.5, page=None, index=None, progress=None):
     """Figures of every candidate in ``out_dir``, contact sheets of the best ``top`` per
     kind (``sheets``: {"quad": path, "double": path}) and the chi^2 histograms; with
     ``page`` and ``index``, the candidates' section of the report's front page (HTML) and
@@ -630,8 +644,10 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
     With the ``truth`` table of a simulated release, every figure and thumbnail says whether
     the candidate is an injected lens or a false candidate
     (:func:`chitah.survey.funnel.match_truth`, within ``match`` arcsec).  The catalogue and
-    its cutouts are read once; ``jobs`` processes draw the figures (~0.3 s each).  Returns
-    the number of candidate figures drawn.
+    its cutouts are read once; ``jobs`` processes draw the figures (~0.3 s each);
+    ``progress(n_figures)``, if given, makes their progress reporter (as
+    :class:`chitah.progress.Progress`; default one on stderr).  Returns the number of
+    candidate figures drawn.
     """
     from concurrent.futures import ProcessPoolExecutor
 
@@ -644,16 +660,17 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
     out.mkdir(parents=True, exist_ok=True)
     tasks = [(str(out / f"{safe_filename(oid)}.png"), c, settings, truths.get(oid))
              for oid, c in cands.items()]
-    progress = Progress(len(tasks), "candidate figures", unit="figures")
+    bar = progress(len(tasks)) if progress else Progress(len(tasks), "candidate figures",
+                                                         unit="figures")
     if jobs > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
             for _ in ex.map(_draw, tasks, chunksize=max(1, len(tasks) // (8 * jobs))):
-                progress.update()
+                bar.update()
     else:
         for t in tasks:
             _draw(t)
-            progress.update()
-    progress.close()
+            bar.update()
+    bar.close()
     for kind, path in sheets.items():
         _sheet(path, cat, cands, truths, kind, top)
     meta = cat.meta

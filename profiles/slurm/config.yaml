@@ -1,11 +1,11 @@
 # Run the workflow on a SLURM cluster:  snakemake --profile profiles/slurm
-# (needs `pip install snakemake-executor-plugin-slurm`; activate the environment first:
+# (needs `pip install -e ".[slurm]"`, the executor plugin; activate the environment first:
 # sbatch passes it on to the jobs).  Site settings: partition, account, QoS below.
 executor: slurm
 jobs: 100                       # jobs in the queue at once
 latency-wait: 30                # shared file systems can be slow to show new files
 rerun-incomplete: true
-printshellcmds: true
+printshellcmds: false              # every rule runs a script: the command would print as "None"
 default-resources:
   slurm_partition: debug        # your partition
   # slurm_account: myproject    # clusters with accounting: your account, and remove

@@ -150,6 +150,41 @@ def test_release_gallery_draws_every_candidate_once_in_parallel(stack, tmp_path)
         assert np.array_equal(img, drawn[2][name]), name
 
 
+class _Reporter:
+    """A progress reporter that records what it is told."""
+
+    def __init__(self, total):
+        self.total, self.done, self.closed = total, 0, False
+
+    def update(self, n=1):
+        self.done += n
+
+    def close(self):
+        self.closed = True
+
+
+def test_classify_and_gallery_report_progress_to_the_reporter_they_are_given(stack, tmp_path):
+    """The workflow's scripts hand their own reporter (the log and the console)."""
+    from chitah.steps.classify import classify_stack
+    from chitah.steps.release import aggregate_release, gallery
+
+    made = []
+
+    def make(total):
+        made.append(_Reporter(total))
+        return made[-1]
+
+    cat = tmp_path / "t0.h5"
+    classify_stack(stack, cat, chunk_size=2, progress=make)
+    assert [(r.total, r.done, r.closed) for r in made] == [(5, 5, True)]
+    release = tmp_path / "candidates.h5"
+    n_cand = aggregate_release([cat], [stack], release, release="r", config={})
+    made.clear()
+    gallery(release, tmp_path / "fig", {"quad": tmp_path / "q.png", "double": tmp_path / "d.png"},
+            tmp_path / "chi.png", progress=make)
+    assert [(r.total, r.done, r.closed) for r in made] == [(n_cand, n_cand, True)]
+
+
 def test_show_draws_several_objects_and_names_an_unknown_id(stack, tmp_path, capsys):
     from PIL import Image
 
@@ -172,6 +207,39 @@ def test_show_draws_several_objects_and_names_an_unknown_id(stack, tmp_path, cap
     assert main(["show", str(cat), "obj-3", "--stack", str(stack), "-o", str(one)]) == 0
     with Image.open(one) as im:
         assert im.size == size
+
+
+def test_show_of_an_object_without_stored_cutouts_names_the_stack_to_give(stack, tmp_path,
+                                                                         capsys):
+    """A release catalogue keeps the candidates' cutouts only, a tile's classify catalogue
+    none: ``chitah show`` names ``--stack`` and the tile's stack where the workflow writes it
+    (``results/<release>/cutouts/<tile>.h5``), and says when that file is not there."""
+    import shutil
+
+    from chitah.steps.release import aggregate_release
+
+    rel = tmp_path / "results" / "r"
+    (rel / "classify").mkdir(parents=True)
+    (rel / "cutouts").mkdir()
+    cat = rel / "classify" / "t0.h5"
+    assert main(["classify", str(stack), "-o", str(cat), "--quiet"]) == 0
+    shutil.copy(stack, rel / "cutouts" / "t0.h5")
+    release = rel / "candidates.h5"
+    aggregate_release([cat], [rel / "cutouts" / "t0.h5"], release, release="r", config={})
+    rows = read_catalog(release)
+    other = str(rows["id"][~rows["is_lens"]][0])
+    png = tmp_path / "x.png"
+    assert main(["show", str(release), other, "-o", str(png)]) == 1
+    err = capsys.readouterr().err
+    assert f"object {other!r} is not a candidate" in err
+    assert f"--stack {rel / 'cutouts' / 't0.h5'}" in err and "no such file" not in err
+    assert main(["show", str(cat), other, "-o", str(png)]) == 1  # a classify catalogue
+    err = capsys.readouterr().err
+    assert "holds no cutouts" in err and f"--stack {rel / 'cutouts' / 't0.h5'}" in err
+    (rel / "cutouts" / "t0.h5").unlink()
+    assert main(["show", str(release), other, "-o", str(png)]) == 1
+    assert "no such file here" in capsys.readouterr().err
+    assert main(["show", str(release), other, "--stack", str(stack), "-o", str(png)]) == 0
 
 
 def test_redecide_changes_only_the_decision_and_names_what_it_did(stack, tmp_path, capsys):
