@@ -15,19 +15,20 @@ and cheaper numpy calls: the chain rule through ``(q, phi)`` and the reparametri
 applied to per-row scalars before it touches the images, row quantities are repeated over
 the images once (same-shape operations are cheaper than broadcasting ones), the three
 vectors to rotate are rotated together, derivatives are built with the parameter axis
-leading, sums over the images are products with a vector of ones, and the constant rows
-of the centre prior are precomputed.  It is about 1.5-1.8x faster than the composition for
-1-40 rows.  :func:`sis_paper` does the same for the SIS of doubles (~1.5x).  The
-formulas are those of the three modules (see them for the derivations); the rounding
-differs (~1e-15 relative) and the tests check the two paths against each other.
+leading, and the constant rows of the centre prior are precomputed.  Sums over the images
+are reductions along the last axis, not products with a vector of ones: BLAS's
+matrix-vector product rounds differently with the number of rows, and a row's result
+must not depend on which other objects share its batch (``--jobs``, ``--chunk-size``).
+It is about 1.5-1.8x faster than the composition for 1-40 rows.  :func:`sis_paper` does
+the same for the SIS of doubles (~1.5x).  The formulas are those of the three modules
+(see them for the derivations); the rounding differs (~1e-15 relative) and the tests
+check the two paths against each other.
 :class:`~chitah.lensmodel.fit.SourcePlaneProblem` uses them for ``"sie"`` and ``"sis"``
 (without a prior) with ``chi2="paper"``; every other model and chi^2 (the SIE + shear, the
 tensor chi^2) takes the composition.
 """
 
 from __future__ import annotations
-
-import functools
 
 import numpy as np
 
@@ -42,15 +43,6 @@ _DET_FLOOR = 1.0 / MU_MAX
 #: for fn = arctan (sign -1, first component) and arctanh (+1, second)
 _SERIES3 = np.array([-1.0 / 3.0, 1.0 / 3.0])[:, None, None]
 _SERIES7 = np.array([-1.0 / 7.0, 1.0 / 7.0])[:, None, None]
-
-
-@functools.cache
-def _ones(k):
-    """A read-only vector of k ones: sums over the images as products, cheaper than
-    reductions."""
-    out = np.ones(k)
-    out.flags.writeable = False
-    return out
 
 
 def sie_paper(u, x, y, light, sigma, sigma_c, log_c, log_h, m_e, const_jac, sigma_e=None):
@@ -228,14 +220,13 @@ def _paper(center, x, y, ax, ay, k2, d, light, sigma, sigma_c, const_jac, n_pair
     adf = np.maximum(ad, _DET_FLOOR)
     s = 1.0 / np.sqrt(adf)
     ds = ((s / np.copysign(adf, det)) * keep) * d[:, 2]  # d sqrt|mu| / d u, (n, R, K)
-    ones = _ones(K)
-    ssum = np.repeat((s @ ones)[:, None], K, axis=1)
+    ssum = np.repeat(s.sum(axis=-1)[:, None], K, axis=1)
     beta = np.array([x - ax, y - ay])
     sb = s * beta
-    dev = beta - np.repeat((sb @ ones)[..., None], K, axis=2) / ssum
+    dev = beta - np.repeat(sb.sum(axis=-1)[..., None], K, axis=2) / ssum
     # d (s dev) / d u before the model source's own derivative, (n, 2, R, K)
     tt = ds[:, None] * dev - s * d[:, :2]
-    jsrc = (tt - s * ((tt @ ones)[..., None] / ssum)) / sigma
+    jsrc = (tt - s * (tt.sum(axis=-1)[..., None] / ssum)) / sigma
     rb = np.empty((R, K + n_pairs, 2))
     rb[:, :K] = ((s / sigma) * dev).transpose(1, 2, 0)
     rb[:, K] = (center - light) / sigma_c[:, None]
