@@ -44,10 +44,12 @@ STEPS = (ONE_COLOUR, MERGING, *PROPOSALS, RECENTRED, *CHECKS["configured"], *CHE
 
 
 def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, settings,
-                 templates=False, case=None):
+                 templates=False, case=None, memo=None):
     """Separation, point sources, centroid and the quad/double rule for one object; the
     proposals of other point sources (:data:`chitah.method.alternatives.PROPOSALS`) as
-    its alternatives."""
+    its alternatives.  ``memo`` (a dict, per object and hypothesis) keeps the point-source
+    fit without templates of each ``case`` argument, from which a later stage with
+    templates starts (the same fit: not made twice)."""
     att = Attempt(hypothesis)
     att.templates = templates
     att.fwhm = fwhm * pixel_scale
@@ -78,7 +80,10 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         options = {"weights": w, "min_separation": MERGING.min_separation(settings, fwhm),
                    "templates": tpl, "template_exclusion": TEMPLATES.exclusion * fwhm}
         q = att.separated[0]
-        ps = fit_point_sources(q, shifted, settings.n_sources, **options)
+        plain = None if memo is None or not templates else memo.get(case)
+        ps = fit_point_sources(q, shifted, settings.n_sources, plain=plain, **options)
+        if memo is not None and not templates:
+            memo[case] = ps
     except ValueError:
         att.status = "bad_fit"
         return att
@@ -308,19 +313,21 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
     """Attempts of one colour hypothesis for the objects ``todo``: the image and lens
     stages, then each pass of :data:`chitah.method.alternatives.AGAIN` that is enabled."""
     attempts = []
-    for i in todo:
+    memo = [{} for _ in todo]
+    for i, m in zip(todo, memo, strict=True):
         start = time.perf_counter()
         attempts.append(_image_stage(*prepared[i], pixel_scale, hypothesis, settings,
-                                     templates=TEMPLATES.always(settings)))
+                                     templates=TEMPLATES.always(settings), memo=m))
         t0[i] += time.perf_counter() - start
     _timed_lens_stage(attempts, settings, todo, t0)
     for step in AGAIN:
         if step.enabled(settings):
-            _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
+            _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0,
+                       memo)
     return attempts
 
 
-def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
+def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0, memo):
     """Run the image and lens stages again for the attempts ``step`` selects, with its
     options; a new attempt ``b`` replaces ``a`` (gaining ``step.flags(a)``) where
     ``step.better(a, b)``."""
@@ -329,7 +336,7 @@ def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings
     for k in again:
         start = time.perf_counter()
         extra.append(_image_stage(*prepared[todo[k]], pixel_scale, hypothesis, settings,
-                                  **step.options(attempts[k])))
+                                  **step.options(attempts[k]), memo=memo[k]))
         t0[todo[k]] += time.perf_counter() - start
     _timed_lens_stage(extra, settings, [todo[k] for k in again], t0)
     for k, b in zip(again, extra, strict=True):

@@ -77,20 +77,34 @@ class ShiftedPSF:
         derivatives with respect to the source ``x`` and ``y``.  The PSF centre sits at
         pixel ``(half + dy, half + dx)`` of each stamp.
         """
-        # shift by half + (dx, dy): the stamp's centre lands on pixel (half + dy, half + dx)
-        # (the transform holds the PSF centred on pixel 0); the shift theorem, separably
-        dx = np.asarray(dx, dtype=float)[:, None, None] + self.half
-        dy = np.asarray(dy, dtype=float)[:, None, None] + self.half
-        ex, ey = np.exp(-2j * np.pi * self.kx * dx), np.exp(-2j * np.pi * self.ky * dy)
-        phase = self.fhat * (ex * ey)
+        phase = self._phase(dx, dy)
         if derivatives:
             phase = np.concatenate([phase, -2j * np.pi * self.kx * phase,
                                     -2j * np.pi * self.ky * phase])
         out = sfft.irfft2(phase, s=(self.size, self.size))
         if not derivatives:
             return out
-        n = dx.shape[0]
+        n = out.shape[0] // 3
         return out[:n], out[n:2 * n], out[2 * n:]
+
+    def render_derivatives(self, dx, dy):
+        """The derivatives of :meth:`render` with respect to the source ``x`` and ``y``
+        alone: the same values, bit for bit, as ``render(dx, dy, True)[1:]`` (every stamp
+        is transformed on its own), for a caller that has the stamps already."""
+        phase = self._phase(dx, dy)
+        out = sfft.irfft2(np.concatenate([-2j * np.pi * self.kx * phase,
+                                          -2j * np.pi * self.ky * phase]),
+                          s=(self.size, self.size))
+        n = out.shape[0] // 2
+        return out[:n], out[n:]
+
+    def _phase(self, dx, dy):
+        # shift by half + (dx, dy): the stamp's centre lands on pixel (half + dy, half + dx)
+        # (the transform holds the PSF centred on pixel 0); the shift theorem, separably
+        dx = np.asarray(dx, dtype=float)[:, None, None] + self.half
+        dy = np.asarray(dy, dtype=float)[:, None, None] + self.half
+        ex, ey = np.exp(-2j * np.pi * self.kx * dx), np.exp(-2j * np.pi * self.ky * dy)
+        return self.fhat * (ex * ey)
 
 
 def _place(stamps, iy, ix, shape, half):
@@ -131,6 +145,13 @@ def psf_basis(psf, x, y, shape, derivatives):
         return _place(psf.render(x - ix, y - iy), iy, ix, shape, psf.half)
     v, dvx, dvy = psf.render(x - ix, y - iy, derivatives=True)
     return tuple(_place(s, iy, ix, shape, psf.half) for s in (v, dvx, dvy))
+
+
+def _derivative_basis(psf, x, y, shape):
+    """The x and y derivatives of :func:`psf_basis` alone (the same values)."""
+    ix, iy = np.rint(x).astype(int), np.rint(y).astype(int)
+    return tuple(_place(s, iy, ix, shape, psf.half)
+                 for s in psf.render_derivatives(x - ix, y - iy))
 
 
 def _weights(image, weights):
@@ -244,7 +265,7 @@ def _with_errors(ps, psf, data, w):
 
 def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_iter=15,
                       ftol=1e-5, min_separation=None, max_reseed=2, templates=None,
-                      template_exclusion=None, template_rounds=1):
+                      template_exclusion=None, template_rounds=1, plain=None):
     """Fit ``n_sources`` PSF-smeared point sources to an image.
 
     Parameters
@@ -279,6 +300,10 @@ def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_i
         repeat ``template_rounds`` times (the first fit has no templates).  Keeps compact
         images from being absorbed by the smooth templates.  None: fit both jointly.
     template_rounds : int
+    plain : PointSources, optional
+        With ``template_exclusion``: the fit of the same image without templates (this
+        function's result with the same arguments but ``templates``), where the caller
+        has it already: the first round starts from it instead of fitting it again.
 
     Returns
     -------
@@ -296,7 +321,7 @@ def fit_point_sources(image, psf, n_sources=4, *, weights=None, init=None, max_i
         -1, *image.shape)
     if tpl is not None and template_exclusion is not None:
         ps = _fit_excluding(image, psf, n_sources, w, data, tpl, template_exclusion,
-                            template_rounds, init=init, max_iter=max_iter, ftol=ftol,
+                            template_rounds, plain, init=init, max_iter=max_iter, ftol=ftol,
                             min_separation=min_separation, max_reseed=max_reseed)
         return _with_errors(ps, psf, data, w)
     if init is None:
@@ -531,9 +556,11 @@ def refit_with_nuisance(ps, image, psf, n_sources, bad, x0, y0, radius, **option
                         ps.n_iter + fit.n_iter, fit.converged, err)
 
 
-def _fit_excluding(image, psf, n_sources, w, data, tpl, radius, rounds, **options):
-    """Alternate template amplitudes (away from the sources) and point-source fits."""
-    ps = fit_point_sources(image, psf, n_sources, weights=w, **options)
+def _fit_excluding(image, psf, n_sources, w, data, tpl, radius, rounds, plain, **options):
+    """Alternate template amplitudes (away from the sources) and point-source fits, from
+    the fit without templates (``plain``, fitted here when None)."""
+    ps = plain if plain is not None else fit_point_sources(image, psf, n_sources, weights=w,
+                                                           **options)
     yy, xx = np.indices(data.shape)
     total = ps.n_iter
     for _ in range(rounds):
@@ -589,7 +616,7 @@ def _fit(data, w, psf, x, y, max_iter, ftol, templates=None):
 
     flux, model, r, chi2, parts = evaluate(x, y, True)
     lam, converged, it = 1e-3, False, 0
-    for it in range(1, max_iter + 1):  # noqa: B007 - reported
+    for it in range(1, max_iter + 1):  # reported
         _, dvx, dvy = parts
         jac = np.concatenate([flux[:, None, None] * dvx, flux[:, None, None] * dvy]).reshape(
             2 * n, -1)
@@ -601,7 +628,8 @@ def _fit(data, w, psf, x, y, max_iter, ftol, templates=None):
             step = np.linalg.solve(a + lam * np.diag(d), g)
             xn = np.clip(x + step[:n], 0.0, nx - 1.0)
             yn = np.clip(y + step[n:], 0.0, ny - 1.0)
-            cn = evaluate(xn, yn, False)[3]
+            trial = evaluate(xn, yn, False)
+            cn = trial[3]
             if cn < chi2:
                 break
             lam *= 8.0
@@ -613,11 +641,15 @@ def _fit(data, w, psf, x, y, max_iter, ftol, templates=None):
         # stop when the gain is statistically insignificant: 0.1 in reduced-chi^2 units
         small = chi2 - cn <= max(ftol * chi2, 0.1 * chi2 / n_good)
         x, y = xn, yn
-        flux, model, r, chi2, parts = evaluate(x, y, True)
+        # the accepted trial holds the stamps and fluxes at (x, y): only the derivatives
+        # are new, and only for another iteration
+        flux, model, r, chi2, values = trial
         lam = max(lam * 0.2, 1e-9)
         if small:
             converged = True
             break
+        if it < max_iter:
+            parts = (values, *_derivative_basis(psf, x, y, data.shape))
     return PointSources(x, y, flux, chi2, model, it, converged)
 
 
