@@ -26,6 +26,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..columns import FLAGS
+from .attempt import Attempt
 from .centroid import lens_centroid
 from .decision import decide, needs_retry
 from .pointsources import PointSources, ShiftedPSF, refit_off_centre, refit_with_nuisance
@@ -199,6 +200,13 @@ class _Again(Step):
 
     def better(self, a, b, settings):
         return decide(a, b, settings) == 1
+
+    def could_replace(self, a, kind, settings):
+        """Whether a new attempt of ``kind`` can replace ``a`` at all: whether a perfect
+        lens of that kind (chi2 0) would be :meth:`better`.  One that cannot is not worth
+        its lens model (e.g. a double where ``a`` is a double lens and
+        ``quad_over_double`` looks for a quad)."""
+        return self.better(a, Attempt(a.hypothesis, kind=kind, chi2=0.0), settings)
 
     def flags(self, a):
         return FLAGS[self.flag]

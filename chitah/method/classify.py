@@ -338,20 +338,40 @@ def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings
         extra.append(_image_stage(*prepared[todo[k]], pixel_scale, hypothesis, settings,
                                   **step.options(attempts[k]), memo=memo[k]))
         t0[todo[k]] += time.perf_counter() - start
-    _timed_lens_stage(extra, settings, [todo[k] for k in again], t0)
+    _timed_lens_stage(extra, settings, [todo[k] for k in again], t0,
+                      wanted=lambda j, kind: step.could_replace(attempts[again[j]], kind,
+                                                                settings))
     for k, b in zip(again, extra, strict=True):
         if step.better(attempts[k], b, settings):
             b.flags |= step.flags(attempts[k])
             attempts[k] = b
 
 
-def _timed_lens_stage(attempts, settings, index, t0):
+def _timed_lens_stage(attempts, settings, index, t0, wanted=None):
     """The lens stage (of the attempts and their alternatives, keeping the one with the
     lower chi2 / chi2_th, or a quad lens over a double with ``quad_over_double``); its
-    time shared among the fitted objects."""
+    time shared among the fitted objects.
+
+    Only what can be kept is fitted.  An alternative that a check rejected before the fit
+    can never replace its attempt (its score is infinite), so it is not fitted.  With
+    ``wanted`` (``wanted(k, kind)``: whether an attempt of that kind could replace the
+    one that attempt ``k`` competes with, :meth:`~chitah.method.alternatives._Again.
+    could_replace`) the attempts are not recorded unless they win, so the rejected ones
+    and those of a kind that cannot win are not fitted either (their score stays
+    infinite; their alternatives are fitted).  Without it every attempt is fitted: its
+    fit is the catalogue's, also where a check rejected it.
+    """
     start = time.perf_counter()
     alts = [(k, b) for k, a in enumerate(attempts) if a is not None for b in a.alts]
-    lens_stage(attempts + [b for _, b in alts], settings)
+    run_checks(attempts + [b for _, b in alts], settings, "before_fit")
+
+    def fitted(k, a):
+        return a.status == "ok" and (wanted is None or wanted(k, a.kind))
+
+    alts = [(k, b) for k, b in alts if fitted(k, b)]
+    mains = [a for k, a in enumerate(attempts)
+             if a is not None and (wanted is None or fitted(k, a))]
+    lens_stage(mains + [b for _, b in alts], settings, checked=True)
     for k, b in alts:
         a = attempts[k]
         upgrade = settings.quad_over_double and a.kind == "double" and b.kind == "quad" \

@@ -33,7 +33,7 @@ __all__ = ["FITTED", "FluxTerm", "ImagePlane", "RefitAtModel", "TensorRestart", 
 FITTED = ("ok", *VETOES)
 
 
-def lens_stage(attempts, settings, *, again=True):
+def lens_stage(attempts, settings, *, again=True, checked=False):
     """Fit SIEs to the potential quads and SISs to the potential doubles, all at once.
 
     The checks of :data:`chitah.method.checks.CHECKS` run before and after the fit; then
@@ -47,8 +47,11 @@ def lens_stage(attempts, settings, *, again=True):
     settings : chitah.method.settings.Settings
     again : bool
         Whether :class:`RefitAtModel` may run (False inside it).
+    checked : bool
+        Whether the checks before the fit have run on the attempts already.
     """
-    run_checks(attempts, settings, "before_fit")
+    if not checked:
+        run_checks(attempts, settings, "before_fit")
     for kind in ("quad", "double"):
         todo = [a for a in attempts if a is not None and a.status in FITTED and a.kind == kind]
         if not todo:

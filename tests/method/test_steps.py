@@ -82,6 +82,18 @@ def test_the_other_case_is_tried_where_the_case_is_ambiguous_and_only_a_quad_len
     assert [p.name for p in AGAIN] == ["Templates", "OtherCase"]  # templates first
 
 
+def test_a_new_attempt_is_fitted_only_where_a_lens_of_its_kind_could_win():
+    t, o, s = Templates(), OtherCase(), Settings()
+    for kind in ("quad", "double"):  # anything fitted may replace a non-lens
+        assert t.could_replace(_attempt(chi2=9.0), kind, s)
+    double_lens = _attempt(kind="double", chi2=0.5)
+    assert t.could_replace(double_lens, "quad", s)  # quad_over_double looks for a quad
+    assert not t.could_replace(double_lens, "double", s)  # another double cannot win
+    assert o.could_replace(_attempt(chi2=9.0), "quad", s)
+    assert not o.could_replace(_attempt(chi2=9.0), "double", s)  # other_case_kinds "quad"
+    assert o.could_replace(_attempt(chi2=9.0), "double", s.with_(other_case_kinds="both"))
+
+
 def test_a_double_by_the_rule_is_proposed_as_a_quad_with_the_same_sources():
     x, y = np.array([21.0, 10.0, 14.0, 25.0]), np.array([20.0, 20.5, 26.0, 14.0])
     flux = np.array([100.0, 80.0, 10.0, 5.0])
