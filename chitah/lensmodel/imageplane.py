@@ -84,8 +84,15 @@ def _duplicates(x, y):
     return dup
 
 
-def _all_images(spec, p, src):
-    """Every model image of one source (full solve); p is one parameter vector."""
+def _all_images(spec, p, src, cache=None):
+    """Every model image of one source (full solve); p is one parameter vector.  With
+    ``cache`` (a dict) a lens and source solved before are not solved again (the fit's
+    last step, its final images and their count often ask for the same)."""
+    if cache is not None:
+        key = (p.tobytes(), np.asarray(src).tobytes())
+        if key not in cache:
+            cache[key] = _all_images(spec, p, src)
+        return cache[key]
     if spec.name == "sis":
         te, c = p[0], p[1:3]
         d = src - c
@@ -99,7 +106,7 @@ def _all_images(spec, p, src):
     return im.x, im.y
 
 
-def _images(spec, p, src, x0, y0, start=None):
+def _images(spec, p, src, x0, y0, start=None, cache=None):
     """The model images of ``src`` that belong to the observed images ``x0, y0``.
 
     Newton's method from ``start`` (the model images of the last evaluation, else the
@@ -111,7 +118,7 @@ def _images(spec, p, src, x0, y0, start=None):
     x, y = _newton(spec, p, src, sx.copy(), sy.copy(), _NEWTON, 0.2)
     dup = _duplicates(x, y)
     for i in np.flatnonzero(dup.any(axis=1)):
-        ax, ay = _all_images(spec, p[i], src[i])
+        ax, ay = _all_images(spec, p[i], src[i], cache)
         if ax.size >= x.shape[1]:
             cost = (x0[i][:, None] - ax[None]) ** 2 + (y0[i][:, None] - ay[None]) ** 2
             from scipy.optimize import linear_sum_assignment  # 0.4 s of start-up
@@ -136,6 +143,7 @@ class _ImagePlaneProblem:
                                           gamma_max)
         # model images of the last good evaluation of every row: Newton starts there
         self.track_x, self.track_y = x.copy(), y.copy()
+        self.solved = {}  # full solves of the lens equation (_all_images)
 
     def physical(self, u, rows=slice(None)):
         return self.mapping.to_physical(u[:, : self.n], rows=rows), u[:, self.n:]
@@ -145,7 +153,7 @@ class _ImagePlaneProblem:
         src = u[:, self.n:]
         x0, y0 = self.x[rows], self.y[rows]
         x, y, ok, ev = _images(self.spec, p, src, x0, y0,
-                               (self.track_x[rows], self.track_y[rows]))
+                               (self.track_x[rows], self.track_y[rows]), self.solved)
         good = ok.all(axis=1)
         rg = np.asarray(rows)[good]
         self.track_x[rg], self.track_y[rg] = x[good], y[good]
@@ -231,14 +239,14 @@ def refine_image_plane(model, x, y, center, params, source, sigma_image=0.2, sig
     f_all = np.where(np.isfinite(out.chi2) & (out.chi2 < 1e100), out.chi2, np.inf)
     best = np.argmin(f_all.reshape(n, m), axis=1) + m * np.arange(n)
     p, src = p_all[best], src_all[best]
-    mx, my, ok, ev = _images(spec, p, src, x, y)
+    mx, my, ok, ev = _images(spec, p, src, x, y, cache=prob.solved)
     mu = 1.0 / np.where(np.abs(ev.det) > 1e-12, ev.det, 1e-12)
     chi2_c = np.sum(((p[:, ic:ic + 2] - center) / sigc[:, None]) ** 2, axis=1)
     chi2_img = np.sum(((mx - x) ** 2 + (my - y) ** 2) / sig**2, axis=1)
     good = ok.all(axis=1) & np.isfinite(f_all[best])
     n_img = np.zeros(n, dtype=int)
     for i in np.flatnonzero(good):
-        n_img[i] = _all_images(spec, p[i], src[i])[0].size
+        n_img[i] = _all_images(spec, p[i], src[i], prob.solved)[0].size
     good &= n_img >= x.shape[1]  # the model must have an image for every observed one
     if max_images is not None:
         good &= n_img <= max_images

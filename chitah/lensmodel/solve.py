@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .profiles import shear_deflection, sie_deflection, sie_hessian
+from .profiles import R_MIN, _rotate_in, _rotate_out, sie_local
 
 __all__ = ["Images", "lens_map", "solve_lens_equation"]
 
@@ -56,9 +56,15 @@ def lens_map(x, y, theta_e, q, phi, center=(0.0, 0.0), gamma1=0.0, gamma2=0.0):
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     cx, cy = center
-    ax, ay = sie_deflection(x, y, theta_e, q, phi, cx, cy)
-    sx, sy = shear_deflection(x, y, gamma1, gamma2, cx, cy)
-    hxx, hyy, hxy = sie_hessian(x, y, theta_e, q, phi, cx, cy)
+    # sie_deflection, shear_deflection and sie_hessian, the parts they share computed once
+    # (the same operations: the same values, bit for bit)
+    dx, dy = x - cx, y - cy
+    ax, ay, _, psi = sie_local(*_rotate_in(dx, dy, phi), theta_e, q)
+    ax, ay = _rotate_out(ax, ay, phi)
+    sx, sy = gamma1 * dx + gamma2 * dy, gamma2 * dx - gamma1 * dy
+    kappa = 0.5 * q * theta_e / psi
+    f = 2.0 * kappa / np.maximum(dx * dx + dy * dy, R_MIN**2)
+    hxx, hyy, hxy = f * dy * dy, f * dx * dx, -f * dx * dy
     return x - ax - sx, y - ay - sy, 1.0 - hxx - gamma1, 1.0 - hyy + gamma1, -hxy - gamma2
 
 
