@@ -134,3 +134,25 @@ def test_the_image_plane_refinement_removes_the_einstein_ring_degeneracy():
     assert not refined.chi2 < 4  # ... the image plane does not (no model has the images)
     assert refined.chi2_image == refined.chi2 or np.isfinite(refined.chi2_flux)
     assert refined.chi2_source_fit < 4
+
+
+def test_the_lens_stage_fits_only_what_can_be_kept(monkeypatch):
+    import chitah.method.classify as classify
+
+    fitted = []
+    monkeypatch.setattr(classify, "lens_stage",
+                        lambda attempts, settings, **kw: fitted.extend(attempts))
+    s, t0 = Settings(), np.zeros(1)
+    main, ok_alt, vetoed_alt = _attempt(), _attempt(), _attempt(status="extended")
+    main.alts = [ok_alt, vetoed_alt]
+    classify._timed_lens_stage([main], s, [0], t0)
+    # the recorded attempt is fitted also where a check rejected it; a rejected
+    # alternative, which can never replace it, is not
+    assert fitted == [main, ok_alt]
+    fitted.clear()
+    double, quad_alt = _attempt(kind="double"), _attempt()
+    double.alts = [quad_alt]
+    attempts = [double]
+    classify._timed_lens_stage(attempts, s, [0], t0, wanted=lambda k, kind: kind == "quad")
+    assert fitted == [quad_alt]  # a pass again: only a quad could win
+    assert attempts == [quad_alt]  # the double, not fitted, scores infinite
