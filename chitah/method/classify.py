@@ -44,10 +44,12 @@ STEPS = (ONE_COLOUR, MERGING, *PROPOSALS, RECENTRED, *CHECKS["configured"], *CHE
 
 
 def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, settings,
-                 templates=False, case=None):
+                 templates=False, case=None, memo=None):
     """Separation, point sources, centroid and the quad/double rule for one object; the
     proposals of other point sources (:data:`chitah.method.alternatives.PROPOSALS`) as
-    its alternatives."""
+    its alternatives.  ``memo`` (a dict, per object and hypothesis) keeps the point-source
+    fit without templates of each ``case`` argument, from which a later stage with
+    templates starts (the same fit: not made twice)."""
     att = Attempt(hypothesis)
     att.templates = templates
     att.fwhm = fwhm * pixel_scale
@@ -78,7 +80,10 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         options = {"weights": w, "min_separation": MERGING.min_separation(settings, fwhm),
                    "templates": tpl, "template_exclusion": TEMPLATES.exclusion * fwhm}
         q = att.separated[0]
-        ps = fit_point_sources(q, shifted, settings.n_sources, **options)
+        plain = None if memo is None or not templates else memo.get(case)
+        ps = fit_point_sources(q, shifted, settings.n_sources, plain=plain, **options)
+        if memo is not None and not templates:
+            memo[case] = ps
     except ValueError:
         att.status = "bad_fit"
         return att
@@ -307,19 +312,21 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
     """Attempts of one colour hypothesis for the objects ``todo``: the image and lens
     stages, then each pass of :data:`chitah.method.alternatives.AGAIN` that is enabled."""
     attempts = []
-    for i in todo:
+    memo = [{} for _ in todo]
+    for i, m in zip(todo, memo, strict=True):
         start = time.perf_counter()
         attempts.append(_image_stage(*prepared[i], pixel_scale, hypothesis, settings,
-                                     templates=TEMPLATES.always(settings)))
+                                     templates=TEMPLATES.always(settings), memo=m))
         t0[i] += time.perf_counter() - start
     _timed_lens_stage(attempts, settings, todo, t0)
     for step in AGAIN:
         if step.enabled(settings):
-            _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0)
+            _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0,
+                       memo)
     return attempts
 
 
-def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0):
+def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0, memo):
     """Run the image and lens stages again for the attempts ``step`` selects, with its
     options; a new attempt ``b`` replaces ``a`` (gaining ``step.flags(a)``) where
     ``step.better(a, b)``."""
@@ -328,22 +335,42 @@ def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings
     for k in again:
         start = time.perf_counter()
         extra.append(_image_stage(*prepared[todo[k]], pixel_scale, hypothesis, settings,
-                                  **step.options(attempts[k])))
+                                  **step.options(attempts[k]), memo=memo[k]))
         t0[todo[k]] += time.perf_counter() - start
-    _timed_lens_stage(extra, settings, [todo[k] for k in again], t0)
+    _timed_lens_stage(extra, settings, [todo[k] for k in again], t0,
+                      wanted=lambda j, kind: step.could_replace(attempts[again[j]], kind,
+                                                                settings))
     for k, b in zip(again, extra, strict=True):
         if step.better(attempts[k], b, settings):
             b.flags |= step.flags(attempts[k])
             attempts[k] = b
 
 
-def _timed_lens_stage(attempts, settings, index, t0):
+def _timed_lens_stage(attempts, settings, index, t0, wanted=None):
     """The lens stage (of the attempts and their alternatives, keeping the one with the
     lower chi2 / chi2_th, or a quad lens over a double with ``quad_over_double``); its
-    time shared among the fitted objects."""
+    time shared among the fitted objects.
+
+    Only what can be kept is fitted.  An alternative that a check rejected before the fit
+    can never replace its attempt (its score is infinite), so it is not fitted.  With
+    ``wanted`` (``wanted(k, kind)``: whether an attempt of that kind could replace the
+    one that attempt ``k`` competes with, :meth:`~chitah.method.alternatives._Again.
+    could_replace`) the attempts are not recorded unless they win, so the rejected ones
+    and those of a kind that cannot win are not fitted either (their score stays
+    infinite; their alternatives are fitted).  Without it every attempt is fitted: its
+    fit is the catalogue's, also where a check rejected it.
+    """
     start = time.perf_counter()
     alts = [(k, b) for k, a in enumerate(attempts) if a is not None for b in a.alts]
-    lens_stage(attempts + [b for _, b in alts], settings)
+    run_checks(attempts + [b for _, b in alts], settings, "before_fit")
+
+    def fitted(k, a):
+        return a.status == "ok" and (wanted is None or wanted(k, a.kind))
+
+    alts = [(k, b) for k, b in alts if fitted(k, b)]
+    mains = [a for k, a in enumerate(attempts)
+             if a is not None and (wanted is None or fitted(k, a))]
+    lens_stage(mains + [b for _, b in alts], settings, checked=True)
     for k, b in alts:
         a = attempts[k]
         upgrade = settings.quad_over_double and a.kind == "double" and b.kind == "quad" \

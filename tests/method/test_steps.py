@@ -82,6 +82,18 @@ def test_the_other_case_is_tried_where_the_case_is_ambiguous_and_only_a_quad_len
     assert [p.name for p in AGAIN] == ["Templates", "OtherCase"]  # templates first
 
 
+def test_a_new_attempt_is_fitted_only_where_a_lens_of_its_kind_could_win():
+    t, o, s = Templates(), OtherCase(), Settings()
+    for kind in ("quad", "double"):  # anything fitted may replace a non-lens
+        assert t.could_replace(_attempt(chi2=9.0), kind, s)
+    double_lens = _attempt(kind="double", chi2=0.5)
+    assert t.could_replace(double_lens, "quad", s)  # quad_over_double looks for a quad
+    assert not t.could_replace(double_lens, "double", s)  # another double cannot win
+    assert o.could_replace(_attempt(chi2=9.0), "quad", s)
+    assert not o.could_replace(_attempt(chi2=9.0), "double", s)  # other_case_kinds "quad"
+    assert o.could_replace(_attempt(chi2=9.0), "double", s.with_(other_case_kinds="both"))
+
+
 def test_a_double_by_the_rule_is_proposed_as_a_quad_with_the_same_sources():
     x, y = np.array([21.0, 10.0, 14.0, 25.0]), np.array([20.0, 20.5, 26.0, 14.0])
     flux = np.array([100.0, 80.0, 10.0, 5.0])
@@ -122,3 +134,25 @@ def test_the_image_plane_refinement_removes_the_einstein_ring_degeneracy():
     assert not refined.chi2 < 4  # ... the image plane does not (no model has the images)
     assert refined.chi2_image == refined.chi2 or np.isfinite(refined.chi2_flux)
     assert refined.chi2_source_fit < 4
+
+
+def test_the_lens_stage_fits_only_what_can_be_kept(monkeypatch):
+    import chitah.method.classify as classify
+
+    fitted = []
+    monkeypatch.setattr(classify, "lens_stage",
+                        lambda attempts, settings, **kw: fitted.extend(attempts))
+    s, t0 = Settings(), np.zeros(1)
+    main, ok_alt, vetoed_alt = _attempt(), _attempt(), _attempt(status="extended")
+    main.alts = [ok_alt, vetoed_alt]
+    classify._timed_lens_stage([main], s, [0], t0)
+    # the recorded attempt is fitted also where a check rejected it; a rejected
+    # alternative, which can never replace it, is not
+    assert fitted == [main, ok_alt]
+    fitted.clear()
+    double, quad_alt = _attempt(kind="double"), _attempt()
+    double.alts = [quad_alt]
+    attempts = [double]
+    classify._timed_lens_stage(attempts, s, [0], t0, wanted=lambda k, kind: kind == "quad")
+    assert fitted == [quad_alt]  # a pass again: only a quad could win
+    assert attempts == [quad_alt]  # the double, not fitted, scores infinite
