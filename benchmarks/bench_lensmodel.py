@@ -39,9 +39,10 @@ from scipy.optimize import least_squares
 from chitah.lensmodel import fit_sie, fit_sie_batch
 from chitah.lensmodel.batch import MODELS
 from chitah.lensmodel.fit import FTOL, SourcePlaneProblem, _best_distinct, _prepare, sie_starts
-from chitah.lensmodel.solve import solve_lens_equation
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+from synth import lens_configurations  # noqa: E402 - the tests' configuration builder
 
 #: The baseline's fit_sie, in its own process: "a b" on stdin fits configurations a..b-1
 WORKER = """
@@ -103,23 +104,6 @@ class Baseline:
                        capture_output=True)
 
 
-def configurations(n, seed):
-    """Half noisy mock quads (SIE + shear, 0.03" position noise), half random quadruplets."""
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n // 2:
-        te, q, phi = rng.uniform(0.4, 2.2), rng.uniform(0.35, 0.95), rng.uniform(0, np.pi)
-        b = rng.uniform(-0.25, 0.25, 2) * te * (1 - q)
-        im = solve_lens_equation(b[0], b[1], te, q, phi, (0, 0), *rng.normal(0, 0.05, 2))
-        if len(im) == 4:
-            out.append((im.x + rng.normal(0, 0.03, 4), im.y + rng.normal(0, 0.03, 4),
-                        rng.normal(0, 0.03, 2)))
-    while len(out) < n:
-        r, t = rng.uniform(0.5, 2.0, 4), rng.uniform(0, 2 * np.pi, 4)
-        out.append((r * np.cos(t), r * np.sin(t), rng.normal(0, 0.1, 2)))
-    return out
-
-
 class LenstronomyPeer:
     """The paper's chi^2 evaluated with lenstronomy, minimised with scipy, start by start."""
 
@@ -173,7 +157,7 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--baseline", help="git revision whose fit_sie to time beside this one")
     args = ap.parse_args()
-    confs = configurations(args.n, args.seed)
+    confs = lens_configurations(args.n // 2, args.n - args.n // 2, args.seed)
     step = max(1, len(confs) // args.n_peer)
     peer_idx = list(range(0, len(confs), step))[: args.n_peer]
 

@@ -81,3 +81,27 @@ def make_system(kind="quad", *, theta_e=1.2, q=0.7, phi=0.4, qso_z=21.0, qso_gz=
     z = lz + qz + rng.normal(0, sz, shape) if sz else lz + qz
     return System(g, z, pg, pz, x, y, lg, lz, qg, qz, theta_e, x.size,
                   np.full(shape, max(sg, 1e-6) ** 2), np.full(shape, max(sz, 1e-6) ** 2))
+
+
+def lens_configurations(n_mock, n_random, seed):
+    """Image configurations for the lens-model fits: ``n_mock`` noisy mock quads (SIE +
+    shear, 0.03" position noise), then ``n_random`` random quadruplets.
+
+    Returns
+    -------
+    list of (x, y, centre)
+        Image positions (4,) and the lens-light centre (2,), arcsec.
+    """
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n_mock:
+        te, q, phi = rng.uniform(0.4, 2.2), rng.uniform(0.35, 0.95), rng.uniform(0, np.pi)
+        b = rng.uniform(-0.25, 0.25, 2) * te * (1 - q)
+        im = solve_lens_equation(b[0], b[1], te, q, phi, (0, 0), *rng.normal(0, 0.05, 2))
+        if len(im) == 4:
+            out.append((im.x + rng.normal(0, 0.03, 4), im.y + rng.normal(0, 0.03, 4),
+                        rng.normal(0, 0.03, 2)))
+    for _ in range(n_random):
+        r, t = rng.uniform(0.5, 2.0, 4), rng.uniform(0, 2 * np.pi, 4)
+        out.append((r * np.cos(t), r * np.sin(t), rng.normal(0, 0.1, 2)))
+    return out

@@ -4,6 +4,7 @@ and the single-configuration fits against the batch."""
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from synth import lens_configurations
 
 from chitah.lensmodel import fit_sie, fit_sie_batch, fit_sis, fit_sis_batch
 from chitah.lensmodel.batch import MODELS, q_phi_to_ellipticity
@@ -100,26 +101,9 @@ def test_other_models_and_chi2_take_the_composition():
         assert not p.fused
 
 
-def _mixed_configurations(seed):
-    """Noisy mock quads (SIE + shear) and random quadruplets, as in the benchmark."""
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < 6:
-        te, q, phi = rng.uniform(0.4, 2.2), rng.uniform(0.35, 0.95), rng.uniform(0, np.pi)
-        b = rng.uniform(-0.25, 0.25, 2) * te * (1 - q)
-        im = solve_lens_equation(b[0], b[1], te, q, phi, (0, 0), *rng.normal(0, 0.05, 2))
-        if len(im) == 4:
-            out.append((im.x + rng.normal(0, 0.03, 4), im.y + rng.normal(0, 0.03, 4),
-                        rng.normal(0, 0.03, 2)))
-    for _ in range(6):
-        r, t = rng.uniform(0.5, 2.0, 4), rng.uniform(0, 2 * np.pi, 4)
-        out.append((r * np.cos(t), r * np.sin(t), rng.normal(0, 0.1, 2)))
-    return out
-
-
 def test_single_fit_agrees_with_the_batch():
     """fit_sie is the batch fit of one configuration: the same minimum, the same lens."""
-    confs = _mixed_configurations(11)
+    confs = lens_configurations(6, 6, 11)
     x, y, c = (np.array([cf[k] for cf in confs]) for k in range(3))
     batch = fit_sie_batch(x, y, c)
     for i, (xi, yi, ci) in enumerate(confs):
