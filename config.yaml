@@ -17,6 +17,8 @@ demo:                              # the simulated release (chitah.sim.demo.Demo
   star_density: 8000               # per deg^2 (z 14-24): enough PSF stars in 1500-px tiles
   seed: 1
 
+tiles_per_job: 2                   # tiles per job of the per-tile rules; a survey: 20-100
+
 detect:
   nsigma: 3.0
   npixels: 8

@@ -2,12 +2,13 @@
 
 Usage::
 
-    python benchmarks/bench_dag.py [--tiles 250 1000 4000] [--baseline REV]
+    python benchmarks/bench_dag.py [--tiles 250 1000 4000] [--tiles-per-job 50] [--baseline REV]
 
 For each count, makes a release folder of that many placeholder tiles (empty
 ``{tile}_g.fits`` / ``{tile}_z.fits``; a dry run never opens them) and times
 ``snakemake -n`` on it: the planning overhead a survey pays before the first job starts,
-and on every rerun.  Prints seconds (wall, and the CPU of the Snakemake process, steadier
+and on every rerun, with ``--tiles-per-job`` tiles per job of the per-tile rules (a
+version without that setting plans a job per tile).  Prints seconds (wall, and the CPU of the Snakemake process, steadier
 on a shared machine), jobs planned, and milliseconds per tile.  With ``--baseline REV``
 the same release is planned, interleaved, by git revision REV too (checked out in a
 temporary worktree): compare the two in one run.
@@ -38,14 +39,17 @@ def make_release(n_tiles):
     for i in range(n_tiles):
         for band in ("g", "z"):
             (tiles / f"t{i:05d}_{band}.fits").touch()
-    cfg = wd / "config.yaml"
-    cfg.write_text(yaml.safe_dump({"releases": {"big": {"path": str(tiles)}}}))
-    return wd, cfg
+    return wd
 
 
-def plan(wd, cfg, root=ROOT):
+def plan(wd, root=ROOT, tiles_per_job=50):
     """(wall s, CPU s, jobs) of ``snakemake -n`` of the checkout ``root`` in ``wd``."""
     shutil.rmtree(wd / ".snakemake", ignore_errors=True)
+    config = {"releases": {"big": {"path": str(wd / "tiles")}}}
+    if "tiles_per_job" in (root / "workflow/schemas/config.schema.yaml").read_text():
+        config["tiles_per_job"] = tiles_per_job
+    cfg = wd / "config.yaml"
+    cfg.write_text(yaml.safe_dump(config))
     env = {**os.environ, "PYTHONPATH": str(root)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
@@ -62,6 +66,7 @@ def plan(wd, cfg, root=ROOT):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tiles", type=int, nargs="+", default=[250, 1000, 4000])
+    ap.add_argument("--tiles-per-job", type=int, default=50)
     ap.add_argument("--baseline", help="git revision to plan beside this checkout")
     args = ap.parse_args()
     roots = {"this checkout": ROOT}
@@ -74,9 +79,9 @@ def main():
           f"{'ms/tile':>8}", flush=True)
     try:
         for n in args.tiles:
-            wd, cfg = make_release(n)
+            wd = make_release(n)
             for name, root in roots.items():
-                s, cpu, jobs = plan(wd, cfg, root)
+                s, cpu, jobs = plan(wd, root, args.tiles_per_job)
                 print(f"{name:>24} {n:7d} {jobs:7d} {s:10.1f} {cpu:7.1f} {1e3 * s / n:8.1f}",
                       flush=True)
             shutil.rmtree(wd, ignore_errors=True)

@@ -46,7 +46,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tiles", type=int, default=2)
     ap.add_argument("--size", type=int, default=600)
-    ap.add_argument("--group", type=int, default=4, help="tiles per grouped SLURM job")
+    ap.add_argument("--group", type=int, default=4, help="chunks of tiles (tiles_per_job 1: tiles) per grouped SLURM job")
     args = ap.parse_args()
     demo = {"n_tiles": args.tiles, "size": args.size, "n_quads": 3, "n_doubles": 3,
             "n_duds": 2, "n_stars": 45, "n_galaxies": 20, "seed": 3}
@@ -59,17 +59,17 @@ def main():
     start()
     try:
         t_slurm = snakemake(base / "slurm", config, "--profile", str(ROOT / "profiles/slurm"),
-                            "--jobs", "2", "--group-components", f"tile={args.group}",
+                            "--jobs", "2", "--group-components", f"chunk={args.group}",
                             "--default-resources", "slurm_partition=debug", "mem_mb=500",
                             "runtime=10")
     finally:
         stop()
     log = "\n".join(p.read_text() for p in (base / "slurm/.snakemake/log").glob("*.log"))
     jobs = re.findall(r"has been submitted with SLURM jobid (\d+) \(log: (\S+)\)", log)
-    grouped = sum("group_tile" in p for _, p in jobs)
+    grouped = sum("group_chunk" in p for _, p in jobs)
     local_log = "\n".join(p.read_text() for p in (base / "local/.snakemake/log").glob("*.log"))
     n_rules = len(re.findall(r"^(?:local)?rule \w+:", local_log, flags=re.M))
-    print(f"demo release: {args.tiles} tiles of {args.size} px, group tile={args.group}")
+    print(f"demo release: {args.tiles} tiles of {args.size} px, group chunk={args.group}")
     print(f"local  --cores 2:          {t_local:7.1f} s, {n_rules} rule instances")
     print(f"SLURM  --profile slurm:    {t_slurm:7.1f} s, {len(jobs)} SLURM jobs "
           f"({grouped} grouped per-tile jobs)")

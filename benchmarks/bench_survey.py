@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/bench_survey.py [--seed 202] [--tiles 6] [--size 2000]
-        [--baseline REV] [--keep DIR] [--cores 2]
+        [--baseline REV] [--keep DIR] [--cores 2] [--tiles-per-job 3]
 
 Simulates a CFHTLS-like release (:mod:`chitah.sim.demo`: overlapping tiles, galaxies of both
 colours to z = 24.5, stars from z = 14 with saturated ones, a PSF varying over the
@@ -48,11 +48,15 @@ def simulate(folder, seed, tiles, size):
     return time.perf_counter() - t0
 
 
-def run_workflow(code_root, workdir, release, cores):
-    """Run the workflow of the checkout ``code_root`` on ``release``; wall seconds."""
+def run_workflow(code_root, workdir, release, cores, tiles_per_job=3):
+    """Run the workflow of the checkout ``code_root`` on ``release``; wall seconds.
+
+    ``tiles_per_job`` where the checkout has the setting (older ones: a job per tile)."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     cfg = {"releases": {"bench": {"path": str(release), "bands": {"blue": "g", "red": "z"}}}}
+    if "tiles_per_job" in (Path(code_root) / "workflow/schemas/config.schema.yaml").read_text():
+        cfg["tiles_per_job"] = tiles_per_job
     (workdir / "config.yaml").write_text(yaml.safe_dump(cfg))
     env = {**os.environ, "PYTHONPATH": str(code_root), "PYTHONWARNINGS": "ignore"}
     t0 = time.perf_counter()
@@ -154,6 +158,8 @@ def main():
     ap.add_argument("--tiles", type=int, default=6)
     ap.add_argument("--size", type=int, default=2000)
     ap.add_argument("--cores", type=int, default=2)
+    ap.add_argument("--tiles-per-job", type=int, default=3,
+                    help="tiles per job of the per-tile rules (default: 2 jobs of 3 tiles)")
     ap.add_argument("--baseline", help="git revision to run side by side")
     ap.add_argument("--keep", help="folder to work in (kept); default a temporary one")
     ap.add_argument("--json", help="write the results here")
@@ -173,7 +179,7 @@ def main():
         runs.insert(0, (f"baseline ({args.baseline})", wt, base / "run_base"))
     for name, code, wd in runs:
         if not (wd / "results/bench/candidates.h5").exists():
-            wall = run_workflow(code, wd, release, args.cores)
+            wall = run_workflow(code, wd, release, args.cores, args.tiles_per_job)
         else:
             wall = float("nan")
         res = evaluate(wd, release / "truth.ecsv")

@@ -12,10 +12,11 @@ default-resources:
   #                             # slurm-no-account below
   mem_mb: 1000
   runtime: 30                   # minutes
-# the per-tile steps (detect, preselect, psf, cutouts, classify) form one
-# group per tile; bundle this many tiles into one cluster job:
+# the per-tile steps (detect, psf, preselect, cutouts, classify) of a chunk of tiles
+# (`tiles_per_job` in config.yaml) form one group; bundle this many chunks into one
+# cluster job:
 group-components:
-  - tile=4
+  - chunk=1
 # clusters without accounting (sacct fails, and the plugin would wait forever):
 slurm-no-account: true
 slurm-status-command: squeue

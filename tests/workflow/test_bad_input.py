@@ -36,7 +36,9 @@ def test_bad_tiles_are_recorded_and_the_release_is_made_of_the_rest(demo_tiles, 
         with fits.open(demo_tiles / f"demo01_{b}.fits") as h:
             h[0].data[100:400, 100:400] = np.nan
             h.writeto(rel / f"nanreg_{b}.fits")
-    config = {"releases": {"bad": {"path": "bad"}}}
+    # two tiles per job: chunks [demo00, nanreg] and [nowcs, trunc] (a bad tile does not
+    # take down its chunk's other tile)
+    config = {"releases": {"bad": {"path": "bad"}}, "tiles_per_job": 2}
     res = run_snakemake(tmp_path, config, "--cores", "2")  # no --keep-going needed
     logs = {p.name: p.read_text() for p in (tmp_path / "logs/bad/detect").glob("*.log")}
     assert "nowcs_z.fits: no celestial WCS" in logs["nowcs.log"]
@@ -61,14 +63,17 @@ def test_bad_tiles_are_recorded_and_the_release_is_made_of_the_rest(demo_tiles, 
     assert read_catalog(out / "classify/trunc.h5").meta["status"] == "failed"
     assert not list((tmp_path / "results").rglob("*.tmp"))
 
-    # the truncated tile replaced by a good file: only its jobs (and the release's) rerun
+    # the truncated tile replaced by a good file: only its chunk's jobs (and the release's)
+    # rerun, and in them only that tile is redone
     for b in "gz":
         shutil.copy(demo_tiles / f"demo02_{b}.fits", rel / f"trunc_{b}.fits")
     dry = jobs_of(run_snakemake(tmp_path, config, "-n").stdout)
     per_tile = [j for j in dry if j in ("detect", "psf", "preselect", "cutouts", "classify")]
-    assert sorted(per_tile) == sorted(["detect", "psf", "psf", "preselect", "cutouts",
-                                       "classify"]), dry
+    assert sorted(per_tile) == sorted(["detect", "psf", "preselect", "cutouts", "classify"]), dry
     res = run_snakemake(tmp_path, config, "--cores", "2")
+    for step in ("detect", "psf", "preselect", "cutouts", "classify"):
+        m = json.loads((out / step / "_chunks/nowcs_x2.json").read_text())["tiles"]
+        assert m["nowcs"]["reused"] and not m["trunc"]["reused"], (step, m)
     cat = read_catalog(out / "candidates.h5")
     assert set(cat["tile"]) == {"demo00", "nanreg", "trunc"}
     assert [t["tile"] for t in cat.meta["failed_tiles"]] == ["nowcs"]
@@ -118,8 +123,8 @@ def test_a_tile_without_stars_or_candidates(demo_tiles, tmp_path):
             h[0].data = rng.normal(0, sigma, h[0].data.shape).astype(np.float32)
             h.writeto(rel / f"blank_{b}.fits")
     config = {"releases": {"sky": {"path": "sky"}}}
-    run_snakemake(tmp_path, config, "--cores", "2", "results/sky/psf/blank_z.json")
-    log = (tmp_path / "logs/sky/psf/blank_z.log").read_text()
+    run_snakemake(tmp_path, config, "--cores", "2", "results/sky/psf/_chunks/blank.json")
+    log = (tmp_path / "logs/sky/psf/blank.log").read_text()
     assert "blank_z.fits: only 0 usable PSF stars" in log and "fallback_fwhm" in log
     info = json.loads((tmp_path / "results/sky/psf/blank_z.json").read_text())
     assert info["status"] == "failed" and "fallback_fwhm" in info["reason"]

@@ -49,7 +49,7 @@ def test_workflow_runs_through_slurm_like_locally(cluster, demo_run, tmp_path):
     main_log = "\n".join(p.read_text() for p in (remote / ".snakemake" / "log").glob("*.log"))
     submitted = re.findall(r"has been submitted with SLURM jobid (\d+) \(log: (\S+)\)", main_log)
     assert len(submitted) >= 3  # the demo release, the tile groups, the release products
-    assert any("group_tile" in log for _, log in submitted)  # per-tile steps grouped
+    assert any("group_chunk" in log for _, log in submitted)  # per-tile steps grouped
     logs = list((remote / ".snakemake" / "slurm_logs").rglob("*.log"))
     assert {p.stem for p in logs} >= {j for j, _ in submitted}  # one SLURM log per job id
     a = read_catalog(local / "results/demo/candidates.h5")

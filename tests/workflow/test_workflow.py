@@ -146,7 +146,7 @@ def test_new_tiles_and_releases_rerun_only_what_is_new(demo_tiles, tmp_path):
     jobs = jobs_of(run_snakemake(wd, config, "-n", "--cores", "2").stdout)
     per_tile = {"detect", "preselect", "psf", "cutouts", "classify"}
     assert sorted(j for j in jobs if j in per_tile) == sorted(
-        ["detect", "preselect", "psf", "psf", "cutouts", "classify"])
+        ["detect", "preselect", "psf", "cutouts", "classify"])
     assert {"aggregate", "summary"} <= set(jobs)
     for b in "gz":  # (not run: dr1 stays at two tiles)
         (wd / "dr1" / f"demo02_{b}.fits").unlink()

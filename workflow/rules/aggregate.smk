@@ -3,9 +3,9 @@
 
 rule aggregate:
     input:
-        catalogues=get_release_catalogues,
-        stacks=get_release_stacks,
-        qa=get_release_qa,
+        catalogues=get_release_manifests("classify"),
+        stacks=get_release_manifests("cutouts"),
+        psf=get_release_manifests("psf"),
         tiles=get_release_inputs,
     output:
         report(
@@ -15,6 +15,8 @@ rule aggregate:
             subcategory="{release}",
         ),
     params:
+        catalogues=get_release_catalogues,  # per tile, made by the chunks of the inputs
+        stacks=get_release_stacks,
         config=config,
     log:
         "logs/{release}/aggregate.log",
@@ -34,7 +36,7 @@ rule summary:
     input:
         catalogue="results/{release}/candidates.h5",
         truth=get_truth,
-        preselected=get_release_preselected,
+        preselected=get_release_manifests("preselect"),
     output:
         summary=report(
             "results/{release}/summary.json",
@@ -55,6 +57,8 @@ rule summary:
             subcategory="{release}",
         ),
         page="results/{release}/report/summary.html",  # on the report's front page
+    params:
+        preselected=get_release_preselected,
     log:
         "logs/{release}/summary.log",
     threads: 1

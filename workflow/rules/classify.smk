@@ -4,21 +4,23 @@
 
 rule classify:
     input:
-        stack="results/{release}/cutouts/{tile}.h5",
+        stacks=_manifest("cutouts"),
     output:
-        "results/{release}/classify/{tile}.h5",
+        "results/{release}/classify/_chunks/{chunk}.json",
     params:
+        tiles=get_chunk_tiles,
+        bands=get_bands_param,
         settings=get_classify_settings(),
     log:
-        "logs/{release}/classify/{tile}.log",
+        "logs/{release}/classify/_chunks/{chunk}.log",
     benchmark:
-        "benchmarks/{release}/classify/{tile}.tsv"
+        "benchmarks/{release}/classify/{chunk}.tsv"
     threads: 1
     resources:
         mem_mb=1500,
-        runtime=60,
+        runtime=chunk_runtime(10, 5),
     group:
-        "tile"
+        "chunk"
     conda:
         "../../envs/chitah.yaml"
     script:

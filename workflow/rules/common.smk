@@ -6,7 +6,9 @@ import sys
 
 from chitah.io.tiles import (TILE_NAME_PATTERN, TileError, check_tile_names, find_tiles,
                              folder_names, sibling_files)
+from chitah.steps.chunk import chunks_of
 from chitah.steps.config import ConfigError, check_config
+from chitah.steps.jobs import Layout
 
 
 try:  # what the schema cannot see: keys given twice, ordered pairs, bands, compare pairs
@@ -24,6 +26,7 @@ localrules:
 wildcard_constraints:
     release=r"[A-Za-z0-9_-]+",
     tile=TILE_NAME_PATTERN,
+    chunk=TILE_NAME_PATTERN,
     band=r"[A-Za-z0-9]+",
 
 
@@ -97,57 +100,89 @@ def get_tile_files(release, tile, band):
     return [image] + [str(p) for p in sibling_files(image, _folder_names(folder))]
 
 
-def get_band_files(wildcards):
-    blue, red = get_bands(wildcards.release)
-    return {"blue": get_tile_files(wildcards.release, wildcards.tile, blue),
-            "red": get_tile_files(wildcards.release, wildcards.tile, red)}
+@functools.cache
+def get_chunks(release):
+    """``{chunk: [tiles]}`` of a release: its tiles in name order, ``tiles_per_job`` each
+    (chitah.steps.chunk)."""
+    return chunks_of(get_tiles(release), config.get("tiles_per_job", 1))
 
 
-def get_psf_tile_files(wildcards):
-    return get_tile_files(wildcards.release, wildcards.tile, wildcards.band)
+def get_chunk_tiles(wildcards):
+    try:
+        return get_chunks(wildcards.release)[wildcards.chunk]
+    except KeyError:
+        sys.exit(f"chitah workflow: release {wildcards.release!r} has no chunk "
+                 f"{wildcards.chunk!r} (chunks: {', '.join(get_chunks(wildcards.release))})")
 
 
-def get_user_psf(wildcards):
+@functools.cache
+def get_layout(release):
+    blue, red = get_bands(release)
+    return Layout(release, blue, red)
+
+
+def chunk_runtime(base, per_tile):
+    """A chunk job's time limit (minutes): ``base`` + ``per_tile`` per tile of the chunk."""
+    return lambda wildcards: base + per_tile * len(get_chunk_tiles(wildcards))
+
+
+def get_chunk_tile_files(wildcards):
+    """``{tile: {"blue": [...], "red": [...]}}``: each tile's image, noise and mask files."""
+    r = wildcards.release
+    blue, red = get_bands(r)
+    return {t: {"blue": get_tile_files(r, t, blue), "red": get_tile_files(r, t, red)}
+            for t in get_chunk_tiles(wildcards)}
+
+
+def get_chunk_images(wildcards):
+    return [p for f in get_chunk_tile_files(wildcards).values() for p in f["blue"] + f["red"]]
+
+
+def _manifest(step):
+    return lambda wildcards: f"results/{wildcards.release}/{step}/_chunks/{wildcards.chunk}.json"
+
+
+def get_user_psfs(wildcards):
+    """A user's PSF files of the chunk's tiles (``psf_files``: band -> pattern)."""
     files = get_release(wildcards.release).get("psf_files") or {}
-    pattern = files.get(wildcards.band)
-    return pattern.format(tile=wildcards.tile) if pattern else None
+    return [pattern.format(tile=t) for pattern in files.values() if pattern
+            for t in get_chunk_tiles(wildcards)]
 
 
-def get_psf_inputs(wildcards):
-    user = get_user_psf(wildcards)
-    out = {"tile": get_psf_tile_files(wildcards),
-           "detections": f"results/{wildcards.release}/detect/{wildcards.tile}.ecsv"}
-    if user:
-        out["user"] = user
-    return out
+def get_user_psf_patterns(wildcards):
+    return dict(get_release(wildcards.release).get("psf_files") or {})
 
 
-def get_catalogue(wildcards):
-    pattern = get_release(wildcards.release).get("catalogue")
-    return [pattern.format(tile=wildcards.tile)] if pattern else []
+def get_catalogues(wildcards):
+    pattern = get_catalogue_pattern(wildcards)
+    return [pattern.format(tile=t) for t in get_chunk_tiles(wildcards)] if pattern else []
 
 
-def get_tile_psfs(wildcards):
-    blue, red = get_bands(wildcards.release)
-    return {"blue": f"results/{wildcards.release}/psf/{wildcards.tile}_{blue}.fits",
-            "red": f"results/{wildcards.release}/psf/{wildcards.tile}_{red}.fits"}
+def get_catalogue_pattern(wildcards):
+    return get_release(wildcards.release).get("catalogue")
+
+
+def get_release_manifests(step):
+    """Every chunk manifest of ``step`` in a release (the release steps' inputs)."""
+    def inputs(wildcards):
+        return [f"results/{wildcards.release}/{step}/_chunks/{c}.json"
+                for c in get_chunks(wildcards.release)]
+    return inputs
 
 
 def get_release_catalogues(wildcards):
-    return [f"results/{wildcards.release}/classify/{t}.h5" for t in get_tiles(wildcards.release)]
+    lay = get_layout(wildcards.release)
+    return [lay.catalogue(t) for t in get_tiles(wildcards.release)]
 
 
 def get_release_stacks(wildcards):
-    return [f"results/{wildcards.release}/cutouts/{t}.h5" for t in get_tiles(wildcards.release)]
+    lay = get_layout(wildcards.release)
+    return [lay.stack(t) for t in get_tiles(wildcards.release)]
 
 
-def get_release_qa(wildcards):
-    r = wildcards.release
-    blue, red = get_bands(r)
-    out = []
-    for t in get_tiles(r):
-        out += [f"results/{r}/psf/{t}_{blue}.json", f"results/{r}/psf/{t}_{red}.json"]
-    return out
+def get_release_preselected(wildcards):
+    lay = get_layout(wildcards.release)
+    return [lay.preselected(t) for t in get_tiles(wildcards.release)]
 
 
 def get_release_inputs(wildcards):
@@ -165,11 +200,6 @@ def get_truth(wildcards):
         return [os.path.join(get_release_dir(wildcards.release), "truth.ecsv")]
     path = get_release(wildcards.release).get("truth")
     return [path] if path else []
-
-
-def get_release_preselected(wildcards):
-    return [f"results/{wildcards.release}/preselect/{t}.ecsv"
-            for t in get_tiles(wildcards.release)]
 
 
 def get_final_outputs():
@@ -216,14 +246,6 @@ def get_bands_param(wildcards):
 
 def get_zeropoint_param(wildcards):
     return get_release(wildcards.release).get("zeropoint", {})
-
-
-def get_psf_blue(wildcards):
-    return get_tile_psfs(wildcards)["blue"]
-
-
-def get_psf_red(wildcards):
-    return get_tile_psfs(wildcards)["red"]
 
 
 def get_output_dir(wildcards, output):

@@ -3,26 +3,27 @@
 
 rule cutouts:
     input:
-        unpack(get_band_files),
-        preselected="results/{release}/preselect/{tile}.ecsv",
-        psf_blue=get_psf_blue,
-        psf_red=get_psf_red,
+        get_chunk_images,
+        preselected=_manifest("preselect"),
+        psf=_manifest("psf"),
     output:
-        "results/{release}/cutouts/{tile}.h5",
+        "results/{release}/cutouts/_chunks/{chunk}.json",
     params:
-        release_dir=get_release_dir_param,
+        tiles=get_chunk_tiles,
         bands=get_bands_param,
+        tile_files=get_chunk_tile_files,
+        release_dir=get_release_dir_param,
         size=config["cutouts"]["size"],
     log:
-        "logs/{release}/cutouts/{tile}.log",
+        "logs/{release}/cutouts/_chunks/{chunk}.log",
     benchmark:
-        "benchmarks/{release}/cutouts/{tile}.tsv"
+        "benchmarks/{release}/cutouts/{chunk}.tsv"
     threads: 1
     resources:
         mem_mb=1500,
-        runtime=20,
+        runtime=chunk_runtime(5, 1),
     group:
-        "tile"
+        "chunk"
     conda:
         "../../envs/chitah.yaml"
     script:

@@ -1,27 +1,31 @@
 # Detection on the red band (forced photometry in the blue) and the preselection cuts,
 # measured on each object's galaxy once its quasar light is taken out (needs the PSFs).
+# Every per-tile rule runs over a chunk of tiles (`tiles_per_job`; chitah.steps.chunk):
+# each tile's files as before, the job's output the chunk's manifest.
 
 
 rule detect:
     input:
-        unpack(get_band_files),
+        get_chunk_images,
     output:
-        "results/{release}/detect/{tile}.ecsv",
+        "results/{release}/detect/_chunks/{chunk}.json",
     params:
-        release_dir=get_release_dir_param,
+        tiles=get_chunk_tiles,
         bands=get_bands_param,
+        tile_files=get_chunk_tile_files,
+        release_dir=get_release_dir_param,
         zeropoint=get_zeropoint_param,
         options=config.get("detect", {}),
     log:
-        "logs/{release}/detect/{tile}.log",
+        "logs/{release}/detect/_chunks/{chunk}.log",
     benchmark:
-        "benchmarks/{release}/detect/{tile}.tsv"
+        "benchmarks/{release}/detect/{chunk}.tsv"
     threads: 1
     resources:
         mem_mb=1500,
-        runtime=20,
+        runtime=chunk_runtime(5, 2),
     group:
-        "tile"
+        "chunk"
     conda:
         "../../envs/chitah.yaml"
     script:
@@ -30,27 +34,29 @@ rule detect:
 
 rule preselect:
     input:
-        unpack(get_band_files),
-        detections="results/{release}/detect/{tile}.ecsv",
-        catalogue=get_catalogue,
-        psf_blue=get_psf_blue,
-        psf_red=get_psf_red,
+        get_chunk_images,
+        detections=_manifest("detect"),
+        psf=_manifest("psf"),
+        catalogues=get_catalogues,
     output:
-        "results/{release}/preselect/{tile}.ecsv",
+        "results/{release}/preselect/_chunks/{chunk}.json",
     params:
-        release_dir=get_release_dir_param,
+        tiles=get_chunk_tiles,
         bands=get_bands_param,
+        tile_files=get_chunk_tile_files,
+        release_dir=get_release_dir_param,
+        catalogue=get_catalogue_pattern,
         cuts=config.get("preselect", {}),
     log:
-        "logs/{release}/preselect/{tile}.log",
+        "logs/{release}/preselect/_chunks/{chunk}.log",
     benchmark:
-        "benchmarks/{release}/preselect/{tile}.tsv"
+        "benchmarks/{release}/preselect/{chunk}.tsv"
     threads: 1
     resources:
         mem_mb=500,
-        runtime=5,
+        runtime=chunk_runtime(5, 1),
     group:
-        "tile"
+        "chunk"
     conda:
         "../../envs/chitah.yaml"
     script:

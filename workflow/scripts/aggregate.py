@@ -11,7 +11,7 @@ sys.path.insert(0, str(Path(snakemake.scriptdir).resolve().parents[1]))  # noqa:
 from chitah.steps.release import aggregate_release  # noqa: E402
 
 sm = snakemake  # noqa: F821
-n = aggregate_release(list(sm.input.catalogues), list(sm.input.stacks), sm.output[0],
+n = aggregate_release(list(sm.params.catalogues), list(sm.params.stacks), sm.output[0],
                       release=sm.wildcards.release, config=dict(sm.params.config),
                       inputs=list(sm.input.tiles))
 print(f"{n} candidates", file=sys.stderr)

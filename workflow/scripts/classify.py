@@ -1,4 +1,4 @@
-"""Classify a tile's cutouts: Cases 1/2, then the Case 3/4 retry, into its catalogue."""
+"""Classify a chunk's cutout stacks: Cases 1/2, then the Case 3/4 retry, into catalogues."""
 
 import sys
 from pathlib import Path
@@ -8,18 +8,24 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 # envs/chitah.yaml installs none; a stale installed copy must not win)
 sys.path.insert(0, str(Path(snakemake.scriptdir).resolve().parents[1]))  # noqa: F821
 
-from chitah.method.settings import Settings  # noqa: E402
 from chitah.progress import Progress, Tee  # noqa: E402
-from chitah.steps.classify import classify_stack  # noqa: E402
+from chitah.steps.jobs import Layout, classify_chunk  # noqa: E402
 
 sm = snakemake  # noqa: F821
-label = f"classify {sm.wildcards.release}/{sm.wildcards.tile}"
+release = sm.wildcards.release
 # progress lines (at most every 5 s) in the log and on the console: the job's own stderr,
 # which Snakemake passes through (sys.stderr is the log from the first line on)
 both = Tee(sys.stderr, sys.__stderr__)
-s = classify_stack(sm.input.stack, sm.output[0], settings=Settings.from_dict(sm.params.settings),
-                   jobs=sm.threads, chunk_size=16,  # a progress line can come every 16 objects
-                   progress=lambda n: Progress(n, label, stream=both, every=5.0))
-print(s, file=sys.stderr)
-print(f"{label}: {s['quad_lenses']} quad and {s['double_lenses']} double lenses of "
-      f"{s['n_objects']} objects in {s['seconds']:.0f} s", file=both)
+
+
+def progress(tile):
+    return lambda n: Progress(n, f"classify {release}/{tile}", stream=both, every=5.0)
+
+
+m = classify_chunk(Layout(release, *sm.params.bands), sm.params.tiles, sm.output[0],
+                   settings=sm.params.settings, jobs=sm.threads, progress=progress)
+for tile, e in m["tiles"].items():
+    s = e["record"]
+    if s:  # (None: kept from an earlier run)
+        print(f"classify {release}/{tile}: {s['quad_lenses']} quad and {s['double_lenses']} "
+              f"double lenses of {s['n_objects']} objects in {s['seconds']:.0f} s", file=both)

@@ -1,4 +1,4 @@
-"""Detect sources on a tile's red band and measure both bands."""
+"""Detect sources on the red band of a chunk's tiles and measure both bands."""
 
 import sys
 from pathlib import Path
@@ -8,10 +8,9 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 # envs/chitah.yaml installs none; a stale installed copy must not win)
 sys.path.insert(0, str(Path(snakemake.scriptdir).resolve().parents[1]))  # noqa: F821
 
-from chitah.steps.tile import detect_step  # noqa: E402
+from chitah.steps.jobs import Layout, detect_chunk  # noqa: E402
 
 sm = snakemake  # noqa: F821
-blue, red = sm.params.bands
-n = detect_step(sm.params.release_dir, sm.wildcards.tile, blue, red, sm.output[0],
-                zeropoint=sm.params.zeropoint, record_failure=True, **sm.params.options)
-print(f"{sm.wildcards.tile}: {n} sources", file=sys.stderr)
+detect_chunk(Layout(sm.wildcards.release, *sm.params.bands), sm.params.tiles,
+             sm.params.release_dir, sm.params.tile_files, sm.output[0],
+             zeropoint=sm.params.zeropoint, options=sm.params.options)

@@ -1,6 +1,5 @@
-"""The PSF of one tile and band."""
+"""The PSF of both bands of a chunk's tiles."""
 
-import json
 import sys
 from pathlib import Path
 
@@ -9,11 +8,9 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 # envs/chitah.yaml installs none; a stale installed copy must not win)
 sys.path.insert(0, str(Path(snakemake.scriptdir).resolve().parents[1]))  # noqa: F821
 
-from chitah.steps.tile import psf_step  # noqa: E402
+from chitah.steps.jobs import Layout, psf_chunk  # noqa: E402
 
 sm = snakemake  # noqa: F821
-info = psf_step(sm.params.release_dir, sm.wildcards.tile, sm.wildcards.band,
-                sm.input.detections, sm.output.fits, sm.output.info,
-                user_psf=sm.input.get("user"), record_failure=True,
-                **sm.params.options)  # defaults: the schema
-print(json.dumps(info, default=float), file=sys.stderr)
+psf_chunk(Layout(sm.wildcards.release, *sm.params.bands), sm.params.tiles,
+          sm.params.release_dir, sm.params.tile_files, sm.output[0],
+          options=sm.params.options, user_psf=sm.params.user)  # defaults: the schema

@@ -15,7 +15,7 @@ from chitah.steps.release import summarize_release  # noqa: E402
 sm = snakemake  # noqa: F821
 s = summarize_release(sm.input.catalogue, sm.output.summary, sm.output.table,
                       truth=sm.input.truth[0] if sm.input.truth else None,
-                      preselected=list(sm.input.preselected), funnel_png=sm.output.funnel,
+                      preselected=list(sm.params.preselected), funnel_png=sm.output.funnel,
                       page=sm.output.page,
                       links={"the loss funnel figure": sm.output.funnel,
                              "the candidate table (ECSV)": sm.output.table,
