@@ -8,10 +8,10 @@ For each count, makes a release folder of that many placeholder tiles (empty
 ``{tile}_g.fits`` / ``{tile}_z.fits``; a dry run never opens them) and times
 ``snakemake -n`` on it: the planning overhead a survey pays before the first job starts,
 and on every rerun, with ``--tiles-per-job`` tiles per job of the per-tile rules (a
-version without that setting plans a job per tile).  Prints seconds (wall, and the CPU of the Snakemake process, steadier
-on a shared machine), jobs planned, and milliseconds per tile.  With ``--baseline REV``
-the same release is planned, interleaved, by git revision REV too (checked out in a
-temporary worktree): compare the two in one run.
+version without that setting plans a job per tile).  Prints seconds (wall, and the CPU
+of the Snakemake process, steadier on a shared machine), jobs planned, and milliseconds
+per tile.  With ``--baseline REV`` the same release is planned, interleaved, by git
+revision REV too (checked out in a temporary worktree): compare the two in one run.
 """
 
 from __future__ import annotations

@@ -46,7 +46,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tiles", type=int, default=2)
     ap.add_argument("--size", type=int, default=600)
-    ap.add_argument("--group", type=int, default=4, help="chunks of tiles (tiles_per_job 1: tiles) per grouped SLURM job")
+    ap.add_argument("--group", type=int, default=4,
+                    help="chunks of tiles (tiles_per_job 1: tiles) per grouped SLURM job")
     args = ap.parse_args()
     demo = {"n_tiles": args.tiles, "size": args.size, "n_quads": 3, "n_doubles": 3,
             "n_duds": 2, "n_stars": 45, "n_galaxies": 20, "seed": 3}
