@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -152,6 +153,15 @@ def report(name, res, wall, cpu):
           f"{s['n_duds']} injected look-alikes")
 
 
+def _revision(root):
+    """The commit of a checkout, or ``dirty-<commit>`` with uncommitted changes."""
+    rev = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=10", "HEAD"],
+                         capture_output=True, text=True, check=True).stdout.strip()
+    dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "chitah",
+                            "workflow", "Snakefile"], capture_output=True, text=True).stdout
+    return f"dirty-{rev}" if dirty.strip() else rev
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=202)
@@ -170,14 +180,19 @@ def main():
         t = simulate(release, args.seed, args.tiles, args.size)
         print(f"simulated {args.tiles} tiles of {args.size} px (seed {args.seed}) in {t:.0f} s")
     out = {}
-    runs = [("new (this checkout)", ROOT, base / "run_new")]
+    # a kept folder's runs are reused only for the same code: named by commit (and
+    # tiles per job); a checkout with uncommitted changes always runs again
+    runs = [("new (this checkout)", ROOT, base / f"run_{_revision(ROOT)}_k{args.tiles_per_job}")]
     if args.baseline:
         wt = base / f"baseline_{args.baseline}"
         if not wt.exists():
             subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt),
                             args.baseline], check=True, capture_output=True)
-        runs.insert(0, (f"baseline ({args.baseline})", wt, base / "run_base"))
+        runs.insert(0, (f"baseline ({args.baseline})", wt,
+                        base / f"run_{_revision(wt)}_k{args.tiles_per_job}"))
     for name, code, wd in runs:
+        if wd.name.startswith("run_dirty"):
+            shutil.rmtree(wd, ignore_errors=True)
         if not (wd / "results/bench/candidates.h5").exists():
             wall = run_workflow(code, wd, release, args.cores, args.tiles_per_job)
         else:
