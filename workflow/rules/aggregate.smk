@@ -6,7 +6,6 @@ rule aggregate:
         catalogues=get_release_manifests("classify"),
         stacks=get_release_manifests("cutouts"),
         psf=get_release_manifests("psf"),
-        tiles=get_release_inputs,
     output:
         report(
             "results/{release}/candidates.h5",
@@ -17,6 +16,7 @@ rule aggregate:
     params:
         catalogues=get_release_catalogues,  # per tile, made by the chunks of the inputs
         stacks=get_release_stacks,
+        tiles=get_release_inputs,  # (hashed for the provenance; their jobs depend on them)
         config=config,
     log:
         "logs/{release}/aggregate.log",

@@ -93,11 +93,13 @@ def _folder_names(folder):
     return folder_names(folder)
 
 
+@functools.cache
 def get_tile_files(release, tile, band):
-    """The image of a tile and band and its sibling noise / mask files."""
+    """The image of a tile and band and its sibling noise / mask files (looked up once per
+    run: each per-tile rule's parameters and the release's ask again)."""
     folder = get_release_dir(release)
     image = os.path.join(folder, f"{tile}_{band}.fits")
-    return [image] + [str(p) for p in sibling_files(image, _folder_names(folder))]
+    return (image, *(str(p) for p in sibling_files(image, _folder_names(folder))))
 
 
 @functools.cache
@@ -130,7 +132,7 @@ def get_chunk_tile_files(wildcards):
     """``{tile: {"blue": [...], "red": [...]}}``: each tile's image, noise and mask files."""
     r = wildcards.release
     blue, red = get_bands(r)
-    return {t: {"blue": get_tile_files(r, t, blue), "red": get_tile_files(r, t, red)}
+    return {t: {"blue": list(get_tile_files(r, t, blue)), "red": list(get_tile_files(r, t, red))}
             for t in get_chunk_tiles(wildcards)}
 
 
@@ -190,7 +192,7 @@ def get_release_inputs(wildcards):
     blue, red = get_bands(r)
     files = []
     for t in get_tiles(r):
-        files += get_tile_files(r, t, blue) + get_tile_files(r, t, red)
+        files += [*get_tile_files(r, t, blue), *get_tile_files(r, t, red)]
     return files
 
 

@@ -3,7 +3,6 @@
 
 rule cutouts:
     input:
-        get_chunk_images,
         preselected=_manifest("preselect"),
         psf=_manifest("psf"),
     output:

@@ -1,7 +1,10 @@
 # Detection on the red band (forced photometry in the blue) and the preselection cuts,
 # measured on each object's galaxy once its quasar light is taken out (needs the PSFs).
 # Every per-tile rule runs over a chunk of tiles (`tiles_per_job`; chitah.steps.chunk):
-# each tile's files as before, the job's output the chunk's manifest.
+# each tile's files as before, the job's output the chunk's manifest.  Only detection
+# lists the tiles' images as input (the later steps depend on its manifest, so a replaced
+# image reruns them too; each tile's own record says which tiles to redo): Snakemake
+# resolves every input file of every job, ~0.5 ms each, most of a large release's planning.
 
 
 rule detect:
@@ -34,7 +37,6 @@ rule detect:
 
 rule preselect:
     input:
-        get_chunk_images,
         detections=_manifest("detect"),
         psf=_manifest("psf"),
         catalogues=get_catalogues,

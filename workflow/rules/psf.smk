@@ -4,7 +4,6 @@
 
 rule psf:
     input:
-        get_chunk_images,
         detections=_manifest("detect"),
         user=get_user_psfs,
     output:

@@ -13,5 +13,5 @@ from chitah.steps.release import aggregate_release  # noqa: E402
 sm = snakemake  # noqa: F821
 n = aggregate_release(list(sm.params.catalogues), list(sm.params.stacks), sm.output[0],
                       release=sm.wildcards.release, config=dict(sm.params.config),
-                      inputs=list(sm.input.tiles))
+                      inputs=list(sm.params.tiles))
 print(f"{n} candidates", file=sys.stderr)
