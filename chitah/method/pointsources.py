@@ -25,6 +25,41 @@ __all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "extended_fraction", "fi
            "refit_off_centre", "refit_with_nuisance"]
 
 
+def _scipy_irfft2(phase, s):
+    return sfft.irfft2(phase, s=s)
+
+
+def _direct_irfft2():
+    """``scipy.fft.irfft2(phase, s=s)`` of a C-contiguous complex (m, k, s[1] // 2 + 1)
+    array by the pocketfft call that it makes itself, without its dispatch and argument
+    checks (a third of its time on the stamps here); None unless that call exists and
+    gives the same values, bit for bit, on a test array."""
+    try:
+        from scipy.fft._pocketfft import pypocketfft as pf
+    except ImportError:  # pragma: no cover - another scipy layout
+        return None
+
+    def irfft2(phase, s):
+        # the arguments of scipy.fft's c2rn: the last two axes, backward transform, norm
+        # 1/n, no output array, one worker (the stamps are small)
+        return pf.c2r(phase, (phase.ndim - 2, phase.ndim - 1), s[1], False, 2, None, 1)
+
+    rng = np.random.default_rng(0)
+    for m, k in ((1, 9), (3, 45), (5, 27)):
+        test = rng.normal(size=(m, k, k // 2 + 1)) + 1j * rng.normal(size=(m, k, k // 2 + 1))
+        try:
+            if not np.array_equal(irfft2(test, (k, k)), _scipy_irfft2(test, (k, k))):
+                return None
+        except Exception:  # any failure: use the public function
+            return None
+    return irfft2
+
+
+def _irfft2(phase, s):
+    """Real stamps ``(m, *s)`` from their half spectra ``phase`` (``scipy.fft.irfft2``)."""
+    return _scipy_irfft2(phase, s) if _IRFFT2 is None else _IRFFT2(phase, s)
+
+
 def _odd_fast_size(n):
     """Smallest odd integer >= n whose prime factors are 3 and 5."""
     m = n + (n % 2 == 0)
@@ -36,6 +71,9 @@ def _odd_fast_size(n):
         if k == 1:
             return m
         m += 2
+
+
+_IRFFT2 = _direct_irfft2()
 
 
 class ShiftedPSF:
@@ -64,6 +102,11 @@ class ShiftedPSF:
         self.fhat = sfft.rfft2(np.fft.ifftshift(stamp))
         self.ky = np.fft.fftfreq(self.size)[:, None]
         self.kx = np.fft.rfftfreq(self.size)[None, :]
+        # the factors -2 pi i k of the shift theorem and of the derivatives, computed once
+        # (the same products as ``-2j * np.pi * self.kx * ...`` left to right: the same bits)
+        self._ikx = -2j * np.pi * self.kx
+        self._iky = -2j * np.pi * self.ky
+        self._s = (self.size, self.size)
         self.stamp = psf
         # for CLEAN: the matched filter and the PSF's autocorrelation
         self.flip = psf[::-1, ::-1]
@@ -79,9 +122,8 @@ class ShiftedPSF:
         """
         phase = self._phase(dx, dy)
         if derivatives:
-            phase = np.concatenate([phase, -2j * np.pi * self.kx * phase,
-                                    -2j * np.pi * self.ky * phase])
-        out = sfft.irfft2(phase, s=(self.size, self.size))
+            phase = np.concatenate([phase, self._ikx * phase, self._iky * phase])
+        out = _irfft2(phase, self._s)
         if not derivatives:
             return out
         n = out.shape[0] // 3
@@ -91,10 +133,11 @@ class ShiftedPSF:
         """The derivatives of :meth:`render` with respect to the source ``x`` and ``y``
         alone: the same values, bit for bit, as ``render(dx, dy, True)[1:]`` (every stamp
         is transformed on its own), for a caller that has the stamps already."""
-        phase = self._phase(dx, dy)
-        out = sfft.irfft2(np.concatenate([-2j * np.pi * self.kx * phase,
-                                          -2j * np.pi * self.ky * phase]),
-                          s=(self.size, self.size))
+        return self._derivatives(self._phase(dx, dy))
+
+    def _derivatives(self, phase):
+        # the stamps' x and y derivatives from their phases (of :meth:`_phase`)
+        out = _irfft2(np.concatenate([self._ikx * phase, self._iky * phase]), self._s)
         n = out.shape[0] // 2
         return out[:n], out[n:]
 
@@ -103,7 +146,7 @@ class ShiftedPSF:
         # (the transform holds the PSF centred on pixel 0); the shift theorem, separably
         dx = np.asarray(dx, dtype=float)[:, None, None] + self.half
         dy = np.asarray(dy, dtype=float)[:, None, None] + self.half
-        ex, ey = np.exp(-2j * np.pi * self.kx * dx), np.exp(-2j * np.pi * self.ky * dy)
+        ex, ey = np.exp(self._ikx * dx), np.exp(self._iky * dy)
         return self.fhat * (ex * ey)
 
 
@@ -113,13 +156,38 @@ def _place(stamps, iy, ix, shape, half):
     ny, nx = shape
     out = np.zeros((n, ny, nx))
     size = stamps.shape[-1]
-    for k in range(n):
-        y0, x0 = iy[k] - half, ix[k] - half
+    for k, (y0, x0) in enumerate(zip((iy - half).tolist(), (ix - half).tolist(), strict=True)):
         ya, xa = max(y0, 0), max(x0, 0)
         yb, xb = min(y0 + size, ny), min(x0 + size, nx)
         if ya < yb and xa < xb:
             out[k, ya:yb, xa:xb] = stamps[k, ya - y0:yb - y0, xa - x0:xb - x0]
     return out
+
+
+def _combine(amp, basis):
+    """``np.tensordot(amp, basis, axes=1)`` for a (m,) ``amp`` and (m, ny, nx) ``basis``:
+    the product it makes (a (1, m) by (m, ny * nx) ``np.dot``), without its set-up."""
+    return np.dot(amp.reshape(1, -1), basis.reshape(basis.shape[0], -1)).reshape(
+        basis.shape[1:])
+
+
+#: The last few unit-flux bases (psf_basis without derivatives) by PSF and positions: a
+#: fit's final stamps are asked for again by its flux errors and by the checks.
+_BASES = {}
+_N_BASES = 8
+
+
+def _remember(psf, x, y, shape, basis):
+    key = (id(psf), x.tobytes(), y.tobytes(), tuple(shape))
+    basis.flags.writeable = False
+    _BASES[key] = (psf, basis)
+    while len(_BASES) > _N_BASES:
+        del _BASES[next(iter(_BASES))]
+
+
+def _recall(psf, x, y, shape):
+    hit = _BASES.get((id(psf), x.tobytes(), y.tobytes(), tuple(shape)))
+    return hit[1] if hit is not None and hit[0] is psf else None
 
 
 def psf_basis(psf, x, y, shape, derivatives):
@@ -142,7 +210,12 @@ def psf_basis(psf, x, y, shape, derivatives):
     """
     ix, iy = np.rint(x).astype(int), np.rint(y).astype(int)
     if not derivatives:
-        return _place(psf.render(x - ix, y - iy), iy, ix, shape, psf.half)
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        basis = _recall(psf, x, y, shape)
+        if basis is None:
+            basis = _place(psf.render(x - ix, y - iy), iy, ix, shape, psf.half)
+            _remember(psf, x, y, shape, basis)
+        return basis
     v, dvx, dvy = psf.render(x - ix, y - iy, derivatives=True)
     return tuple(_place(s, iy, ix, shape, psf.half) for s in (v, dvx, dvy))
 
@@ -603,23 +676,33 @@ def _fit(data, w, psf, x, y, max_iter, ftol, templates=None):
     wf, df = w.ravel(), data.ravel()
     n_good = max(int(np.count_nonzero(wf)), 1)
     n = x.size
+    # the stamps of psf_basis, their phases kept for the derivatives at the same positions
+    # (computed as psf_basis and _derivative_basis do: the same values, bit for bit)
 
-    def evaluate(x, y, derivatives):
-        parts = psf_basis(psf, x, y, data.shape, derivatives)
-        basis = parts[0] if derivatives else parts
+    def evaluate(x, y):
+        ix, iy = np.rint(x).astype(int), np.rint(y).astype(int)
+        phase = psf._phase(x - ix, y - iy)
+        basis = _place(_irfft2(phase, psf._s), iy, ix, data.shape, psf.half)
+        full = basis
         if templates is not None and templates.size:
-            basis = np.concatenate([basis, templates])
-        amp = _fluxes(basis, df, wf)
-        model = np.tensordot(amp, basis, axes=1)
+            full = np.concatenate([basis, templates])
+        amp = _fluxes(full, df, wf)
+        model = _combine(amp, full)
         r = (data - model).ravel()
-        return amp[:n], model, r, float(np.sum(wf * r * r)), parts
+        return amp[:n], model, r, float(np.sum(wf * r * r)), (basis, phase, ix, iy)
 
-    flux, model, r, chi2, parts = evaluate(x, y, True)
+    def derivatives(state):
+        # (2n, ny * nx): the x derivatives of the n stamps, then the y derivatives
+        _, phase, ix, iy = state
+        out = _irfft2(np.concatenate([psf._ikx * phase, psf._iky * phase]), psf._s)
+        return _place(out, np.concatenate([iy, iy]), np.concatenate([ix, ix]), data.shape,
+                      psf.half).reshape(2 * n, -1)
+
+    flux, model, r, chi2, state = evaluate(x, y)
+    dv = derivatives(state)
     lam, converged, it = 1e-3, False, 0
     for it in range(1, max_iter + 1):  # reported
-        _, dvx, dvy = parts
-        jac = np.concatenate([flux[:, None, None] * dvx, flux[:, None, None] * dvy]).reshape(
-            2 * n, -1)
+        jac = np.concatenate([flux, flux])[:, None] * dv
         jw = jac * wf
         a = jw @ jac.T
         g = jw @ r
@@ -628,7 +711,7 @@ def _fit(data, w, psf, x, y, max_iter, ftol, templates=None):
             step = np.linalg.solve(a + lam * np.diag(d), g)
             xn = np.clip(x + step[:n], 0.0, nx - 1.0)
             yn = np.clip(y + step[n:], 0.0, ny - 1.0)
-            trial = evaluate(xn, yn, False)
+            trial = evaluate(xn, yn)
             cn = trial[3]
             if cn < chi2:
                 break
@@ -643,13 +726,14 @@ def _fit(data, w, psf, x, y, max_iter, ftol, templates=None):
         x, y = xn, yn
         # the accepted trial holds the stamps and fluxes at (x, y): only the derivatives
         # are new, and only for another iteration
-        flux, model, r, chi2, values = trial
+        flux, model, r, chi2, state = trial
         lam = max(lam * 0.2, 1e-9)
         if small:
             converged = True
             break
         if it < max_iter:
-            parts = (values, *_derivative_basis(psf, x, y, data.shape))
+            dv = derivatives(state)
+    _remember(psf, x, y, data.shape, state[0])
     return PointSources(x, y, flux, chi2, model, it, converged)
 
 
