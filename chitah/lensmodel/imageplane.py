@@ -25,7 +25,7 @@ import numpy as np
 from .batch import MODELS, ellipticity_to_q_phi
 from .fit import SourcePlaneProblem
 from .lm import levenberg_marquardt
-from .solve import solve_lens_equation
+from .solve import solve_lens_equation, solve_lens_equations
 
 __all__ = ["ImagePlaneFit", "refine_image_plane"]
 
@@ -106,6 +106,35 @@ def _all_images(spec, p, src, cache=None):
     return im.x, im.y
 
 
+def _all_images_rows(spec, p, src, cache=None):
+    """:func:`_all_images` of every row of ``p`` and ``src`` (a list), with the lenses and
+    sources not in ``cache`` solved together (:func:`chitah.lensmodel.solve.
+    solve_lens_equations`: the same images, bit for bit, as one by one)."""
+    keys = [(p[i].tobytes(), np.asarray(src[i]).tobytes()) for i in range(p.shape[0])]
+    known = {} if cache is None else cache
+    if spec.name == "sis":
+        return [_all_images(spec, p[i], src[i], cache) for i in range(p.shape[0])]
+    todo = {}
+    for i, key in enumerate(keys):
+        if key not in known and key not in todo:
+            todo[key] = i
+    if todo:
+        rows = list(todo.values())
+        qphi = [ellipticity_to_q_phi(p[i][1], p[i][2]) for i in rows]
+        shear = spec.name == "sie_shear"
+        ims = solve_lens_equations(
+            [src[i][0] for i in rows], [src[i][1] for i in rows], [p[i][0] for i in rows],
+            [v[0] for v in qphi], [v[1] for v in qphi], [p[i][3] for i in rows],
+            [p[i][4] for i in rows], [p[i][5] for i in rows] if shear else None,
+            [p[i][6] for i in rows] if shear else None)
+        solved = {key: (im.x, im.y) for key, im in zip(todo, ims, strict=True)}
+        if cache is not None:
+            cache.update(solved)
+    else:
+        solved = {}
+    return [known[key] if key in known else solved[key] for key in keys]
+
+
 def _images(spec, p, src, x0, y0, start=None, cache=None):
     """The model images of ``src`` that belong to the observed images ``x0, y0``.
 
@@ -117,8 +146,9 @@ def _images(spec, p, src, x0, y0, start=None, cache=None):
     sx, sy = (x0, y0) if start is None else start
     x, y = _newton(spec, p, src, sx.copy(), sy.copy(), _NEWTON, 0.2)
     dup = _duplicates(x, y)
-    for i in np.flatnonzero(dup.any(axis=1)):
-        ax, ay = _all_images(spec, p[i], src[i], cache)
+    shared = np.flatnonzero(dup.any(axis=1))
+    for i, (ax, ay) in zip(shared, _all_images_rows(spec, p[shared], src[shared], cache),
+                           strict=True):
         if ax.size >= x.shape[1]:
             cost = (x0[i][:, None] - ax[None]) ** 2 + (y0[i][:, None] - ay[None]) ** 2
             from scipy.optimize import linear_sum_assignment  # 0.4 s of start-up
@@ -245,8 +275,10 @@ def refine_image_plane(model, x, y, center, params, source, sigma_image=0.2, sig
     chi2_img = np.sum(((mx - x) ** 2 + (my - y) ** 2) / sig**2, axis=1)
     good = ok.all(axis=1) & np.isfinite(f_all[best])
     n_img = np.zeros(n, dtype=int)
-    for i in np.flatnonzero(good):
-        n_img[i] = _all_images(spec, p[i], src[i], prob.solved)[0].size
+    counted = np.flatnonzero(good)
+    for i, (ax, _) in zip(counted, _all_images_rows(spec, p[counted], src[counted], prob.solved),
+                          strict=True):
+        n_img[i] = ax.size
     good &= n_img >= x.shape[1]  # the model must have an image for every observed one
     if max_images is not None:
         good &= n_img <= max_images

@@ -13,7 +13,7 @@ import numpy as np
 
 from .profiles import R_MIN, _rotate_in, _rotate_out, sie_local
 
-__all__ = ["Images", "lens_map", "solve_lens_equation"]
+__all__ = ["Images", "lens_map", "solve_lens_equation", "solve_lens_equations"]
 
 #: A Newton start whose step is below this (times the lens scale) has converged: further
 #: steps move it by rounding only, so it is not iterated again.
@@ -127,3 +127,99 @@ def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), 
             keep.append(i)
     keep = np.array(keep, dtype=int)
     return Images(x[keep], y[keep], mu[keep])
+
+
+def _lens_map_rows(x, y, theta_e, q, c, s, cx, cy, gamma1, gamma2):
+    """:func:`lens_map` with every lens parameter an array like ``x`` and the rotation
+    given as ``c, s = cos(phi), sin(phi)``: the same operations element by element."""
+    dx, dy = x - cx, y - cy
+    ax, ay, _, psi = sie_local(c * dx + s * dy, -s * dx + c * dy, theta_e, q)
+    ax, ay = c * ax - s * ay, s * ax + c * ay
+    sx, sy = gamma1 * dx + gamma2 * dy, gamma2 * dx - gamma1 * dy
+    kappa = 0.5 * q * theta_e / psi
+    f = 2.0 * kappa / np.maximum(dx * dx + dy * dy, R_MIN**2)
+    hxx, hyy, hxy = f * dy * dy, f * dx * dx, -f * dx * dy
+    return x - ax - sx, y - ay - sy, 1.0 - hxx - gamma1, 1.0 - hyy + gamma1, -hxy - gamma2
+
+
+def solve_lens_equations(source_x, source_y, theta_e, q, phi, center_x, center_y, gamma1=None,
+                         gamma2=None, *, n_radii=16, n_angles=48, n_iter=40, tol=1e-11):
+    """:func:`solve_lens_equation` for many lenses and sources at once (arrays of length
+    m; the shear 0 when None): the Newton starts of all of them are stepped together, each
+    by the same operations as there, so that every one of the m results is that of
+    :func:`solve_lens_equation` bit for bit (the loop's overhead is paid once)."""
+    rows = [np.atleast_1d(np.asarray(v, dtype=float)) for v in
+            (source_x, source_y, theta_e, q, phi, center_x, center_y)]
+    m = rows[0].size
+    zero = np.zeros(m)
+    g1 = zero if gamma1 is None else np.atleast_1d(np.asarray(gamma1, dtype=float))
+    g2 = zero if gamma2 is None else np.atleast_1d(np.asarray(gamma2, dtype=float))
+    sxs, sys_, tes, qs, phis, cxs, cys = rows
+    if m == 0:
+        return []
+    t = np.linspace(0.0, 2 * np.pi, n_angles, endpoint=False)
+    xs, ys, scales = [], [], []
+    cos_t = sin_t = None
+    for k in range(m):
+        # the starts of solve_lens_equation, with its scalars (the same values)
+        cx, cy = cxs[k], cys[k]
+        scale = max(tes[k], np.hypot(sxs[k] - cx, sys_[k] - cy))
+        r = scale * np.geomspace(0.05, 3.0 / max(qs[k], 0.1), n_radii)
+        rr, tt = np.meshgrid(r, t)
+        if cos_t is None:
+            cos_t, sin_t = np.cos(tt), np.sin(tt)
+        xs.append(cx + (rr * cos_t).ravel())
+        ys.append(cy + (rr * sin_t).ravel())
+        scales.append(scale)
+    per = n_radii * n_angles
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    scale = np.array(scales)
+    cos_phi = np.array([np.cos(v) for v in phis])
+    sin_phi = np.array([np.sin(v) for v in phis])
+    # per start: the source, the lens, the step limit and the convergence threshold of its
+    # solve (each the scalar solve_lens_equation computes, repeated)
+    par = [np.repeat(v, per) for v in (sxs, sys_, tes, qs, cos_phi, sin_phi, cxs, cys, g1, g2,
+                                       np.array([0.3 * v for v in scales]),
+                                       np.array([STILL * v for v in scales]))]
+    full = par
+    active = np.arange(x.size)
+    for _ in range(n_iter):
+        sx, sy, te, qq, c, s, cx, cy, ga, gb, max_step, still = par
+        xa, ya = x[active], y[active]
+        bx, by, a11, a22, a12 = _lens_map_rows(xa, ya, te, qq, c, s, cx, cy, ga, gb)
+        fx, fy = bx - sx, by - sy
+        det = a11 * a22 - a12 * a12
+        det = np.where(np.abs(det) < 1e-14, 1e-14, det)
+        dx = -(a22 * fx - a12 * fy) / det
+        dy = -(-a12 * fx + a11 * fy) / det
+        step = np.hypot(dx, dy)
+        f = np.minimum(1.0, max_step / np.maximum(step, 1e-300))
+        x[active], y[active] = xa + f * dx, ya + f * dy
+        moving = step > still
+        if not moving.all():
+            active = active[moving]
+            par = [v[moving] for v in par]
+        if active.size == 0:
+            break
+    sx, sy, te, qq, c, s, cx, cy, ga, gb, _, _ = full
+    bx, by, a11, a22, a12 = _lens_map_rows(x, y, te, qq, c, s, cx, cy, ga, gb)
+    tol_row = np.repeat([tol * max(1.0, v) for v in scales], per)
+    centre_row = np.repeat([1e-4 * v for v in tes], per)
+    ok = (np.hypot(bx - sx, by - sy) < tol_row) & (np.hypot(x - cx, y - cy) > centre_row)
+    det = a11 * a22 - a12 * a12
+    out = []
+    for k in range(m):
+        seg = slice(k * per, (k + 1) * per)
+        okk = ok[seg]
+        xk, yk = x[seg][okk], y[seg][okk]
+        mu = 1.0 / det[seg][okk]
+        cell = 1e-6 * scale[k]
+        _, first = np.unique(np.round(np.column_stack([xk, yk]) / cell), axis=0,
+                             return_index=True)
+        keep = []
+        for i in first[np.argsort(-np.abs(mu[first]), kind="stable")]:
+            if all(np.hypot(xk[i] - xk[j], yk[i] - yk[j]) > 10 * cell for j in keep):
+                keep.append(i)
+        keep = np.array(keep, dtype=int)
+        out.append(Images(xk[keep], yk[keep], mu[keep]))
+    return out
