@@ -159,6 +159,55 @@ def _sie_parts(x, y, theta_e, e1, e2, xc, yc, need_hess):
     return out
 
 
+def _sie_map(x, y, theta_e, e1, e2, xc, yc):
+    """The deflection and Hessian of :func:`_sie_parts` alone (its operations for them:
+    the same values, bit for bit), without the parameter derivatives."""
+    th = theta_e[:, None]
+    e = np.hypot(e1, e2)
+    tiny = e < E_MIN
+    if tiny.any():
+        e1 = np.where(tiny, np.where(e > 0, e1 * E_MIN / np.maximum(e, 1e-300), E_MIN), e1)
+        e2 = np.where(tiny, np.where(e > 0, e2 * E_MIN / np.maximum(e, 1e-300), 0.0), e2)
+        e = np.maximum(e, E_MIN)
+    q = ((1.0 - e) / (1.0 + e))[:, None]
+    phi = 0.5 * np.arctan2(e2, e1)
+    cs, sn = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    dx = x - xc[:, None]
+    dy = y - yc[:, None]
+    xl, yl = cs * dx + sn * dy, cs * dy - sn * dx
+    qp = np.maximum(np.sqrt(1.0 - q * q), 1e-8)
+    psi = np.maximum(np.sqrt(q * q * xl * xl + yl * yl), R_MIN)
+    ux, uy = xl / psi, yl / psi
+    fx, fy = qp * ux, qp * uy
+    b = q * th
+    axl = (b / qp) * np.arctan(fx)
+    ayl = (b / qp) * np.arctanh(fy)
+    ax, ay = cs * axl - sn * ayl, sn * axl + cs * ayl
+    kappa = 0.5 * b / psi
+    h11, h22, h12, _ = _tt(dx, dy)
+    k2 = 2.0 * kappa
+    h11, h22, h12 = k2 * h11, k2 * h22, k2 * h12
+    hess = k2[..., None] * (np.stack([h11, h22, h12], -1) / k2[..., None])
+    return dx, dy, ax, ay, hess
+
+
+def _map_sie(p, x, y):
+    _, _, ax, ay, hess = _sie_map(x, y, *p.T)
+    return np.stack([x - ax, y - ay], -1), hess
+
+
+def _map_sie_shear(p, x, y):
+    dx, dy, ax, ay, hess = _sie_map(x, y, *p[:, :5].T)
+    g1, g2 = p[:, 5][:, None], p[:, 6][:, None]
+    beta = np.stack([x - ax - g1 * dx - g2 * dy, y - ay - g2 * dx + g1 * dy], -1)
+    return beta, hess + np.stack(np.broadcast_arrays(g1, -g1, g2), axis=-1)
+
+
+def _map_sis(p, x, y):
+    ev = _eval_sis(p, x, y, True)
+    return ev.beta, ev.hess
+
+
 def _eval_sie(p, x, y, need_hess=False):
     d = _sie_parts(x, y, *p.T, need_hess)
     beta = np.stack([x - d["ax"], y - d["ay"]], -1)
@@ -221,6 +270,9 @@ class ModelSpec:
     param_names: tuple[str, ...]
     evaluate: object
     center_index: int
+    #: ``mapping(p, x, y) -> (beta, hess)``: those of ``evaluate(p, x, y, True)``, bit for
+    #: bit, without the parameter derivatives (Newton's method on the images needs no more)
+    mapping: object = None
 
     @property
     def n_params(self):
@@ -228,12 +280,14 @@ class ModelSpec:
 
 
 MODELS = {
-    "sis": ModelSpec("sis", ("theta_e", "center_x", "center_y"), _eval_sis, 1),
-    "sie": ModelSpec("sie", ("theta_e", "e1", "e2", "center_x", "center_y"), _eval_sie, 3),
+    "sis": ModelSpec("sis", ("theta_e", "center_x", "center_y"), _eval_sis, 1, _map_sis),
+    "sie": ModelSpec("sie", ("theta_e", "e1", "e2", "center_x", "center_y"), _eval_sie, 3,
+                     _map_sie),
     "sie_shear": ModelSpec(
         "sie_shear",
         ("theta_e", "e1", "e2", "center_x", "center_y", "gamma1", "gamma2"),
         _eval_sie_shear,
         3,
+        _map_sie_shear,
     ),
 }

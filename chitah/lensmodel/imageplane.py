@@ -54,10 +54,10 @@ def _newton(spec, p, src, x, y, n_iter, max_step):
     every row's result is independent of the rest of the batch."""
     active = np.ones(x.shape, dtype=bool)
     for _ in range(n_iter):
-        ev = spec.evaluate(p, x, y, True)
-        fx = ev.beta[..., 0] - src[:, :1]
-        fy = ev.beta[..., 1] - src[:, 1:]
-        h = ev.hess
+        # the source positions and Hessian of spec.evaluate(p, x, y, True), bit for bit
+        beta, h = spec.mapping(p, x, y)
+        fx = beta[..., 0] - src[:, :1]
+        fy = beta[..., 1] - src[:, 1:]
         a11, a22, a12 = 1 - h[..., 0], 1 - h[..., 1], -h[..., 2]
         det = a11 * a22 - a12 * a12
         det = np.where(np.abs(det) < 1e-12, 1e-12, det)

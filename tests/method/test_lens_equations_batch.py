@@ -61,3 +61,18 @@ def test_all_images_rows_is_all_images_and_fills_the_cache(model):
     assert len(cache) == 6
     for i, (ax, _) in enumerate(imageplane._all_images_rows(spec, p, src)):
         assert np.array_equal(ax, rows[i][0])
+
+
+@pytest.mark.parametrize("model", ["sis", "sie", "sie_shear"])
+def test_mapping_is_the_evaluation_without_derivatives(model):
+    spec = MODELS[model]
+    rng = np.random.default_rng(5)
+    for s, k in ((1, 4), (7, 4), (30, 2)):
+        p = np.column_stack([rng.uniform(0.5, 2.0, s), rng.normal(0.0, 0.3, (s, 2)),
+                             rng.normal(0.0, 0.2, (s, 2)), rng.normal(0.0, 0.05, (s, 2))])
+        p[:3, 1:3] = [[0.0, 0.0], [1e-7, 0.0], [3e-7, -2e-7]][:s]  # round: E_MIN
+        p = p[:, [0, 3, 4]] if model == "sis" else p[:, :spec.n_params]
+        x, y = rng.normal(0.0, 1.5, (s, k)), rng.normal(0.0, 1.5, (s, k))
+        ev = spec.evaluate(p, x, y, True)
+        beta, hess = spec.mapping(p, x, y)
+        assert np.array_equal(beta, ev.beta) and np.array_equal(hess, ev.hess)
