@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import fft as sp_fft
 
-__all__ = ["fftconvolve"]
+__all__ = ["fftconvolve", "fftconvolve_kept"]
 
 
 def fftconvolve(in1, in2, mode="full", axes=None):
@@ -57,6 +57,32 @@ def fftconvolve(in1, in2, mode="full", axes=None):
         ret = sp_fft.irfftn(sp_fft.rfftn(in1, fshape, axes=axes)
                             * sp_fft.rfftn(in2, fshape, axes=axes), fshape, axes=axes)
         ret = ret[tuple(slice(n) for n in shape)]
+    if mode == "full":
+        return ret.copy()
+    start = [(c - n) // 2 for c, n in zip(ret.shape, s1, strict=True)]
+    return ret[tuple(slice(b, b + n) for b, n in zip(start, s1, strict=True))].copy()
+
+
+def fftconvolve_kept(in1, in2, spectra, key=None, mode="same"):
+    """:func:`fftconvolve` of 2-D float arrays (all axes), with the spectrum of ``in2``
+    kept in the dict ``spectra`` (by ``key`` and transform shape) for the next call with
+    the same ``in2``: the same operations on the same values, so the same result, bit for
+    bit.  Other arrays go to :func:`fftconvolve`."""
+    in1, in2 = np.asarray(in1), np.asarray(in2)
+    if in1.ndim != 2 or in2.ndim != 2 or in1.dtype != np.float64 \
+            or in2.dtype != np.float64 or min(in1.shape) < 2 or min(in2.shape) < 2 \
+            or mode not in ("full", "same"):
+        return fftconvolve(in1, in2, mode=mode)
+    axes = [0, 1]
+    s1, s2 = in1.shape, in2.shape
+    shape = [s1[i] + s2[i] - 1 for i in range(2)]
+    fshape = [sp_fft.next_fast_len(shape[a], True) for a in axes]
+    k = (key, *fshape)
+    spectrum = spectra.get(k)
+    if spectrum is None:
+        spectrum = spectra[k] = sp_fft.rfftn(in2, fshape, axes=axes)
+    ret = sp_fft.irfftn(sp_fft.rfftn(in1, fshape, axes=axes) * spectrum, fshape, axes=axes)
+    ret = ret[tuple(slice(n) for n in shape)]
     if mode == "full":
         return ret.copy()
     start = [(c - n) // 2 for c, n in zip(ret.shape, s1, strict=True)]

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from .fftconv import fftconvolve
+from .fftconv import fftconvolve, fftconvolve_kept
 
 __all__ = ["PointSources", "ShiftedPSF", "clean_peaks", "extended_fraction", "fifth_source",
            "fit_point_sources", "forced_fluxes", "lens_templates", "point_model",
@@ -112,6 +112,14 @@ class ShiftedPSF:
         self.flip = psf[::-1, ::-1]
         self.auto = fftconvolve(psf, self.flip, mode="full")
         self.norm = float(np.sum(psf**2))
+        self.flip2 = self.flip**2
+        self._spectra = {}  # of flip and flip2, by transform shape (fftconvolve_kept)
+
+    def matched(self, image, squared=False):
+        """``fftconvolve(image, flip (or flip**2), mode="same")``, bit for bit, the
+        filter's spectrum computed once per image shape."""
+        kernel, key = (self.flip2, 2) if squared else (self.flip, 1)
+        return fftconvolve_kept(image, kernel, self._spectra, key)
 
     def render(self, dx, dy, derivatives=False):
         """Stamps of the PSF shifted by sub-pixel ``(dx, dy)`` (arrays of length n).
@@ -234,14 +242,22 @@ def _weights(image, weights):
     return np.where(np.isfinite(image), np.clip(w, 0.0, None), 0.0)
 
 
+_EYES = {}
+
+
 def _fluxes(basis, data, w):
     """Weighted linear least-squares fluxes for a (n, ny, nx) basis."""
     b = basis.reshape(basis.shape[0], -1)
     bw = b * w
     a = bw @ b.T
     rhs = bw @ data
+    m = a.shape[0]
+    eye = _EYES.get(m)
+    if eye is None:
+        eye = _EYES[m] = np.eye(m)
+        eye.flags.writeable = False
     try:
-        return np.linalg.solve(a + 1e-12 * np.trace(a) * np.eye(a.shape[0]), rhs)
+        return np.linalg.solve(a + 1e-12 * a.trace() * eye, rhs)
     except np.linalg.LinAlgError:
         return np.linalg.lstsq(a, rhs, rcond=None)[0]
 
@@ -266,7 +282,7 @@ def clean_peaks(image, psf, n, *, weights=None, min_separation=1.0):
     image = np.asarray(image, dtype=float)
     psf = psf if isinstance(psf, ShiftedPSF) else ShiftedPSF(psf)
     w = np.ones_like(image) if weights is None else weights
-    filt = fftconvolve(np.where(w > 0, image, 0.0), psf.flip, mode="same")
+    filt = psf.matched(np.where(w > 0, image, 0.0))
     auto, norm = psf.auto, psf.norm
     taken = np.zeros(image.shape, dtype=bool)
     yy, xx = np.indices(image.shape)
@@ -535,8 +551,8 @@ def fifth_source(residual, weights, psf, x, y, x0, y0, fwhm, *, exclusion=1.0):
     """
     w = np.where(np.isfinite(residual), np.asarray(weights, dtype=float), 0.0)
     r = np.where(w > 0, np.nan_to_num(np.asarray(residual, dtype=float)), 0.0)
-    num = fftconvolve(r * w, psf.flip, mode="same")
-    den = fftconvolve(w, psf.flip**2, mode="same")
+    num = psf.matched(r * w)
+    den = psf.matched(w, squared=True)
     x, y = np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
     yy, xx = np.indices(r.shape)
     d0 = np.hypot(xx - x0, yy - y0)
@@ -662,7 +678,7 @@ def _closest_pair(x, y, dmin):
 
 def _residual_peak(residual, w, psf, xs, ys, dmin):
     """Brightest matched-filter peak of the residual at least ``dmin`` from the sources."""
-    filt = fftconvolve(np.where(w > 0, residual, 0.0), psf.flip, mode="same")
+    filt = psf.matched(np.where(w > 0, residual, 0.0))
     yy, xx = np.indices(residual.shape)
     for x0, y0 in zip(xs, ys, strict=True):
         filt[(xx - x0) ** 2 + (yy - y0) ** 2 < dmin**2] = -np.inf

@@ -165,3 +165,22 @@ def test_fit_is_the_plain_fit_bit_for_bit(kind, psf_kind):
         ref = _ref_fit(data, w, psf, x.copy(), y.copy(), 15, 1e-5)
         for name in ("x", "y", "flux", "chi2", "model", "n_iter", "converged"):
             assert np.array_equal(getattr(got, name), getattr(ref, name)), name
+
+
+def test_matched_filter_is_fftconvolve_bit_for_bit():
+    from chitah.method.fftconv import fftconvolve, fftconvolve_kept
+
+    psf = ShiftedPSF(moffat_psf(31, 3.0, 3.2))
+    rng = np.random.default_rng(2)
+    for shape in ((43, 43), (43, 43), (40, 52)):  # twice: the kept spectrum
+        image = rng.normal(size=shape)
+        assert np.array_equal(psf.matched(image), fftconvolve(image, psf.flip, mode="same"))
+        assert np.array_equal(psf.matched(image, squared=True),
+                              fftconvolve(image, psf.flip**2, mode="same"))
+    spectra, b = {}, rng.normal(size=(5, 3))
+    for mode in ("full", "same", "full"):
+        a = rng.normal(size=(9, 12))
+        assert np.array_equal(fftconvolve_kept(a, b, spectra, "b", mode=mode),
+                              fftconvolve(a, b, mode))
+    ints = np.arange(12).reshape(3, 4)  # not float: fftconvolve itself
+    assert np.array_equal(fftconvolve_kept(ints, ints, {}), fftconvolve(ints, ints, "same"))
