@@ -145,9 +145,17 @@ class ShiftedPSF:
 
     def _derivatives(self, phase):
         # the stamps' x and y derivatives from their phases (of :meth:`_phase`)
-        out = _irfft2(np.concatenate([self._ikx * phase, self._iky * phase]), self._s)
+        out = _irfft2(self._derivative_phases(phase), self._s)
         n = out.shape[0] // 2
         return out[:n], out[n:]
+
+    def _derivative_phases(self, phase):
+        # np.concatenate([ikx * phase, iky * phase]), the products made in place
+        n = phase.shape[0]
+        out = np.empty((2 * n, *phase.shape[1:]), dtype=complex)
+        np.multiply(self._ikx, phase, out=out[:n])
+        np.multiply(self._iky, phase, out=out[n:])
+        return out
 
     def _phase(self, dx, dy):
         # shift by half + (dx, dy): the stamp's centre lands on pixel (half + dy, half + dx)
@@ -155,7 +163,8 @@ class ShiftedPSF:
         dx = np.asarray(dx, dtype=float)[:, None, None] + self.half
         dy = np.asarray(dy, dtype=float)[:, None, None] + self.half
         ex, ey = np.exp(self._ikx * dx), np.exp(self._iky * dy)
-        return self.fhat * (ex * ey)
+        out = np.multiply(ex, ey)
+        return np.multiply(self.fhat, out, out=out)  # fhat * (ex * ey), in place
 
 
 def _place(stamps, iy, ix, shape, half):
@@ -710,7 +719,7 @@ def _fit(data, w, psf, x, y, max_iter, ftol, templates=None):
     def derivatives(state):
         # (2n, ny * nx): the x derivatives of the n stamps, then the y derivatives
         _, phase, ix, iy = state
-        out = _irfft2(np.concatenate([psf._ikx * phase, psf._iky * phase]), psf._s)
+        out = _irfft2(psf._derivative_phases(phase), psf._s)
         return _place(out, np.concatenate([iy, iy]), np.concatenate([ix, ix]), data.shape,
                       psf.half).reshape(2 * n, -1)
 
