@@ -14,7 +14,9 @@ the demo's, runs the workflow on it as a plain (non-simulated) release, and prin
   many bright lenses reached the classifier;
 * the funnel: objects after each step, and where each injected object was lost;
 * false candidates (candidates farther than 1.5" from every injected lens) per tile and
-  per deg^2, split into those on the field population and those on injected look-alikes.
+  per deg^2, split into those on the field population and those on injected look-alikes;
+* the run's wall time and CPU time (Snakemake and all its jobs, ``getrusage``), in
+  core-hours per deg^2 of the release's area.
 
 With ``--baseline REV`` the same tiles also go through the workflow of git revision REV
 (checked out in a temporary worktree), side by side: the previous selection against the
@@ -27,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -52,6 +55,9 @@ def simulate(folder, seed, tiles, size):
 def run_workflow(code_root, workdir, release, cores, tiles_per_job=3):
     """Run the workflow of the checkout ``code_root`` on ``release``; wall seconds.
 
+    The CPU time of the whole run (Snakemake and every job it waited for, from
+    ``getrusage``) goes to ``run_cpu.json`` in ``workdir``.
+
     ``tiles_per_job`` where the checkout has the setting (older ones: a job per tile)."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
@@ -60,16 +66,26 @@ def run_workflow(code_root, workdir, release, cores, tiles_per_job=3):
         cfg["tiles_per_job"] = tiles_per_job
     (workdir / "config.yaml").write_text(yaml.safe_dump(cfg))
     env = {**os.environ, "PYTHONPATH": str(code_root), "PYTHONWARNINGS": "ignore"}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "snakemake", "-s", str(Path(code_root) / "Snakefile"),
                     "--configfile", str(workdir / "config.yaml"), "-d", str(workdir),
                     "--cores", str(cores), "--quiet", "all"], check=True, env=env,
                    cwd=code_root)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    (workdir / "run_cpu.json").write_text(json.dumps({"wall_s": wall, "cpu_s": cpu}))
+    return wall
 
 
 def cpu_seconds(workdir):
-    """Sum of the CPU time (s) of every job, from Snakemake's benchmark files."""
+    """CPU time (s) of the run: from ``run_cpu.json`` (getrusage of the whole run), else
+    the sum over Snakemake's benchmark files (which sample each job's CPU at intervals,
+    0.5 s and then 30 s, and miss what a job spends after its last sample)."""
+    path = Path(workdir, "run_cpu.json")
+    if path.exists():
+        return json.loads(path.read_text())["cpu_s"]
     import csv
 
     total = 0.0
