@@ -260,6 +260,16 @@ class Tile:
             bad |= self._mask.read(y0, y1, x0, x1) != 0
         return img, var, bad
 
+    def strips(self, rows=256):
+        """A reader of small sections (:meth:`read`'s values, bit for bit) that reads the
+        tile in strips of ``rows`` full-width rows, each once while requests stay in it.
+
+        Reading a stamp by ``.section`` costs a file read per row and plane (~2 ms for a
+        13 x 13 stamp of three planes); stamps of sources sorted by ``y`` cut from strips
+        cost almost nothing.  Memory: one strip (``rows`` x width x 3 planes).
+        """
+        return _Strips(self, rows)
+
     def close(self):
         for f in self._files:
             f.close()
@@ -269,6 +279,27 @@ class Tile:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class _Strips:
+    """:meth:`Tile.strips`."""
+
+    def __init__(self, tile, rows):
+        self.tile, self.rows = tile, int(rows)
+        self.y0 = self.y1 = 0
+        self.planes = None
+
+    def read(self, y0, y1, x0, x1):
+        ny, nx = self.tile.shape
+        y0, y1, x0, x1 = max(y0, 0), min(y1, ny), max(x0, 0), min(x1, nx)
+        if y1 - y0 > self.rows or y1 <= y0 or x1 <= x0:  # taller than a strip, or empty
+            return self.tile.read(y0, y1, x0, x1)
+        if self.planes is None or y0 < self.y0 or y1 > self.y1:
+            self.y0, self.y1 = y0, min(y0 + self.rows, ny)
+            self.planes = self.tile.read(self.y0, self.y1, 0, nx)
+        img, var, bad = self.planes
+        sl = (slice(y0 - self.y0, y1 - self.y0), slice(x0, x1))
+        return img[sl].copy(), None if var is None else var[sl].copy(), bad[sl].copy()
 
 
 def open_tile(release_dir, tile, band):

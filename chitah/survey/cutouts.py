@@ -55,7 +55,8 @@ def resample_psf(psf, scale_in, scale_out):
 
 
 def _section(tile, ix, iy, h):
-    """(image, variance, bad) of pixels [iy-h, iy+h] x [ix-h, ix+h], NaN-padded."""
+    """(image, variance, bad) of pixels [iy-h, iy+h] x [ix-h, ix+h], NaN-padded (``tile``: a
+    :class:`chitah.io.tiles.Tile` or its :meth:`~chitah.io.tiles.Tile.strips`)."""
     n = 2 * h + 1
     img = np.full((n, n), np.nan)
     var = np.full((n, n), np.inf)
@@ -104,13 +105,15 @@ def make_cutouts(tile_blue, tile_red, ra, dec, size):
     vout = {k: np.full((n, size, size), np.inf) for k in ("blue", "red")} if have_var else None
     edge = np.zeros(n, dtype=bool)
     area = (tile_red.pixel_scale / tile_blue.pixel_scale) ** 2
-    for i in range(n):
-        img, var, bad, e = _section(tile_red, ix[i], iy[i], h)
+    # in row order, from strips of each tile read once (the same pixels as by section)
+    red_strips, blue_strips = tile_red.strips(), tile_blue.strips() if shared else None
+    for i in np.argsort(iy, kind="stable"):
+        img, var, bad, e = _section(red_strips, ix[i], iy[i], h)
         out["red"][i] = np.where(bad, np.nan, img)
         if have_var:
             vout["red"][i] = np.where(bad, np.inf, var)
         if shared:
-            bimg, bvar, bbad, be = _section(tile_blue, ix[i], iy[i], h)
+            bimg, bvar, bbad, be = _section(blue_strips, ix[i], iy[i], h)
         else:
             bimg, bvar, bbad, be = _resampled(tile_blue, tile_red, ix[i], iy[i], h, area)
         out["blue"][i] = np.where(bbad, np.nan, bimg)

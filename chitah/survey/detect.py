@@ -138,16 +138,19 @@ def _mag(flux, zp):
 
 
 def _aperture_fluxes(tile, ra, dec, radius):
-    """Aperture fluxes at sky positions, reading a small section around each."""
+    """Aperture fluxes at sky positions, on a small section around each (cut from strips
+    of the tile read once, the sources in row order: :meth:`chitah.io.tiles.Tile.strips`)."""
     x, y = tile.wcs.wcs_world2pix(ra, dec, 0)
     r = radius / tile.pixel_scale
     h = int(np.ceil(r)) + 2
     out = np.full(len(x), np.nan)
-    for i, (xi, yi) in enumerate(zip(x, y, strict=True)):
+    strips = tile.strips()
+    for i in np.argsort(np.where(np.isfinite(y), y, np.inf), kind="stable"):
+        xi, yi = x[i], y[i]
         if not (np.isfinite(xi) and np.isfinite(yi)):
             continue
         ix, iy = int(round(xi)), int(round(yi))
-        img, _, bad = tile.read(iy - h, iy + h + 1, ix - h, ix + h + 1)
+        img, _, bad = strips.read(iy - h, iy + h + 1, ix - h, ix + h + 1)
         if img.size == 0 or bad.all():
             continue
         y0, x0 = max(iy - h, 0), max(ix - h, 0)

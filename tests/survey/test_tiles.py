@@ -73,6 +73,35 @@ def test_formats_noise_and_masks(tmp_path):
         assert np.allclose(gv, 25.0)
 
 
+def test_sections_cut_from_strips_are_those_read_by_section(tmp_path):
+    """Tile.strips: the detection, cutout and PSF steps read stamps from strips of the
+    tile; every window (inside, across an edge, off the tile, taller than a strip, rows
+    going back) must give read's image, variance and mask exactly."""
+    img, _, _ = _star_field()
+    h = _wcs(400).to_header()
+    mask = (np.arange(img.size).reshape(img.shape) % 89 == 0).astype(float)
+    _write(tmp_path / "s_z.fits", img, h, WEIGHT=np.full(img.shape, 1 / 25.0), MASK=mask)
+    fits.PrimaryHDU(img.astype(np.float32), header=h).writeto(tmp_path / "n_z.fits")
+    rng = np.random.default_rng(1)
+    windows = [(-5, 10, -3, 20), (390, 420, 380, 410), (500, 520, 0, 10), (0, 300, 5, 9),
+               (250, 260, 0, 400), (10, 20, 10, 20)]  # the last goes back up the tile
+    for _ in range(40):
+        y, x = rng.integers(-20, 420, 2)
+        windows.insert(-1, (y, y + rng.integers(1, 60), x, x + rng.integers(1, 60)))
+    for name in ("s", "n"):  # with and without noise and mask planes
+        with open_tile(tmp_path, name, "z") as t:
+            strips = t.strips(rows=64)
+            for w in windows:
+                a, b = t.read(*w), strips.read(*w)
+                assert a[0].shape == b[0].shape and np.array_equal(a[0], b[0]), w
+                assert (a[1] is None) == (b[1] is None), w
+                if a[1] is not None:
+                    assert np.array_equal(a[1], b[1]), w
+                assert np.array_equal(a[2], b[2]), w
+                b[0][...] = 0  # a copy: the strip stays as read
+            assert np.array_equal(strips.read(10, 20, 10, 20)[0], t.read(10, 20, 10, 20)[0])
+
+
 def test_bad_tiles(tmp_path):
     img, _, _ = _star_field(n=100, n_stars=3)
     fits.PrimaryHDU(img).writeto(tmp_path / "nowcs_z.fits")
