@@ -178,11 +178,43 @@ class _Canvas:
     def add(self, render, X, Y, half, psf_size=None):
         """Add ``render(psfs)`` (odd stamps of half-side <= ``half`` centred on the
         integer release pixel (X, Y)) to every tile it falls on."""
+        self._place(X, Y, self.render(render, X, Y, half, psf_size))
+
+    def render(self, render, X, Y, half, psf_size=None):
+        """``[(tile index, stamps)]`` of :meth:`add`, not yet added."""
         n = self.cfg.size
-        for i, ((x0, y0), model) in enumerate(zip(self.origins, self.model, strict=True)):
+        out = []
+        for i, (x0, y0) in enumerate(self.origins):
             if Y + half < y0 or X + half < x0 or Y - half >= y0 + n or X - half >= x0 + n:
                 continue
-            stamps = render(self.psf.stamps(i, X - x0, Y - y0, psf_size))
+            out.append((i, render(self.psf.stamps(i, X - x0, Y - y0, psf_size))))
+        return out
+
+    def add_many(self, tasks, jobs=1):
+        """:meth:`add` of every ``(render, X, Y, half)`` of ``tasks`` in order, the stamps
+        rendered by ``jobs`` processes (forked: the renders need not pickle) and added here
+        in the tasks' order, so the tiles are the same, bit for bit, for any ``jobs``."""
+        import multiprocessing as mp
+
+        global _TASKS
+        if jobs > 1 and len(tasks) > 1 and "fork" in mp.get_all_start_methods():
+            _TASKS = (self, tasks)
+            try:
+                with mp.get_context("fork").Pool(jobs) as pool:
+                    for k, rendered in enumerate(pool.imap(_render_task, range(len(tasks)),
+                                                           chunksize=16)):
+                        self._place(tasks[k][1], tasks[k][2], rendered)
+            finally:
+                _TASKS = None
+            return
+        for render, X, Y, half in tasks:
+            self.add(render, X, Y, half)
+
+    def _place(self, X, Y, rendered):
+        n = self.cfg.size
+        for i, stamps in rendered:
+            x0, y0 = self.origins[i]
+            model = self.model[i]
             for b, st in stamps.items():
                 h = st.shape[0] // 2
                 ya, yb = Y - h - y0, Y + h + 1 - y0
@@ -191,6 +223,16 @@ class _Canvas:
                     continue
                 sy, sx = slice(max(ya, 0), min(yb, n)), slice(max(xa, 0), min(xb, n))
                 model[b][sy, sx] += st[sy.start - ya:sy.stop - ya, sx.start - xa:sx.stop - xa]
+
+
+#: (canvas, tasks) of :meth:`_Canvas.add_many` while its forked workers run
+_TASKS = None
+
+
+def _render_task(k):
+    canvas, tasks = _TASKS
+    render, X, Y, half = tasks[k]
+    return canvas.render(render, X, Y, half)
 
 
 def _covered(cfg, X, Y, margin=0):
@@ -257,7 +299,7 @@ def _saturate(img, level):
     return out, mask
 
 
-def simulate_release(cfg, progress=None):
+def simulate_release(cfg, progress=None, jobs=1):
     """Every tile of the release.
 
     Parameters
@@ -265,6 +307,9 @@ def simulate_release(cfg, progress=None):
     cfg : DemoConfig
     progress : callable, optional
         Called with a short text at each step.
+    jobs : int
+        Processes rendering the field galaxies (the same tiles, bit for bit, for any
+        number).
 
     Returns
     -------
@@ -336,6 +381,7 @@ def simulate_release(cfg, progress=None):
     # field galaxies
     n_gal = rng.poisson(cfg.galaxy_density * area)
     gals = draw_galaxies(rng, n_gal, cfg.field())
+    tasks = []
     for (X, Y), gal in zip(_uniform_positions(rng, n_gal, cfg, shape), gals, strict=True):
         half = int(np.clip(8 * max(gal["reff"], gal.get("bulge_reff", 0)) / s, 15, 60))
         iX, iY = int(round(X)), int(round(Y))
@@ -343,7 +389,8 @@ def simulate_release(cfg, progress=None):
         def galaxy(psfs, gal=gal, dx=X - iX, dy=Y - iY, half=half):
             return render_galaxy(gal, half + dx, half + dy, (2 * half + 1,) * 2, psfs, s)
 
-        canvas.add(galaxy, iX, iY, half)
+        tasks.append((galaxy, iX, iY, half))
+    canvas.add_many(tasks, jobs)
     if progress:
         progress(f"{n_gal} field galaxies")
     sky = survey.sky_sigma()

@@ -28,9 +28,10 @@ from .failure import FAILED, BadInputError, guarded
 __all__ = ["cutout_step", "detect_step", "make_demo_release", "preselect_step", "psf_step"]
 
 
-def make_demo_release(out_dir, options):
+def make_demo_release(out_dir, options, jobs=1):
     """Simulate the demo release: tiles ``{tile}_{g,z}.fits`` (``VARIANCE`` and ``MASK``
-    extensions) and ``truth.ecsv`` in ``out_dir``."""
+    extensions) and ``truth.ecsv`` in ``out_dir`` (``jobs`` processes render the field
+    galaxies: the same files for any number)."""
     from ..bounds import from_mapping
     from ..sim.demo import DemoConfig, simulate_release
     from ..sim.simulate import truth_table
@@ -38,7 +39,7 @@ def make_demo_release(out_dir, options):
     cfg = from_mapping(DemoConfig, dict(options), "demo options")
     out = Path(out_dir)
     truths = []
-    for t in simulate_release(cfg):
+    for t in simulate_release(cfg, jobs=jobs):
         hdr = t["wcs"].to_header()
         for b in "gz":
             h = hdr.copy()

@@ -45,6 +45,18 @@ def test_injected_objects_are_listed_by_the_tile_that_holds_them_best(tiles):
             assert d == pytest.approx(t["edge_dist"], abs=0.6)
 
 
+def test_rendering_in_two_processes_gives_the_same_tiles(tiles):
+    """The field galaxies rendered by forked workers and added in their order: the demo
+    release does not depend on the number of processes (the workflow uses 2)."""
+    two = simulate_release(DemoConfig(**SMALL), jobs=2)
+    for a, b in zip(tiles, two, strict=True):
+        for band in "gz":
+            assert np.array_equal(a["images"][band], b["images"][band])
+            assert np.array_equal(a["variances"][band], b["variances"][band])
+            assert np.array_equal(a["mask"][band], b["mask"][band])
+        assert a["truth"] == b["truth"]
+
+
 def test_saturated_stars_are_clipped_and_flagged():
     cfg = DemoConfig(**{**SMALL, "saturation": 500.0})  # low: many stars saturate
     tiles = simulate_release(cfg)

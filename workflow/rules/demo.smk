@@ -25,7 +25,7 @@ for _release in [r for r in config["releases"] if is_simulated(r)]:
             f"logs/{_release}/demo_release.log",
         benchmark:
             f"benchmarks/{_release}/demo_release.tsv"
-        threads: 1
+        threads: 2  # processes rendering the field galaxies (the same tiles for any number)
         resources:
             mem_mb=2000,
             runtime=20,

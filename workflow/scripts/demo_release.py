@@ -10,4 +10,5 @@ sys.path.insert(0, str(Path(snakemake.scriptdir).resolve().parents[1]))  # noqa:
 
 from chitah.steps.tile import make_demo_release  # noqa: E402
 
-make_demo_release(snakemake.params.out_dir, snakemake.params.options)  # noqa: F821
+make_demo_release(snakemake.params.out_dir, snakemake.params.options,  # noqa: F821
+                  jobs=snakemake.threads)  # noqa: F821
