@@ -250,7 +250,8 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
              "lens light L", "quasar images Q and the best model",
              "Q - point sources (PSF-smoothed)")
     images = (None, g, z, l_img, q_img, r_img)
-    step = max(1, int(np.ceil((ext[1] - ext[0]) / 9)))
+    # whole arcsec, about five to a side (each tick is four artists: a tenth of the time)
+    step = max(1, int(np.ceil((ext[1] - ext[0]) / 5)))
     ticks = np.arange(np.ceil(ext[0] / step) * step, ext[1], step)
     for k, (ax, img, name) in enumerate(zip(axes[:6], images, names, strict=True)):
         if k == 0:
@@ -330,7 +331,8 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
                         labelcolor="white", borderaxespad=0.0)
         leg.get_title().set_color("white")
     drawn["legend"] = [lab for _, lab in legend]
-    fig.savefig(path, dpi=dpi)
+    # zlib level 1: the PNG written in a fifth of the time of level 6, ~5% larger
+    fig.savefig(path, dpi=dpi, pil_kwargs={"compress_level": 1})
     plt.close(fig)
     return drawn
 
