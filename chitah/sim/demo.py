@@ -191,9 +191,11 @@ class _Canvas:
         return out
 
     def add_many(self, tasks, jobs=1):
-        """:meth:`add` of every ``(render, X, Y, half)`` of ``tasks`` in order, the stamps
-        rendered by ``jobs`` processes (forked: the renders need not pickle) and added here
-        in the tasks' order, so the tiles are the same, bit for bit, for any ``jobs``."""
+        """:meth:`add` of every ``(render, X, Y, half, out)`` of ``tasks`` in order, the
+        stamps rendered by ``jobs`` processes (forked: the renders need not pickle) and
+        added here in the tasks' order, so the tiles are the same, bit for bit, for any
+        ``jobs``.  ``out`` (a dict or None) is what a render records beside its stamps
+        (an injected object's truth): a worker's is copied back."""
         import multiprocessing as mp
 
         global _TASKS
@@ -201,13 +203,16 @@ class _Canvas:
             _TASKS = (self, tasks)
             try:
                 with mp.get_context("fork").Pool(jobs) as pool:
-                    for k, rendered in enumerate(pool.imap(_render_task, range(len(tasks)),
-                                                           chunksize=16)):
-                        self._place(tasks[k][1], tasks[k][2], rendered)
+                    for k, (rendered, out) in enumerate(
+                            pool.imap(_render_task, range(len(tasks)), chunksize=8)):
+                        _, X, Y, _, mine = tasks[k]
+                        self._place(X, Y, rendered)
+                        if mine is not None:
+                            mine.update(out)
             finally:
                 _TASKS = None
             return
-        for render, X, Y, half in tasks:
+        for render, X, Y, half, _ in tasks:
             self.add(render, X, Y, half)
 
     def _place(self, X, Y, rendered):
@@ -231,8 +236,8 @@ _TASKS = None
 
 def _render_task(k):
     canvas, tasks = _TASKS
-    render, X, Y, half = tasks[k]
-    return canvas.render(render, X, Y, half)
+    render, X, Y, half, out = tasks[k]
+    return canvas.render(render, X, Y, half), out
 
 
 def _covered(cfg, X, Y, margin=0):
@@ -334,6 +339,7 @@ def simulate_release(cfg, progress=None, jobs=1):
         * cfg.n_tiles
     pos = _injection_positions(rng, len(kinds), cfg, shape, 6.0 / s)
     truths = [[] for _ in names]
+    tasks = []
     for k, (kind, (X, Y)) in enumerate(zip(kinds, pos, strict=False)):
         out = {}
 
@@ -350,8 +356,9 @@ def simulate_release(cfg, progress=None, jobs=1):
             out["truth"] = t
             return stamps
 
-        iX, iY = int(round(X)), int(round(Y))
-        canvas.add(render, iX, iY, survey.size // 2)
+        tasks.append((render, int(round(X)), int(round(Y)), survey.size // 2, out))
+    canvas.add_many(tasks, jobs)
+    for k, (_, iX, iY, _, out) in enumerate(tasks):
         t = out["truth"]
         lx, ly = iX + t["light_x"] / s, iY + t["light_y"] / s
         ra, dec = wcs.wcs_pix2world([lx], [ly], 0)
@@ -389,7 +396,7 @@ def simulate_release(cfg, progress=None, jobs=1):
         def galaxy(psfs, gal=gal, dx=X - iX, dy=Y - iY, half=half):
             return render_galaxy(gal, half + dx, half + dy, (2 * half + 1,) * 2, psfs, s)
 
-        tasks.append((galaxy, iX, iY, half))
+        tasks.append((galaxy, iX, iY, half, None))
     canvas.add_many(tasks, jobs)
     if progress:
         progress(f"{n_gal} field galaxies")

@@ -54,7 +54,15 @@ def test_rendering_in_two_processes_gives_the_same_tiles(tiles):
             assert np.array_equal(a["images"][band], b["images"][band])
             assert np.array_equal(a["variances"][band], b["variances"][band])
             assert np.array_equal(a["mask"][band], b["mask"][band])
-        assert a["truth"] == b["truth"]
+        assert len(a["truth"]) == len(b["truth"])
+        for ta, tb in zip(a["truth"], b["truth"], strict=True):
+            assert ta.keys() == tb.keys()
+            for key in ta:  # (values: numbers, strings, lists and arrays, NaN where unset)
+                va, vb = ta[key], tb[key]
+                if isinstance(va, str):
+                    assert va == vb, key
+                else:
+                    assert np.array_equal(np.asarray(va), np.asarray(vb), equal_nan=True), key
 
 
 def test_saturated_stars_are_clipped_and_flagged():
