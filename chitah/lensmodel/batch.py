@@ -95,15 +95,21 @@ def _dtt_dc(dx, dy, ir2):
                      np.stack([s12 * t1, s12 * t2], -1)], -2)
 
 
-def _sie_parts(x, y, theta_e, e1, e2, xc, yc, need_hess):
-    """SIE: alpha, det and derivatives wrt (theta_e, e1, e2, xc, yc); Hessian if asked."""
-    th = theta_e[:, None]
+def clamp_ellipticity(e1, e2):
+    """(e1, e2, |e|) with |e| raised to :data:`E_MIN` (keeps the (q, phi) chain rule well
+    conditioned); the SIE evaluations here and in :mod:`chitah.lensmodel.fused` share it."""
     e = np.hypot(e1, e2)
     tiny = e < E_MIN
-    if tiny.any():  # keep the (q, phi) chain rule well conditioned
+    if tiny.any():
         e1 = np.where(tiny, np.where(e > 0, e1 * E_MIN / np.maximum(e, 1e-300), E_MIN), e1)
         e2 = np.where(tiny, np.where(e > 0, e2 * E_MIN / np.maximum(e, 1e-300), 0.0), e2)
         e = np.maximum(e, E_MIN)
+    return e1, e2, e
+
+
+def _sie_deflection(x, y, th, e1, e2, xc, yc):
+    """The SIE's deflection and the quantities its derivatives reuse (rows: lenses)."""
+    e1, e2, e = clamp_ellipticity(e1, e2)
     q = ((1.0 - e) / (1.0 + e))[:, None]
     phi = 0.5 * np.arctan2(e2, e1)
     cs, sn = np.cos(phi)[:, None], np.sin(phi)[:, None]
@@ -122,6 +128,15 @@ def _sie_parts(x, y, theta_e, e1, e2, xc, yc, need_hess):
     h11, h22, h12, ir2 = _tt(dx, dy)
     k2 = 2.0 * kappa
     h11, h22, h12 = k2 * h11, k2 * h22, k2 * h12
+    return (e1, e2, e, q, cs, sn, dx, dy, xl, yl, psi, ux, uy, fx, fy, ax, ay, kappa, k2,
+            h11, h22, h12, ir2)
+
+
+def _sie_parts(x, y, theta_e, e1, e2, xc, yc, need_hess):
+    """SIE: alpha, det and derivatives wrt (theta_e, e1, e2, xc, yc); Hessian if asked."""
+    th = theta_e[:, None]
+    (e1, e2, e, q, cs, sn, dx, dy, xl, yl, psi, ux, uy, fx, fy, ax, ay, kappa, k2,
+     h11, h22, h12, ir2) = _sie_deflection(x, y, th, e1, e2, xc, yc)
 
     daxl_dq = th * (ux + ux**3 * arctan_cubic(fx))
     dayl_dq = th * uy**3 * arctanh_cubic(fy)
@@ -162,31 +177,8 @@ def _sie_parts(x, y, theta_e, e1, e2, xc, yc, need_hess):
 def _sie_map(x, y, theta_e, e1, e2, xc, yc):
     """The deflection and Hessian of :func:`_sie_parts` alone (its operations for them:
     the same values, bit for bit), without the parameter derivatives."""
-    th = theta_e[:, None]
-    e = np.hypot(e1, e2)
-    tiny = e < E_MIN
-    if tiny.any():
-        e1 = np.where(tiny, np.where(e > 0, e1 * E_MIN / np.maximum(e, 1e-300), E_MIN), e1)
-        e2 = np.where(tiny, np.where(e > 0, e2 * E_MIN / np.maximum(e, 1e-300), 0.0), e2)
-        e = np.maximum(e, E_MIN)
-    q = ((1.0 - e) / (1.0 + e))[:, None]
-    phi = 0.5 * np.arctan2(e2, e1)
-    cs, sn = np.cos(phi)[:, None], np.sin(phi)[:, None]
-    dx = x - xc[:, None]
-    dy = y - yc[:, None]
-    xl, yl = cs * dx + sn * dy, cs * dy - sn * dx
-    qp = np.maximum(np.sqrt(1.0 - q * q), 1e-8)
-    psi = np.maximum(np.sqrt(q * q * xl * xl + yl * yl), R_MIN)
-    ux, uy = xl / psi, yl / psi
-    fx, fy = qp * ux, qp * uy
-    b = q * th
-    axl = (b / qp) * np.arctan(fx)
-    ayl = (b / qp) * np.arctanh(fy)
-    ax, ay = cs * axl - sn * ayl, sn * axl + cs * ayl
-    kappa = 0.5 * b / psi
-    h11, h22, h12, _ = _tt(dx, dy)
-    k2 = 2.0 * kappa
-    h11, h22, h12 = k2 * h11, k2 * h22, k2 * h12
+    (_, _, _, _, _, _, dx, dy, _, _, _, _, _, _, _, ax, ay, _, k2,
+     h11, h22, h12, _) = _sie_deflection(x, y, theta_e[:, None], e1, e2, xc, yc)
     hess = k2[..., None] * (np.stack([h11, h22, h12], -1) / k2[..., None])
     return dx, dy, ax, ay, hess
 

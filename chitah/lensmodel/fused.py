@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .batch import E_MIN
+from .batch import clamp_ellipticity
 from .chi2 import MU_MAX
 from .profiles import R_MIN
 
@@ -99,12 +99,7 @@ def sie_paper(u, x, y, light, sigma, sigma_c, log_c, log_h, m_e, const_jac, sigm
     e2 = pe2 = mf * u2
     j11, j22, j12 = mf + mg * u1 * u1, mf + mg * u2 * u2, mg * u1 * u2  # d e / d u
     # --- the SIE, per row (batch._sie_parts) --------------------------------------------
-    e = np.hypot(e1, e2)
-    tiny = e < E_MIN
-    if tiny.any():
-        e1 = np.where(tiny, np.where(e > 0, e1 * E_MIN / np.maximum(e, 1e-300), E_MIN), e1)
-        e2 = np.where(tiny, np.where(e > 0, e2 * E_MIN / np.maximum(e, 1e-300), 0.0), e2)
-        e = np.maximum(e, E_MIN)
+    e1, e2, e = clamp_ellipticity(e1, e2)
     q = (1.0 - e) / (1.0 + e)
     phi = 0.5 * np.arctan2(e2, e1)
     cs, sn = np.cos(phi), np.sin(phi)

@@ -116,9 +116,12 @@ def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), 
     bx, by, a11, a22, a12 = lens_map(x, y, theta_e, q, phi, center, gamma1, gamma2)
     ok = (np.hypot(bx - source_x, by - source_y) < tol * max(1.0, scale)) \
         & (np.hypot(x - cx, y - cy) > 1e-4 * theta_e)
-    x, y = x[ok], y[ok]
-    mu = 1.0 / (a11 * a22 - a12 * a12)[ok]
-    # distinct roots: many starts converge to each; snap to a grid, then merge neighbours
+    return _distinct(x[ok], y[ok], 1.0 / (a11 * a22 - a12 * a12)[ok], scale)
+
+
+def _distinct(x, y, mu, scale):
+    """The distinct roots: many starts converge to each; snapped to a grid of 1e-6
+    ``scale``, then neighbours within 10 cells merged (the most magnified kept)."""
     cell = 1e-6 * scale
     _, first = np.unique(np.round(np.column_stack([x, y]) / cell), axis=0, return_index=True)
     keep = []
@@ -211,15 +214,5 @@ def solve_lens_equations(source_x, source_y, theta_e, q, phi, center_x, center_y
     for k in range(m):
         seg = slice(k * per, (k + 1) * per)
         okk = ok[seg]
-        xk, yk = x[seg][okk], y[seg][okk]
-        mu = 1.0 / det[seg][okk]
-        cell = 1e-6 * scale[k]
-        _, first = np.unique(np.round(np.column_stack([xk, yk]) / cell), axis=0,
-                             return_index=True)
-        keep = []
-        for i in first[np.argsort(-np.abs(mu[first]), kind="stable")]:
-            if all(np.hypot(xk[i] - xk[j], yk[i] - yk[j]) > 10 * cell for j in keep):
-                keep.append(i)
-        keep = np.array(keep, dtype=int)
-        out.append(Images(xk[keep], yk[keep], mu[keep]))
+        out.append(_distinct(x[seg][okk], y[seg][okk], 1.0 / det[seg][okk], scale[k]))
     return out
