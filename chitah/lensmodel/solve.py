@@ -101,15 +101,8 @@ def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), 
     active = np.arange(x.size)  # starts still moving: a converged one is left alone
     for _ in range(n_iter):
         xa, ya = x[active], y[active]
-        bx, by, a11, a22, a12 = lens_map(xa, ya, theta_e, q, phi, center, gamma1, gamma2)
-        fx, fy = bx - source_x, by - source_y
-        det = a11 * a22 - a12 * a12
-        det = np.where(np.abs(det) < 1e-14, 1e-14, det)
-        dx = -(a22 * fx - a12 * fy) / det
-        dy = -(-a12 * fx + a11 * fy) / det
-        step = np.hypot(dx, dy)
-        f = np.minimum(1.0, max_step / np.maximum(step, 1e-300))
-        x[active], y[active] = xa + f * dx, ya + f * dy
+        step = _newton_step(x, y, active, xa, ya, source_x, source_y, max_step,
+                            lens_map(xa, ya, theta_e, q, phi, center, gamma1, gamma2))
         active = active[step > STILL * scale]
         if active.size == 0:
             break
@@ -117,6 +110,22 @@ def solve_lens_equation(source_x, source_y, theta_e, q, phi, center=(0.0, 0.0), 
     ok = (np.hypot(bx - source_x, by - source_y) < tol * max(1.0, scale)) \
         & (np.hypot(x - cx, y - cy) > 1e-4 * theta_e)
     return _distinct(x[ok], y[ok], 1.0 / (a11 * a22 - a12 * a12)[ok], scale)
+
+
+def _newton_step(x, y, active, xa, ya, source_x, source_y, max_step, mapped):
+    """One Newton step of the starts ``active`` (at ``xa, ya``; ``mapped``: their
+    :func:`lens_map`), at most ``max_step`` long, written into ``x, y``; returns the full
+    steps' lengths."""
+    bx, by, a11, a22, a12 = mapped
+    fx, fy = bx - source_x, by - source_y
+    det = a11 * a22 - a12 * a12
+    det = np.where(np.abs(det) < 1e-14, 1e-14, det)
+    dx = -(a22 * fx - a12 * fy) / det
+    dy = -(-a12 * fx + a11 * fy) / det
+    step = np.hypot(dx, dy)
+    f = np.minimum(1.0, max_step / np.maximum(step, 1e-300))
+    x[active], y[active] = xa + f * dx, ya + f * dy
+    return step
 
 
 def _distinct(x, y, mu, scale):
@@ -189,15 +198,8 @@ def solve_lens_equations(source_x, source_y, theta_e, q, phi, center_x, center_y
     for _ in range(n_iter):
         sx, sy, te, qq, c, s, cx, cy, ga, gb, max_step, still = par
         xa, ya = x[active], y[active]
-        bx, by, a11, a22, a12 = _lens_map_rows(xa, ya, te, qq, c, s, cx, cy, ga, gb)
-        fx, fy = bx - sx, by - sy
-        det = a11 * a22 - a12 * a12
-        det = np.where(np.abs(det) < 1e-14, 1e-14, det)
-        dx = -(a22 * fx - a12 * fy) / det
-        dy = -(-a12 * fx + a11 * fy) / det
-        step = np.hypot(dx, dy)
-        f = np.minimum(1.0, max_step / np.maximum(step, 1e-300))
-        x[active], y[active] = xa + f * dx, ya + f * dy
+        step = _newton_step(x, y, active, xa, ya, sx, sy, max_step,
+                            _lens_map_rows(xa, ya, te, qq, c, s, cx, cy, ga, gb))
         moving = step > still
         if not moving.all():
             active = active[moving]
