@@ -145,6 +145,7 @@ else:
 script = {str(repo / "workflow" / "scripts" / "demo_release.py")!r}
 snakemake = types.SimpleNamespace(
     log=[{str(tmp_path / "demo.log")!r}], scriptdir={str(repo / "workflow" / "scripts")!r},
+    threads=1,
     params=types.SimpleNamespace(out_dir={str(tmp_path / "release")!r}, options=dict(
         n_tiles=1, size=200, n_quads=1, n_doubles=0, n_duds=0, overlap=0)))
 exec(compile(open(script).read(), script, "exec"), {{"snakemake": snakemake,

@@ -97,7 +97,9 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
     jobs : int
         Worker processes (1: in this process).  Results are identical for any value.
     chunk_size : int
-        Objects per work unit (memory stays ~ jobs * chunk_size cutouts).
+        Objects per work unit, at most (memory stays ~ jobs * chunk_size cutouts); with
+        ``jobs > 1`` smaller where needed for four units per worker (160 objects in
+        units of 64 on 2 workers left one idle for the last third).
     progress : bool or callable
         Report progress on stderr; or ``progress(n_objects)`` makes the reporter (an
         object with ``update(n)`` and ``close()``, as :class:`chitah.progress.Progress`:
@@ -123,6 +125,8 @@ def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64
              "chitah_version": __version__, "settings": settings.to_dict(),
              "settings_hash": settings.digest(), "input": os.path.basename(stack_path),
              **failure, **(extra_attrs or {})}
+    if jobs > 1:  # at least four work units per worker, or the last one works alone
+        chunk_size = max(1, min(chunk_size, -(-n // (4 * jobs))))
     bounds = [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
     bar = progress(n) if callable(progress) else Progress(n, "classify", enabled=progress)
     counts = Counter()
