@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import subprocess
 from datetime import UTC, datetime
@@ -10,7 +11,7 @@ from pathlib import Path
 
 from . import __version__
 
-__all__ = ["git_commit", "provenance", "utc_now"]
+__all__ = ["git_commit", "provenance", "source_digest", "utc_now"]
 
 #: The git commit when chitah does not run from a git checkout (or git is missing).
 UNKNOWN = "unknown"
@@ -44,6 +45,28 @@ def git_commit():
     except (OSError, subprocess.SubprocessError):
         return UNKNOWN
     return commit + ("-dirty" if dirty else "")
+
+
+def source_digest(package_dir=None, exclude=()):
+    """SHA-256 (hex) of the source of the ``chitah`` package (``package_dir``): every
+    ``.py`` file's path relative to it and its bytes, in path order, but those in
+    ``exclude`` (relative paths).  What made a cached result, where a git commit is not
+    enough (uncommitted changes, an installed copy).
+
+    Returns
+    -------
+    str
+        64 hex digits.
+    """
+    root = Path(package_dir or Path(__file__).resolve().parent)
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if rel in exclude:
+            continue
+        h.update(rel.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
 
 
 def utc_now():

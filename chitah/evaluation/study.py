@@ -21,6 +21,7 @@ from ..io.files import check_not_input, write_table
 from ..io.stack import write_stack
 from ..method.settings import Settings
 from ..progress import Progress
+from ..provenance import source_digest
 from ..sim.simulate import PopulationConfig, SurveyConfig, simulate, truth_table
 from ..steps.classify import classify_stack
 from .evaluate import evaluate
@@ -38,15 +39,7 @@ def code_digest(package_dir=None):
     package, ``package_dir``, except the study, plotting, evaluation and command-line
     modules): a catalogue made by other code is not reused even when the settings are the
     same."""
-    root = Path(package_dir or Path(__file__).resolve().parents[1])
-    h = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        rel = path.relative_to(root).as_posix()
-        if rel in _NOT_CLASSIFIER:
-            continue
-        h.update(rel.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:8]
+    return source_digest(package_dir, exclude=_NOT_CLASSIFIER)[:8]
 
 
 #: Modules (relative to the package) that do not change what a catalogue holds.

@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 from ..io.files import write_json
+from ..provenance import source_digest
 
 __all__ = ["chunk_names", "chunks_of", "read_manifests", "run_chunk", "tile_key"]
 
@@ -67,12 +68,9 @@ def chunk_names(tiles, tiles_per_job):
 @functools.cache
 def _code_version():
     """SHA-256 of chitah's source and the versions of the libraries its results depend on."""
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        h.update(path.relative_to(root).as_posix().encode())
-        h.update(path.read_bytes())
     from importlib.metadata import PackageNotFoundError, version
+
+    h = hashlib.sha256(source_digest().encode())
 
     for lib in ("numpy", "scipy", "astropy", "photutils", "reproject", "h5py"):
         try:
@@ -170,7 +168,7 @@ def run_chunk(step, tiles, run_tile, *, outputs, inputs, options, manifest, logs
             entry["seconds"] = round(time.perf_counter() - t0, 3)
             entry["record"] = json.loads(json.dumps(record, default=float))
             # the record last: a job stopped before it redoes the tile
-            write_json(tile_key(step, options, inputs(tile)), _key_path(outs))
+            write_json(key, _key_path(outs))
             print(f"{step} {tile} ({i + 1}/{len(tiles)}): {entry['seconds']:.1f} s"
                   + (f"; log {log}" if log else ""), file=stream)
         stream.flush()

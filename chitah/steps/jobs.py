@@ -18,7 +18,7 @@ __all__ = ["Layout", "classify_chunk", "cutouts_chunk", "detect_chunk", "presele
 
 @dataclass(frozen=True)
 class Layout:
-    """Where a release's per-tile files are (relative to the working directory).
+    """Where a release's per-tile files are (relative to the workflow's directory).
 
     ``results/<release>/<step>/<tile>.<ext>`` (PSFs ``psf/<tile>_<band>.{fits,json}``) and
     ``logs/<release>/<step>/<tile>.log``; the chunks' manifests
@@ -28,11 +28,9 @@ class Layout:
     release: str
     blue: str = "g"
     red: str = "z"
-    results: str = "results"
-    logs: str = "logs"
 
     def _r(self, step, name):
-        return f"{self.results}/{self.release}/{step}/{name}"
+        return f"results/{self.release}/{step}/{name}"
 
     def detections(self, tile):
         return self._r("detect", f"{tile}.ecsv")
@@ -51,7 +49,7 @@ class Layout:
         return self._r("classify", f"{tile}.h5")
 
     def log(self, step, tile):
-        return f"{self.logs}/{self.release}/{step}/{tile}.log"
+        return f"logs/{self.release}/{step}/{tile}.log"
 
     def manifest(self, step, chunk):
         return self._r(step, f"_chunks/{chunk}.json")

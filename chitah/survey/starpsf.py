@@ -171,17 +171,15 @@ def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxite
     stamps = []
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
     core = np.hypot(xx, yy) <= 1.5 / tile.pixel_scale
-    strips = tile.strips()  # stamps in row order from strips read once, then in idx order
-    order = sorted(range(len(idx)), key=lambda k: int(round(float(table["y"][idx[k]]))))
-    read = {}
-    for k in order:
-        i = idx[k]
-        ix, iy = int(round(float(table["x"][i]))), int(round(float(table["y"][i])))
-        read[k] = strips.read(iy - h, iy + h + 1, ix - h, ix + h + 1)
-    for k, i in enumerate(idx):
-        x, y = float(table["x"][i]), float(table["y"][i])
-        ix, iy = int(round(x)), int(round(y))
-        img, var, bad = read.pop(k)
+    xs, ys = (np.asarray(table[c], float)[idx] for c in ("x", "y"))
+    ixs, iys = np.rint(xs).astype(int), np.rint(ys).astype(int)
+    strips, read = tile.strips(), [None] * len(idx)  # read in row order, used in idx order
+    for k in np.argsort(iys, kind="stable"):
+        read[k] = strips.read(iys[k] - h, iys[k] + h + 1, ixs[k] - h, ixs[k] + h + 1)
+    for k in range(len(idx)):
+        x, y, ix, iy = xs[k], ys[k], int(ixs[k]), int(iys[k])
+        img, var, bad = read[k]
+        read[k] = None
         if img.shape != (2 * h + 1, 2 * h + 1) or bad.any():
             continue
         noise = np.sqrt(np.sum(var[core])) if var is not None else \
