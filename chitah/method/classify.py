@@ -22,7 +22,6 @@ from .alternatives import AGAIN, PROPOSALS, Merging, Recentred, SourceFit
 from .attempt import Attempt, ImageFit, QuasarImage
 from .centroid import lens_centroid
 from .checks import CHECKS, OneColour, Underluminous, run_checks
-from .colours import fitted_separation
 from .decision import decide, needs_retry
 from .lensstage import FLUX_TERM, IMAGE_PLANE, REFIT_AT_MODEL, TENSOR_RESTART, lens_stage
 from .matching import PSFMatcher, matched_images
@@ -57,50 +56,37 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
     ny, nx = g.shape
     cy, cx = (ny - 1) / 2.0, (nx - 1) / 2.0
     smooth = shifted.stamp if settings.smooth_peaks else None
-    kept = None if memo is None else memo.get(case)
-    if kept is not None and settings.fitted_colours:
-        sep = kept[0]
-    else:
-        try:
-            sep = separate(g, z, hypothesis, var_g=vg, var_z=vz, mask=bad, smooth=smooth,
-                           case=case)
-        except ValueError:
-            att.status = "no_peak"
-            return att
-    _record_separation(att, sep, bad)
-    start = (cx, cy) if settings.centroid_start == "centre" else \
-        att.peak_z if sep.case in (1, 3) else None
-    dmin = MERGING.min_separation(settings, fwhm)
     try:
-        w, (lx, ly) = _weights_and_centre(sep, bad, start, pixel_scale, settings)
-        plain = None if kept is None else kept[1]
-        if plain is None and settings.fitted_colours:
-            plain = fit_point_sources(np.where(bad, np.nan, sep.q), shifted,
-                                      settings.n_sources, weights=w, min_separation=dmin)
-            refit = fitted_separation(g, z, sep, plain, shifted, (lx, ly), fwhm, var_g=vg,
-                                      var_z=vz, mask=bad)
-            if refit is not None:
-                sep, joint = refit
-                w, (lx, ly) = _weights_and_centre(sep, bad, start, pixel_scale, settings)
-                plain = fit_point_sources(np.where(bad, np.nan, sep.q), shifted,
-                                          settings.n_sources, weights=w,
-                                          init=(joint.x, joint.y), min_separation=dmin)
+        sep = separate(g, z, hypothesis, var_g=vg, var_z=vz, mask=bad, smooth=smooth,
+                       case=case)
+    except ValueError:
+        att.status = "no_peak"
+        return att
+    att.case, att.alpha, att.beta = sep.case, sep.alpha, sep.beta
+    att.separated = (np.where(bad, np.nan, sep.q), np.where(bad, np.nan, sep.l))
+    att.ambiguity = sep.ambiguity
+    att.peak_z = (float(sep.peak_z[1]), float(sep.peak_z[0]))
+    if settings.use_variance and sep.var_q is not None:
+        w = np.where(bad | ~(sep.var_q > 0), 0.0, 1.0 / np.where(sep.var_q > 0, sep.var_q, 1.0))
+    else:
+        w = np.where(bad, 0.0, 1.0)
+    try:
+        start = (cx, cy) if settings.centroid_start == "centre" else \
+            att.peak_z if sep.case in (1, 3) else None
+        lx, ly, _ = lens_centroid(sep.l, settings.centroid_radius / pixel_scale, start=start,
+                                  mask=bad)
         tpl = lens_templates(np.where(bad, 0.0, sep.l), lx, ly, shifted.stamp) \
             if templates else None
-        options = {"weights": w, "min_separation": dmin,
+        options = {"weights": w, "min_separation": MERGING.min_separation(settings, fwhm),
                    "templates": tpl, "template_exclusion": TEMPLATES.exclusion * fwhm}
-        q = np.where(bad, np.nan, sep.q)
-        if templates or plain is None:
-            ps = fit_point_sources(q, shifted, settings.n_sources,
-                                   plain=plain if templates else None, **options)
-        else:
-            ps = plain
+        q = att.separated[0]
+        plain = None if memo is None or not templates else memo.get(case)
+        ps = fit_point_sources(q, shifted, settings.n_sources, plain=plain, **options)
         if memo is not None and not templates:
-            memo[case] = (sep, ps)
+            memo[case] = ps
     except ValueError:
         att.status = "bad_fit"
         return att
-    _record_separation(att, sep, bad)
     att.center = np.array([(lx - cx) * pixel_scale, (ly - cy) * pixel_scale])
     if not np.any(ps.flux > 0):
         _set_sources(att, ps, cx, cy, pixel_scale)
@@ -136,25 +122,6 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
     _set_configuration(att, ps, conf, cx, cy, pixel_scale, settings)
     att.phot = base
     return att
-
-
-def _record_separation(att, sep, bad):
-    att.case, att.alpha, att.beta = sep.case, sep.alpha, sep.beta
-    att.separated = (np.where(bad, np.nan, sep.q), np.where(bad, np.nan, sep.l))
-    att.ambiguity = sep.ambiguity
-    att.peak_z = (float(sep.peak_z[1]), float(sep.peak_z[0]))
-
-
-def _weights_and_centre(sep, bad, start, pixel_scale, settings):
-    """The point-source fit's pixel weights for ``sep.q`` and the lens-light centroid of
-    ``sep.l`` (pixels)."""
-    if settings.use_variance and sep.var_q is not None:
-        w = np.where(bad | ~(sep.var_q > 0), 0.0, 1.0 / np.where(sep.var_q > 0, sep.var_q, 1.0))
-    else:
-        w = np.where(bad, 0.0, 1.0)
-    lx, ly, _ = lens_centroid(sep.l, settings.centroid_radius / pixel_scale, start=start,
-                              mask=bad)
-    return w, (lx, ly)
 
 
 def _add_recentred(att, fit, lens, start, bad, base, settings):

@@ -176,13 +176,6 @@ class Settings:
     smooth_peaks : bool
         Locate the brightest pixels of step b) and d) (and read alpha, beta) on images
         smoothed by the matched PSF; False is the paper's raw-pixel rule.
-    fitted_colours : bool
-        For cases 1 and 3 (the lens brighter in z), refit alpha and beta once the point
-        sources are known (:func:`chitah.method.colours.fitted_separation`: the lens's
-        colour from ``g`` against ``z`` and PSFs at the images, the quasar's from ``z``
-        near the images), make ``Q`` and ``L`` again and refit the point sources from
-        where they were.  The paper's one-pixel factors leave a copy of the lens in ``Q``
-        and of the images in ``L`` where the two blend.  Beyond the paper.
     use_variance : bool
         Weight the point-source fit by the inverse variance when the stack has one; False
         is the paper's uniform weighting.
@@ -260,7 +253,6 @@ class Settings:
     centroid_start: str = "centre"
     max_peak_offset: float = 0.5
     smooth_peaks: bool = False
-    fitted_colours: bool = True
     use_variance: bool = True
     two_colour: bool = True
     light_limit: float = 22.5
@@ -340,8 +332,7 @@ class Settings:
 
 #: The values of :meth:`Settings.paper` that differ from the defaults.
 PAPER = {
-    "use_variance": False, "smooth_peaks": False, "fitted_colours": False, "merge_fwhm": 0.0,
-    "image_plane": False,
+    "use_variance": False, "smooth_peaks": False, "merge_fwhm": 0.0, "image_plane": False,
     "tensor_restart": False, "centre_exclusion": 0.0, "outlier_ratio": 0.0,
     "other_case": False, "quad_from_double": False, "recentre_fwhm": 0.0,
     "refit_below": 0.0, "max_extended": 0.0,
@@ -388,8 +379,8 @@ GROUPS = {
     "input": ("max_bad_fraction",),
     "PSF matching (Section 2.1)": ("kernel_ratio_level", "kernel_gauss_level"),
     "colour separation (Section 2.2)": (
-        "smooth_peaks", "fitted_colours", "two_colour", "centroid_radius", "centroid_start",
-        "other_case", "other_case_kinds", "other_case_above"),
+        "smooth_peaks", "two_colour", "centroid_radius", "centroid_start", "other_case",
+        "other_case_kinds", "other_case_above"),
     "point sources and the quad/double rule (Section 2.3)": (
         "n_sources", "use_variance", "merge_fwhm", "lens_templates", "centre_exclusion",
         "outlier_ratio", "double_ratio", "double_angle", "quad_from_double", "recentre_fwhm"),

@@ -155,9 +155,8 @@ def test_the_figure_replays_the_image_stage_the_row_was_classified_with():
     np.testing.assert_array_equal(a.flux, row["img_flux"])
     # an attempt accepted with the other case of its hypothesis (flag other_case) was
     # separated with that case: the replay forces the row's case, not the one D1 picks
-    q_own = separated_images(s.g, s.z, s.psf_g, s.psf_z, row["case"], pixel_scale=0.186)[0]
-    q_other = separated_images(s.g, s.z, s.psf_g, s.psf_z, 3 - row["case"],
-                               pixel_scale=0.186)[0]
+    q_own = separated_images(s.g, s.z, s.psf_g, s.psf_z, row["case"])[0]
+    q_other = separated_images(s.g, s.z, s.psf_g, s.psf_z, 3 - row["case"])[0]
     np.testing.assert_array_equal(q_own, a.separated[0])
     assert np.nanmax(np.abs(q_other - q_own)) > 0.01 * np.nanmax(q_own)
     # a row accepted with the lens-residual templates: they are fitted again and taken

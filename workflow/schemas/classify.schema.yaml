@@ -36,14 +36,6 @@ properties:
     description: '[colour separation (Section 2.2)] Locate the brightest pixels of step b) and d) (and
       read alpha, beta) on images smoothed by the matched PSF; False is the paper''s raw-pixel rule. Default
       False, paper False.'
-  fitted_colours:
-    type: boolean
-    description: '[colour separation (Section 2.2)] For cases 1 and 3 (the lens brighter in z), refit
-      alpha and beta once the point sources are known (:func:`chitah.method.colours.fitted_separation`:
-      the lens''s colour from ``g`` against ``z`` and PSFs at the images, the quasar''s from ``z`` near
-      the images), make ``Q`` and ``L`` again and refit the point sources from where they were.  The paper''s
-      one-pixel factors leave a copy of the lens in ``Q`` and of the images in ``L`` where the two blend.  Beyond
-      the paper. Default True, paper False.'
   two_colour:
     type: boolean
     description: '[colour separation (Section 2.2)] Try only the colour hypotheses that the preselection''s
