@@ -21,7 +21,7 @@ FLAGS = {
     "templates": 16,        # the accepted attempt fitted lens-residual templates
     "off_centre": 32,       # a point source on the lens centre was refitted as lens light
     "outlier": 64,          # a point source far out of the configuration was refitted
-    "other_case": 128,      # the accepted attempt used the other case of its hypothesis
+    "other_case": 128,      # (no longer set: the other-case retry was removed 2026-12-18)
     "quad_of_double": 256,  # a potential double by the Section 2.3 rule, fitted as a quad
     "refit_at_model": 512,  # point sources restarted at the model's image positions
     "theta_e_beyond": 1024,  # theta_e beyond the cutout's half-side: not a lens it shows

@@ -10,9 +10,10 @@ Two sorts, each a :class:`~chitah.method.step.Step`:
   images masked (:class:`Recentred`).  Each proposal is fitted by the lens stage beside
   the attempt and replaces it where it fits better;
 - **the image stage again** with other options, for the attempts that are not lenses
-  (:data:`AGAIN`): with the lens-residual templates (:class:`Templates`), with the other
-  case of the colour hypothesis (:class:`OtherCase`); :func:`~chitah.method.decision.decide`
-  chooses.
+  (:data:`AGAIN`): with the lens-residual templates (:class:`Templates`);
+  :func:`~chitah.method.decision.decide` chooses.  (The other case of the colour
+  hypothesis was a second pass until 2026-12-18: on the study mocks it made more false
+  quads than true ones, docs/study.md.)
 
 :class:`Merging` is how the point-source fit treats two sources on one image.
 """
@@ -21,7 +22,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import ClassVar
 
 import numpy as np
 
@@ -32,8 +32,8 @@ from .decision import decide, needs_retry
 from .pointsources import PointSources, ShiftedPSF, refit_off_centre, refit_with_nuisance
 from .step import Step
 
-__all__ = ["AGAIN", "PROPOSALS", "Merging", "OffCentre", "OtherCase", "Outlier",
-           "QuadFromDouble", "Recentred", "SourceFit", "Templates"]
+__all__ = ["AGAIN", "PROPOSALS", "Merging", "OffCentre", "Outlier", "QuadFromDouble",
+           "Recentred", "SourceFit", "Templates"]
 
 
 @dataclass(frozen=True)
@@ -253,30 +253,5 @@ class Templates(_Again):
         return {"templates": True}
 
 
-class OtherCase(_Again):
-    """Attempts that are not lenses (or double lenses, with ``quad_over_double``) under
-    the case Table 1's sign rule picks, whose case is ambiguous (``ambiguity >=
-    other_case_above``), tried with the other case of the same hypothesis; with
-    ``other_case_kinds = "quad"`` only a quad lens replaces the first."""
-
-    settings, flag = ("other_case", "other_case_kinds", "other_case_above"), "other_case"
-    swap: ClassVar[dict] = {1: 2, 2: 1, 3: 4, 4: 3}
-
-    def select(self, a, settings):
-        return a.case in self.swap and needs_retry(a.is_lens(settings), a.kind, settings) \
-            and a.ambiguity >= settings.other_case_above
-
-    def options(self, a):
-        return {"templates": a.templates, "case": self.swap[a.case]}
-
-    def better(self, a, b, settings):
-        quads = settings.other_case_kinds == "quad"
-        return decide(a, b, settings) == 1 and (
-            not quads or (b.kind == "quad" and b.is_lens(settings)))
-
-    def flags(self, a):
-        return FLAGS["other_case"] | (a.flags & FLAGS["templates"])
-
-
 #: The passes of the image stage again, in the order they run.
-AGAIN = (Templates(), OtherCase())
+AGAIN = (Templates(),)

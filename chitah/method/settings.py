@@ -9,7 +9,8 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
-__all__ = ["CHOICES", "GROUPS", "PAPER", "PRESETS", "RANGES", "Settings", "config_schema"]
+__all__ = ["CHOICES", "GROUPS", "PAPER", "PRESETS", "RANGES", "REMOVED", "Settings",
+           "config_schema"]
 
 
 @dataclass(frozen=True)
@@ -128,19 +129,6 @@ class Settings:
         With ``max_fifth``, only a fifth source of at least this signal-to-noise (with
         ``use_variance``) rejects: the faintest image of a faint quad is a few sigma, and
         a noise peak can be half as bright.
-    other_case : bool
-        Objects that are not lenses under the case Table 1's sign rule picks are tried
-        with the other case of the same colour hypothesis (the sign of ``D1`` at its
-        extreme is a coin toss when lens and quasar are about equally bright in z); the
-        better attempt is kept.  Beyond the paper.
-    other_case_kinds : {"both", "quad"}
-        With ``other_case``, which results of the other case replace the first attempt:
-        "both" (whichever :func:`chitah.method.classify.decide` prefers) or "quad" (only a quad
-        lens; the other case of a star or a companion beside a galaxy is more often a
-        false double than a true one).
-    other_case_above : float
-        With ``other_case``, only objects whose case is ambiguous: the weaker extreme of
-        ``D1`` at least this fraction of the stronger (``Separation.ambiguity``).
     lens_templates : {"off", "best", "always"}
         Remove the lens-light residual shapes left in the quasar image (the lens image,
         its radial derivative, gradient and Laplacian: colour gradients, PSF mismatch,
@@ -243,9 +231,6 @@ class Settings:
     max_extended: float = 0.2
     max_fifth: float = 0.45
     fifth_min_snr: float = 3.0
-    other_case: bool = True
-    other_case_kinds: str = "quad"
-    other_case_above: float = 0.2
     min_snr: float = 0.0
     double_min_snr: float = 5.0
     theta_e_min_fwhm: float = 0.5
@@ -314,6 +299,10 @@ class Settings:
         if preset not in PRESETS:
             raise ValueError(f"Settings: preset must be one of {list(PRESETS)}, got {preset!r}")
         names = {f.name for f in fields(cls)}
+        gone = sorted(set(d) & set(REMOVED))
+        if gone:
+            msg = "Settings: " + "; ".join(f"{k!r} {REMOVED[k]}" for k in gone)
+            raise ValueError(msg)
         unknown = set(d) - names
         if unknown:
             msg = f"Settings: unknown key(s) {sorted(unknown)}; known: {sorted(names)}"
@@ -334,13 +323,19 @@ class Settings:
 PAPER = {
     "use_variance": False, "smooth_peaks": False, "merge_fwhm": 0.0, "image_plane": False,
     "tensor_restart": False, "centre_exclusion": 0.0, "outlier_ratio": 0.0,
-    "other_case": False, "quad_from_double": False, "recentre_fwhm": 0.0,
+    "quad_from_double": False, "recentre_fwhm": 0.0,
     "refit_below": 0.0, "max_extended": 0.0,
     "max_fifth": 0.0, "flux_at_model": False, "flux_pair_fwhm": 0.0, "flux_sigma": 0.0,
     "lens_templates": "off", "min_snr": 0.0, "double_min_snr": 0.0, "theta_e_min_fwhm": 0.0,
     "centroid_start": "peak", "max_peak_offset": 0.0, "quad_over_double": False,
     "double_model": "sis", "two_colour": False, "light_limit": 0.0,
 }
+
+#: Fields that were removed, with why (so an old configuration fails saying so).
+REMOVED = {k: ("was removed on 2026-12-18 with the other-case retry (it made more false "
+               "quads than true ones on the study mocks and saved no survey lens: "
+               "docs/study.md); delete the key")
+           for k in ("other_case", "other_case_kinds", "other_case_above")}
 
 #: Names accepted by :meth:`Settings.from_dict`'s ``preset`` key.
 PRESETS = ("default", "paper")
@@ -351,7 +346,6 @@ CHOICES = {
     "quad_model": ("sie", "sie_shear"),
     "double_model": ("sis", "sie"),
     "lens_templates": ("off", "best", "always"),
-    "other_case_kinds": ("both", "quad"),
     "centroid_start": ("centre", "peak"),
 }
 
@@ -367,7 +361,7 @@ RANGES = {
     "n_sources": (2, None, True, True), "merge_fwhm": _NONNEG, "centre_exclusion": _NONNEG,
     "outlier_ratio": _NONNEG, "recentre_fwhm": _NONNEG, "refit_below": _NONNEG,
     "max_extended": _NONNEG,
-    "max_fifth": _NONNEG, "fifth_min_snr": _NONNEG, "other_case_above": (0, 1, True, True),
+    "max_fifth": _NONNEG, "fifth_min_snr": _NONNEG,
     "min_snr": _NONNEG, "double_min_snr": _NONNEG, "theta_e_min_fwhm": _NONNEG,
     "centroid_radius": _POS, "max_peak_offset": _NONNEG, "light_limit": _NONNEG,
     "max_bad_fraction": (0, 1, True, False), "kernel_ratio_level": _UNIT_OPEN,
@@ -379,8 +373,7 @@ GROUPS = {
     "input": ("max_bad_fraction",),
     "PSF matching (Section 2.1)": ("kernel_ratio_level", "kernel_gauss_level"),
     "colour separation (Section 2.2)": (
-        "smooth_peaks", "two_colour", "centroid_radius", "centroid_start", "other_case",
-        "other_case_kinds", "other_case_above"),
+        "smooth_peaks", "two_colour", "centroid_radius", "centroid_start"),
     "point sources and the quad/double rule (Section 2.3)": (
         "n_sources", "use_variance", "merge_fwhm", "lens_templates", "centre_exclusion",
         "outlier_ratio", "double_ratio", "double_angle", "quad_from_double", "recentre_fwhm"),

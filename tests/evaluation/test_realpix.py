@@ -88,15 +88,15 @@ def test_a_resolved_real_quad_degraded_to_ground_seeing_is_found(shared_data):
     assert np.all(d < 0.4) and np.median(d) < 0.25, d
 
 
-@pytest.mark.parametrize("name", ["MG0414+0534_JWST", "RXJ0911+0551_HST-WFC3UVIS"])
+@pytest.mark.parametrize("name", ["MG0414+0534_JWST"])
 def test_a_real_quad_whose_lens_centroid_an_image_pulls_is_found_when_recentred(shared_data,
                                                                                name):
-    """MG0414+0534 (JWST MIRI) and RXJ0911+0551 (HST F547M) degraded to ground seeing:
-    their lens-light image keeps the quasar images' residuals (the images' colours
-    differ), which pull the centroid off the lens (0.6-1.1" off).  With the centroid
-    measured again with the images masked (``recentre_fwhm``) both are quad lenses (MG0414
-    by the recentred attempt; RXJ0911 by the other case tried on it), the centre within
-    0.2" of the lens; without it their chi2 is 36-40."""
+    """MG0414+0534 (JWST MIRI) degraded to ground seeing: its lens-light image keeps the
+    quasar images' residuals (the images' colours differ), which pull the centroid off
+    the lens (0.6-1.1" off).  With the centroid measured again with the images masked
+    (``recentre_fwhm``) it is a quad lens, the centre within 0.2" of the lens; without it
+    its chi2 is 36.  (RXJ0911+0551 on HST F547M was found so too, through the other
+    case of Table 1, until that retry was removed: docs/validation.md.)"""
     from chitah.method.settings import Settings
 
     lenses = read_real_lenses(shared_data / "real_lenses")

@@ -32,7 +32,7 @@ def test_numbers_of_either_kind_are_accepted_and_non_finite_ones_are_not():
                                     {"max_extended": -1.0}, {"quad_model": "nfw"},
                                     {"max_bad_fraction": 1.0}, {"flux_sigma": -1.0},
                                     {"double_angle": 400.0}, {"double_ratio": 0.0},
-                                    {"gamma_max": 1.5}, {"other_case_above": 2.0}])
+                                    {"gamma_max": 1.5}])
 def test_values_out_of_range_are_rejected(change):
     with pytest.raises(ValueError, match="Settings:"):
         Settings(**change)
@@ -41,6 +41,8 @@ def test_values_out_of_range_are_rejected(change):
 def test_from_dict_names_unknown_keys_and_round_trips():
     with pytest.raises(ValueError, match="chi2_quadd"):
         Settings.from_dict({"chi2_quadd": 3.0})
+    with pytest.raises(ValueError, match="'other_case' was removed"):  # an old configuration
+        Settings.from_dict({"other_case": False})
     for s in (Settings(), Settings.paper(), Settings(chi2_quad=3.0, retry=False)):
         assert Settings.from_dict(s.to_dict()) == s
         assert Settings.from_dict(s.to_dict()).digest() == s.digest()
@@ -49,7 +51,7 @@ def test_from_dict_names_unknown_keys_and_round_trips():
 def test_paper_preset_turns_the_extensions_off_and_takes_changes():
     d, p = Settings().to_dict(), Settings.paper().to_dict()
     assert {k for k in d if d[k] != p[k]} >= {"use_variance", "image_plane", "two_colour",
-                                              "light_limit", "max_fifth", "other_case"}
+                                              "light_limit", "max_fifth", "recentre_fwhm"}
     assert Settings.paper(chi2_quad=3.0).chi2_quad == 3.0
     assert Settings.paper().digest() != Settings().digest()
     assert Settings().with_(chi2_quad=2.0).digest() != Settings().digest()

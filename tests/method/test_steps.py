@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from chitah.columns import COLUMNS, FLAGS
-from chitah.method.alternatives import AGAIN, OtherCase, QuadFromDouble, SourceFit, Templates
+from chitah.method.alternatives import AGAIN, QuadFromDouble, SourceFit, Templates
 from chitah.method.attempt import Attempt, ImageFit
 from chitah.method.classify import STEPS
 from chitah.method.lensstage import ImagePlane, lens_stage
@@ -65,33 +65,17 @@ def test_templates_retry_what_they_can_mend_and_keep_a_lens_as_it_is():
     assert not t.better(_attempt(chi2=2.0), _attempt(chi2=1.0), s)  # the first lens stays
 
 
-def test_the_other_case_is_tried_where_the_case_is_ambiguous_and_only_a_quad_lens_wins():
-    o, s = OtherCase(), Settings()
-    assert o.select(_attempt(case=2, ambiguity=0.5), s)
-    assert not o.select(_attempt(case=2, ambiguity=0.1), s)  # a clear case
-    assert not o.select(_attempt(case=0), s)  # no case (separation failed)
-    assert o.options(_attempt(case=3, templates=True)) == {"templates": True, "case": 4}
-    first = _attempt(chi2=9.0)
-    assert o.better(first, _attempt(chi2=1.0, case=2), s)
-    assert not o.better(first, _attempt(kind="double", chi2=0.5, case=2), s)
-    assert o.better(first, _attempt(kind="double", chi2=0.5, case=2),
-                    s.with_(other_case_kinds="both"))
-    a = _attempt()
-    a.flags = FLAGS["templates"] | FLAGS["masked"]
-    assert o.flags(a) == FLAGS["other_case"] | FLAGS["templates"]
-    assert [p.name for p in AGAIN] == ["Templates", "OtherCase"]  # templates first
+def test_the_image_stage_is_run_again_with_templates_only():
+    assert [p.name for p in AGAIN] == ["Templates"]
 
 
 def test_a_new_attempt_is_fitted_only_where_a_lens_of_its_kind_could_win():
-    t, o, s = Templates(), OtherCase(), Settings()
+    t, s = Templates(), Settings()
     for kind in ("quad", "double"):  # anything fitted may replace a non-lens
         assert t.could_replace(_attempt(chi2=9.0), kind, s)
     double_lens = _attempt(kind="double", chi2=0.5)
     assert t.could_replace(double_lens, "quad", s)  # quad_over_double looks for a quad
     assert not t.could_replace(double_lens, "double", s)  # another double cannot win
-    assert o.could_replace(_attempt(chi2=9.0), "quad", s)
-    assert not o.could_replace(_attempt(chi2=9.0), "double", s)  # other_case_kinds "quad"
-    assert o.could_replace(_attempt(chi2=9.0), "double", s.with_(other_case_kinds="both"))
 
 
 def test_a_double_by_the_rule_is_proposed_as_a_quad_with_the_same_sources():

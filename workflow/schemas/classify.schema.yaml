@@ -58,28 +58,6 @@ properties:
       the cutout centre (the preselected galaxy), or "peak" (the paper''s brightest-pixel start: the brightest
       z pixel in cases 1/3, the brightest ``L`` pixel in cases 2/4, where it can sit on a quasar image''s
       residual and settle off the lens).  Beyond the paper. Default ''centre'', paper ''peak''.'
-  other_case:
-    type: boolean
-    description: '[colour separation (Section 2.2)] Objects that are not lenses under the case Table 1''s
-      sign rule picks are tried with the other case of the same colour hypothesis (the sign of ``D1``
-      at its extreme is a coin toss when lens and quasar are about equally bright in z); the better attempt
-      is kept.  Beyond the paper. Default True, paper False.'
-  other_case_kinds:
-    type: string
-    enum:
-    - both
-    - quad
-    description: '[colour separation (Section 2.2)] With ``other_case``, which results of the other case
-      replace the first attempt: "both" (whichever :func:`chitah.method.classify.decide` prefers) or "quad"
-      (only a quad lens; the other case of a star or a companion beside a galaxy is more often a false
-      double than a true one). Default ''quad'', paper ''quad''.'
-  other_case_above:
-    type: number
-    minimum: 0
-    maximum: 1
-    description: '[colour separation (Section 2.2)] With ``other_case``, only objects whose case is ambiguous:
-      the weaker extreme of ``D1`` at least this fraction of the stronger (``Separation.ambiguity``).
-      Default 0.2, paper 0.2.'
   n_sources:
     type: integer
     minimum: 2
