@@ -161,7 +161,6 @@ class Attempt:
     flags: int = 0
     templates: bool = False
     fwhm: float = np.nan  # arcsec, of the matched PSF
-    ambiguity: float = 0.0  # of the Table 1 case (chitah.method.separation.Separation)
     peak_z: tuple = (np.nan, np.nan)  # (x, y) of the brightest z pixel (pixels)
     alts: list = field(default_factory=list)  # alternative Attempts of a potential quad
     phot: QuasarImage | None = None  # the quasar image and its point sources

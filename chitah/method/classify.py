@@ -64,7 +64,6 @@ def _image_stage(g, z, vg, vz, bad, shifted, fwhm, pixel_scale, hypothesis, sett
         return att
     att.case, att.alpha, att.beta = sep.case, sep.alpha, sep.beta
     att.separated = (np.where(bad, np.nan, sep.q), np.where(bad, np.nan, sep.l))
-    att.ambiguity = sep.ambiguity
     att.peak_z = (float(sep.peak_z[1]), float(sep.peak_z[0]))
     if settings.use_variance and sep.var_q is not None:
         w = np.where(bad | ~(sep.var_q > 0), 0.0, 1.0 / np.where(sep.var_q > 0, sep.var_q, 1.0))
@@ -523,11 +522,11 @@ def replay_image_stage(g, z, psf_g, psf_z, pixel_scale, row, *, var_g=None, var_
                        settings=None):
     """The image stage of a catalogue row's accepted attempt, run again as it ran.
 
-    The row's hypothesis and case (forced: an attempt of the other case was separated
-    with it), the lens-residual templates where its flags say they were fitted, and the
-    proposal of other point sources it came from (flags ``off_centre``, ``outlier``,
-    ``quad_of_double``): what a figure of the row must show.  (The refit at the model's
-    images is not replayed: its sources are the row's.)
+    The row's hypothesis and case (forced: catalogues made before 2026-12-18 hold
+    attempts of the other case, separated with it), the lens-residual templates where
+    its flags say they were fitted, and the proposal of other point sources it came from
+    (flags ``off_centre``, ``outlier``, ``quad_of_double``): what a figure of the row must
+    show.  (The refit at the model's images is not replayed: its sources are the row's.)
 
     Parameters
     ----------

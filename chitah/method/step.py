@@ -10,7 +10,7 @@ catalogue columns it owns.  What it does depends on where it runs:
   measurement (:class:`~chitah.method.checks.Check`);
 - :mod:`chitah.method.alternatives`: the steps that propose other point sources for a
   potential lens (refits, a double's sources as a quad) or run the image stage again
-  (templates, the other case), the better attempt kept;
+  (templates), the better attempt kept;
 - :mod:`chitah.method.lensstage`: the steps of the lens stage (image-plane refinement,
   the tensor restart, the flux term, the refit at the model's images).
 

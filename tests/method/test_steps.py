@@ -43,9 +43,9 @@ def test_the_default_runs_every_step_but_the_record_only_flux_excess():
     assert not any(s.enabled(turned_off) for s in STEPS)
 
 
-def _attempt(status="ok", kind="quad", chi2=9.0, case=1, ambiguity=0.5, templates=False):
+def _attempt(status="ok", kind="quad", chi2=9.0, case=1, templates=False):
     a = Attempt("bluer", status=status, kind=kind, chi2=chi2, case=case)
-    a.ambiguity, a.templates = ambiguity, templates
+    a.templates = templates
     return a
 
 
