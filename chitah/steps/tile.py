@@ -132,7 +132,7 @@ def _preselect(release_dir, tile, blue, red, detections, psf_blue, psf_red, cuts
     with np.errstate(invalid="ignore"):
         measure = np.flatnonzero((mag >= cuts["mag_min"]) & (mag <= cuts["mag_max"]))
     cols = {k: np.full(n, np.nan) for k in ("colour_gal", "colour_point", "spread",
-                                            "spread_err", "snr_red")}
+                                            "spread_err", "snr_red", "snr_colour")}
     cols["composite"] = np.zeros(n, bool)
     cols["two_colour"] = np.zeros(n, bool)
     cols["red_point"] = np.zeros(n, bool)
@@ -180,7 +180,8 @@ def _measure_galaxies(tb, tr, ra, dec, psf_blue, psf_red, zp_diff, chunk=256):
     pb, pr = read_image(psf_blue)[0], read_image(psf_red)[0]
     pb, pr = pb / pb.sum(), pr / pr.sum()
     out = {k: [] for k in ("x", "y", "ra", "dec", "colour_gal", "colour_point", "spread",
-                           "spread_err", "snr_red", "composite", "two_colour", "red_point",
+                           "spread_err", "snr_red", "snr_colour", "composite", "two_colour",
+                           "red_point",
                            "masked")}
     match = None
     for s in range(0, len(ra), chunk):
@@ -200,6 +201,7 @@ def _measure_galaxies(tb, tr, ra, dec, psf_blue, psf_red, zp_diff, chunk=256):
             out["colour_point"].append(-2.5 * np.log10(d["ratio_point"]) + zp_diff)
         for k, v in (("x", x), ("y", y), ("ra", r), ("dec", dd), ("spread", d["spread"]),
                      ("spread_err", d["spread_err"]), ("snr_red", d["snr_red"]),
+                     ("snr_colour", d["snr_colour"]),
                      ("composite", d["composite"]), ("two_colour", d["two_colour"]),
                      ("red_point", d["red_point"]),
                      ("masked", d["masked"])):

@@ -24,6 +24,11 @@ the hybrid kernel of :mod:`chitah.method.matching`):
    template at the peak: its colour is the ratio of the template's fluxes (or the
    colour at its centre, whichever is redder: quasar light left makes a galaxy bluer),
    its centre the peak.
+   Where there is no such red light, the object may still hold light of two colours
+   that the peaks cannot tell apart (one blended peak in the flux maps: a red quasar's
+   images over a bluer galaxy, faint blue images beside a bright red galaxy):
+   :func:`colour_residual` removes the red light's own colour (with a smooth gradient)
+   from the blue band and finds what is left.
 4. Point-like red light is a red quasar's images (or a red star, or the images of a
    compact lens too near its galaxy to tell apart): the galaxy is the more extended (in
    z) of the bluest light and the red peak.  Without red light the object is of one
@@ -49,7 +54,7 @@ from ..method.matching import PSFMatch, convolve_stack
 from ..method.pointsources import ShiftedPSF, fit_point_sources
 from ..method.psf import psf_fwhm
 
-__all__ = ["decompose", "spread_model"]
+__all__ = ["colour_residual", "decompose", "spread_model"]
 
 #: The red light left is tested for extendedness within this many FWHM of its peak (not
 #: farther: the images about a lens galaxy would enter) ...
@@ -58,6 +63,16 @@ _RED_WINDOW = 1.2
 #: (on the survey benchmark's bright lenses a blue quasar's lens galaxy gives 1.6e-3 to
 #: 4.6e-3 in this window, a red quasar's images -2e-3 to 9e-4, a fold pair the most).
 _RED_EXTENDED = 1.2e-3
+#: Light of another colour (:func:`colour_residual`) makes an object two-coloured from
+#: this significance: on the survey benchmark's dev release (seed 202) 99% of the field
+#: galaxies the peaks call one-coloured stay below 6.7 sigma (half below 3.7), and the
+#: Case 1 (faint blue images) and Case 4 (red quasar over a bluer galaxy) lenses that
+#: the peaks miss reach 7-27 sigma.
+_OTHER_COLOUR_SNR = 7.0
+#: The widths (in PSF sigma) of the smoothed red band that model a smooth colour gradient
+#: in :func:`colour_residual` (two: a galaxy's g profile is both wider and less
+#: concentrated than its z profile; a point source is never absorbed, it is narrower).
+_GRADIENT_SCALES = (1.0, 2.0)
 
 
 def _corr(images, kernel):
@@ -196,9 +211,11 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
     dict of ndarray (N,)
         ``x, y`` (galaxy centre, stamp pixels), ``ratio_gal`` and ``ratio_point`` (g/z
         flux ratios of the galaxy and of the bluest point), ``snr_red`` (of the red light
-        left), ``composite`` (bool: extended red light with blue point sources),
+        left), ``snr_colour`` (:func:`colour_residual`), ``composite`` (bool: extended red light with blue point sources),
         ``two_colour`` (bool: light of a second colour found, extended or not: a
-        composite, or a red quasar's images beside its bluer galaxy),
+        composite, a red quasar's images beside its bluer galaxy, or light of another
+        colour by :func:`colour_residual`), ``red_point`` (point-like red light, or
+        light of another colour whose sign the peaks cannot tell: Cases 3/4 are tried),
         ``flux_gal`` (red band: the galaxy template's flux
         for a composite, else the flux within ``aperture``),
         ``spread``, ``spread_err`` (of the galaxy's PSF-matched red light), ``masked``
@@ -253,6 +270,12 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
                                        np.where(bad, np.inf, d_var), psf, rxf, ryf,
                                        window=_RED_WINDOW)
     composite = red_found & (red_spread > np.maximum(_RED_EXTENDED, 3 * red_err))
+    # 3b. light of another colour either way, where the bluest point is not the quasar's
+    #     (a blend with one blue peak: a red quasar's images over a bluer galaxy, faint
+    #     blue images beside a bright red galaxy)
+    snr_colour = colour_residual(mg, mz, vmg, vmz, psf, inside,
+                                 usable & (r <= galaxy_radius))
+    other = ~red_found & (np.abs(snr_colour) >= _OTHER_COLOUR_SNR)
     # 4. one colour: the brightest red point near the detection; point-like red light:
     #    the galaxy is the more extended (in z) of the bluest light and the red peak (a red
     #    quasar's galaxy is its bluest light; a compact blue-quasar lens's galaxy the red
@@ -290,10 +313,74 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
     masked = bad[k, np.clip(np.rint(y).astype(int), 0, ny - 1),
                  np.clip(np.rint(x).astype(int), 0, nx - 1)]
     return {"x": x, "y": y, "ratio_gal": ratio_gal, "ratio_point": ratio_point,
-            "snr_red": snr_red, "flux_gal": flux_gal, "composite": composite,
-            "two_colour": red_found, "red_point": red_point,
+            "snr_red": snr_red, "snr_colour": snr_colour, "flux_gal": flux_gal,
+            "composite": composite, "two_colour": red_found | other,
+            "red_point": red_point | other,
             "spread": spread, "spread_err": spread_err,
             "masked": masked}
+
+
+def colour_residual(mg, mz, vmg, vmz, psf, fit, search):
+    """Significance of light of another colour than the object's: the blue light left
+    when the red light is removed, at its most significant point.
+
+    Each PSF-matched blue stamp is fitted, over the pixels ``fit``, as ``a z + b1 S1(z) +
+    b2 S2(z) + c``: the red stamp scaled by one colour, plus the red stamp smoothed by
+    Gaussians of one and two PSF sigma (``S1``, ``S2``: a smooth colour gradient, a galaxy
+    bluer outside) and a constant.  An object of one colour leaves noise; light of another colour at other
+    places (quasar images beside their galaxy, of either colour) is left whole.  The
+    residual is matched-filtered by the PSF and its significance taken at its largest
+    absolute value over ``search``.
+
+    Parameters
+    ----------
+    mg, mz : ndarray, (N, ny, nx)
+        PSF-matched blue and red stamps (masked pixels 0).
+    vmg, vmz : ndarray, (N, ny, nx)
+        Their pixel variances.
+    psf : ndarray
+        The matched PSF (unit sum).
+    fit, search : ndarray of bool, (N, ny, nx)
+        Pixels fitted, and where the residual's peak is looked for.
+
+    Returns
+    -------
+    ndarray, (N,)
+        Signed significance (sigma): positive where the light is bluer than the fitted
+        mixture, negative where redder; NaN where fewer than 10 pixels can be fitted.
+        Bright galaxies (z < 17.5) with a strong gradient (g ``r_eff`` 25% larger and a
+        Sersic index 3 for 4) exceed 7 sigma: such an object is classified, not lost.
+    """
+    from scipy.ndimage import gaussian_filter
+
+    from ..method.psf import psf_fwhm
+
+    sigma = psf_fwhm(psf) / 2.3548
+    n = mg.shape[0]
+    resid, var = np.zeros_like(mg), np.zeros_like(mg)
+    ok = np.zeros(n, bool)
+    for i in range(n):
+        m = fit[i]
+        if m.sum() < 10:
+            continue
+        smooth = [gaussian_filter(mz[i], k * sigma) for k in _GRADIENT_SCALES]
+        design = np.stack([mz[i][m], *(sm[m] for sm in smooth), np.ones(m.sum())], axis=1)
+        zsum = np.sum(mz[i][m])
+        a = np.sum(mg[i][m]) / zsum if zsum > 0 else 0.0
+        for _ in range(2):  # weights with the noise of the scaled red band
+            w = 1.0 / np.sqrt(vmg[i][m] + a * a * vmz[i][m])
+            coef = np.linalg.lstsq(design * w[:, None], mg[i][m] * w, rcond=None)[0]
+            a = float(np.sum(coef[:-1]))
+        model = coef[0] * mz[i] + sum(c * sm for c, sm in zip(coef[1:-1], smooth,
+                                                               strict=True)) + coef[-1]
+        resid[i] = np.where(m, mg[i] - model, 0.0)
+        var[i] = np.where(m, vmg[i] + a * a * vmz[i], 0.0)
+        ok[i] = True
+    f, v = _flux_maps(resid, var, psf)
+    snr = np.where(search & np.isfinite(v), f / np.sqrt(v), 0.0)
+    flat = snr.reshape(n, -1)
+    k = np.argmax(np.abs(flat), axis=1)
+    return np.where(ok, flat[np.arange(n), k], np.nan)
 
 
 def _galaxy_template(psf, r_eff, n=3.0):

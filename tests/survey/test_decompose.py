@@ -6,7 +6,7 @@ from synth import SCALE, C, make_system, psfs
 
 from chitah.method.matching import match_psfs
 from chitah.sim.render import mag_to_flux, point_sources, sersic
-from chitah.survey.decompose import decompose, spread_model
+from chitah.survey.decompose import _OTHER_COLOUR_SNR, colour_residual, decompose, spread_model
 
 
 def _stack(*images):
@@ -94,3 +94,49 @@ def test_a_red_quasars_lens_is_centred_on_its_galaxy_not_on_a_red_image():
     assert not d["composite"][0]  # the bluest light is the (extended) galaxy
     assert np.hypot(d["x"][0] - C, d["y"][0] - C) * SCALE < 0.3
     assert -2.5 * np.log10(d["ratio_gal"][0]) > 1.2
+
+
+def test_faint_blue_images_beside_a_bright_galaxy_are_light_of_a_second_colour():
+    # Case 1: images 4 mag fainter than their galaxy, one blended peak in both flux maps:
+    # no light redder than the bluest peak, but the blue band keeps what the red band's
+    # light does not explain
+    for seed in range(3):
+        s = make_system("quad", theta_e=1.2, qso_z=22.5, lens_z=18.3, psf="moffat", seed=seed)
+        d = _decompose(s)
+        assert d["snr_red"][0] < 5.0  # the peaks alone call it one colour
+        assert d["snr_colour"][0] > 2 * _OTHER_COLOUR_SNR  # bluer light: positive
+        assert d["two_colour"][0] and d["red_point"][0]
+
+
+@pytest.mark.parametrize("lens_z", [17.5, 19.0, 20.5])
+def test_a_galaxy_with_a_colour_gradient_is_of_one_colour(lens_z):
+    # bluer outside (the g profile 25% wider, as the most graded of the demo's field
+    # galaxies): a smooth gradient, absorbed by the smoothed red bands of the model
+    pg, pz = psfs("moffat")
+    rng = np.random.default_rng(int(lens_z * 10))
+    f = mag_to_flux(lens_z)
+    z = sersic((43, 43), C, C, f, 0.8 / SCALE, 4.0, 0.75, 0.3, psf=pz)
+    g = sersic((43, 43), C, C, f * 10 ** (-0.4 * 1.8), 1.0 / SCALE, 4.0, 0.75, 0.3, psf=pg)
+    g, z = g + rng.normal(0, 1.0, g.shape), z + rng.normal(0, 3.0, z.shape)
+    d = decompose(g[None], z[None], np.ones((1, 43, 43)), np.full((1, 43, 43), 9.0), pg, pz,
+                  match_psfs(pg, pz), radius=3.0 / SCALE, centre_radius=1.0 / SCALE,
+                  galaxy_radius=2.0 / SCALE, aperture=1.0 / SCALE)
+    assert abs(d["snr_colour"][0]) < _OTHER_COLOUR_SNR
+    assert not d["two_colour"][0]
+
+
+def test_colour_residual_is_signed_and_nan_without_pixels():
+    pg, pz = psfs("moffat")
+    m = match_psfs(pg, pz)
+    psf = m.psf / m.psf.sum()
+    z = sersic((43, 43), C, C, mag_to_flux(19.0), 0.8 / SCALE, 4.0, psf=psf)
+    red = point_sources((43, 43), [C + 7], [C], [mag_to_flux(20.0)], psf)
+    g = 0.2 * z
+    stack_g, stack_z = np.array([g, g, g]), np.array([z, z + red, z])
+    var = np.ones_like(stack_g)
+    fit = np.ones(stack_g.shape, bool)
+    fit[2] = False
+    snr = colour_residual(stack_g, stack_z, var, var, psf, fit, fit)
+    assert abs(snr[0]) < 1e-6  # exactly one colour
+    assert abs(snr[1]) > 2 * _OTHER_COLOUR_SNR  # a red point beside the galaxy
+    assert np.isnan(snr[2])
