@@ -211,7 +211,8 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
     dict of ndarray (N,)
         ``x, y`` (galaxy centre, stamp pixels), ``ratio_gal`` and ``ratio_point`` (g/z
         flux ratios of the galaxy and of the bluest point), ``snr_red`` (of the red light
-        left), ``snr_colour`` (:func:`colour_residual`), ``composite`` (bool: extended red light with blue point sources),
+        left), ``snr_colour`` (:func:`colour_residual`), ``composite`` (bool: extended
+        red light with blue point sources),
         ``two_colour`` (bool: light of a second colour found, extended or not: a
         composite, a red quasar's images beside its bluer galaxy, or light of another
         colour by :func:`colour_residual`), ``red_point`` (point-like red light, or
@@ -327,8 +328,9 @@ def colour_residual(mg, mz, vmg, vmz, psf, fit, search):
     Each PSF-matched blue stamp is fitted, over the pixels ``fit``, as ``a z + b1 S1(z) +
     b2 S2(z) + c``: the red stamp scaled by one colour, plus the red stamp smoothed by
     Gaussians of one and two PSF sigma (``S1``, ``S2``: a smooth colour gradient, a galaxy
-    bluer outside) and a constant.  An object of one colour leaves noise; light of another colour at other
-    places (quasar images beside their galaxy, of either colour) is left whole.  The
+    bluer outside) and a constant.  An object of one colour leaves noise; light of
+    another colour at other places (quasar images beside their galaxy, of either
+    colour) is left whole.  The
     residual is matched-filtered by the PSF and its significance taken at its largest
     absolute value over ``search``.
 
