@@ -372,7 +372,7 @@ def build_parser():
                                                      "catalogue's)")
     p.add_argument("--allow", nargs="*", default=[], metavar="VETO",
                    help="vetoes to switch off: faint_images, extended, fifth_source, "
-                        "case_conflict, underluminous")
+                        "case_conflict, red_extended, underluminous")
     p.set_defaults(func=_cmd_redecide)
 
     p = sub.add_parser("evaluate", help="TPR/FPR/ROC of a classified mock set",

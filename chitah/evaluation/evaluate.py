@@ -54,7 +54,9 @@ def quad_over_double_of(cat):
 
 
 #: The vetoes :func:`accepted` can switch off: the checks that reject an attempt before
-#: its lens model (whose fit the catalogue records) and the light limit of the row.
+#: its lens model (whose fit the catalogue records; a Case 3/4 double without point-like
+#: red light among them, :class:`~chitah.method.checks.OneColour`) and the light limit
+#: of the row.
 ALLOWABLE = (*VETOES, "underluminous")
 
 

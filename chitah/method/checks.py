@@ -256,12 +256,40 @@ class OneColour(Check):
     """Objects whose preselection (the two-colour decomposition of
     :mod:`chitah.survey.decompose`, columns ``two_colour`` and ``red_point`` of a cutout
     stack) found light of one colour only: no quasar to be lensed.  With ``two_colour``
-    only the colour hypotheses it allows are tried (Cases 1/2 where it found light of a
-    second colour, Cases 3/4 where that light is point-like); an object with neither is
-    not classified."""
+    only the colour hypotheses it allows are tried (both where it found light of a second
+    colour); an object with neither is not classified.
+
+    A Case 3/4 double (a red quasar's two images beside a bluer galaxy) also needs that
+    light point-like (``red_point``): two images of a double lie apart and the
+    decomposition resolves them from their galaxy, while a quad's four images merge into
+    light that can look extended.  Without it the double keeps its fit and gets
+    :attr:`double_status` (on the survey benchmark's seeds 202, 303 and 404 these were
+    10 doubles on field galaxies and look-alikes, and one quad found as a double; the
+    Case 3/4 quads this lets in were 2 of the 20 bright large ones of seed 303)."""
 
     status, settings = "one_colour", ("two_colour",)
     note = "the preselection found light of one colour only"
+    double_status = "red_extended"
+    double_note = "a Case 3/4 double whose red light the preselection found extended"
+
+    def veto_doubles(self, attempts, red_point, settings):
+        """Give the Case 3/4 doubles of objects without ``red_point`` :attr:`double_status`
+        (their fits kept), in place.
+
+        Parameters
+        ----------
+        attempts : list of Attempt or None
+            The Case 3/4 attempt of each object.
+        red_point : array_like of bool, (len(attempts),), or None
+            Whether the preselection found the second colour's light point-like (None:
+            everywhere).
+        settings : chitah.method.settings.Settings
+        """
+        if red_point is None or not self.enabled(settings):
+            return
+        for a, point in zip(attempts, np.asarray(red_point, bool), strict=True):
+            if a is not None and not point and a.kind == "double" and a.status == "ok":
+                a.status, a.note = self.double_status, self.double_note
 
     def allowed(self, hypotheses, n, settings):
         """The hypotheses ("bluer", "redder") to try for each of ``n`` objects.
@@ -332,8 +360,8 @@ CHECKS = {
 #: The statuses of the checks that reject an attempt before its lens model: such an
 #: attempt is still fitted (its numbers recorded, so that a catalogue can be re-decided
 #: with the check off: :func:`chitah.evaluation.evaluate.accepted`), never a lens.
-VETOES = tuple(c.status for when in ("configured", "before_fit") for c in CHECKS[when]
-               if c.status)
+VETOES = (*(c.status for when in ("configured", "before_fit") for c in CHECKS[when]
+            if c.status), OneColour.double_status)
 
 
 def run_checks(attempts, settings, when, checks=None):

@@ -193,7 +193,7 @@ def _psf_of(psf, i):
 
 
 def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, ids=None,
-                   settings=None, matcher=None, hypotheses=None, mag=None):
+                   settings=None, matcher=None, hypotheses=None, red_point=None, mag=None):
     """Classify a batch of objects.
 
     Parameters
@@ -217,10 +217,14 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     hypotheses : ndarray of bool, (N, 2), optional
         Which colour hypotheses ("bluer": Cases 1/2, "redder": Cases 3/4) the
         preselection's two-colour decomposition (:mod:`chitah.survey.decompose`) allows for each
-        object: "bluer" where it found light of a second colour, "redder" where that
-        light is point-like (a red quasar's images, not an extended red galaxy).  With
+        object (both where it found light of a second colour).  With
         ``settings.two_colour`` only those are tried, and an object with neither gets
         ``status = "one_colour"``.  None: both for every object.
+    red_point : ndarray of bool, (N,), optional
+        Where the decomposition found the second colour's light point-like (a red
+        quasar's images, not an extended red galaxy).  With ``settings.two_colour`` a
+        Case 3/4 double of an object without it gets ``status = "red_extended"``
+        (:class:`~chitah.method.checks.OneColour`).  None: everywhere.
     mag : ndarray, (N,), optional
         Red-band AB magnitude of each object (galaxy and quasar light), for
         ``settings.light_limit``.
@@ -296,8 +300,9 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     if settings.retry:
         todo = [i for i in todo if allowed[i, 1] and (settings.retry_all or needs_retry(
             first[i].is_lens(settings), first[i].kind, settings))]
-        for i, a in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0),
-                        strict=True):
+        point = None if red_point is None else np.asarray(red_point, bool)[todo]
+        for i, a in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0,
+                                          red_point=point), strict=True):
             second[i] = a
     for i in range(n):
         if first[i] is not None:
@@ -307,9 +312,12 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     return UNDERLUMINOUS.apply(rows, mag, settings)
 
 
-def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
+def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0, red_point=None):
     """Attempts of one colour hypothesis for the objects ``todo``: the image and lens
-    stages, then each pass of :data:`chitah.method.alternatives.AGAIN` that is enabled."""
+    stages, then each pass of :data:`chitah.method.alternatives.AGAIN` that is enabled.
+    ``red_point`` (per object of ``todo``): where False, a potential double is vetoed
+    before its lens model (:meth:`~chitah.method.checks.OneColour.veto_doubles`; fitted
+    for the record, not tried again)."""
     attempts = []
     memo = [{} for _ in todo]
     for i, m in zip(todo, memo, strict=True):
@@ -317,18 +325,20 @@ def _hypothesis(prepared, todo, hypothesis, pixel_scale, settings, t0):
         attempts.append(_image_stage(*prepared[i], pixel_scale, hypothesis, settings,
                                      templates=TEMPLATES.always(settings), memo=m))
         t0[i] += time.perf_counter() - start
+    ONE_COLOUR.veto_doubles(attempts, red_point, settings)
     _timed_lens_stage(attempts, settings, todo, t0)
     for step in AGAIN:
         if step.enabled(settings):
             _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0,
-                       memo)
+                       memo, red_point)
     return attempts
 
 
-def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0, memo):
+def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings, t0, memo,
+               red_point=None):
     """Run the image and lens stages again for the attempts ``step`` selects, with its
     options; a new attempt ``b`` replaces ``a`` (gaining ``step.flags(a)``) where
-    ``step.better(a, b)``."""
+    ``step.better(a, b)``.  ``red_point`` as for :func:`_hypothesis`."""
     again = [k for k, a in enumerate(attempts) if step.select(a, settings)]
     extra = []
     for k in again:
@@ -336,6 +346,7 @@ def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings
         extra.append(_image_stage(*prepared[todo[k]], pixel_scale, hypothesis, settings,
                                   **step.options(attempts[k]), memo=memo[k]))
         t0[todo[k]] += time.perf_counter() - start
+    ONE_COLOUR.veto_doubles(extra, None if red_point is None else red_point[again], settings)
     _timed_lens_stage(extra, settings, [todo[k] for k in again], t0,
                       wanted=lambda j, kind: step.could_replace(attempts[again[j]], kind,
                                                                 settings))

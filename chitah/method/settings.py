@@ -170,11 +170,11 @@ class Settings:
     two_colour : bool
         Try only the colour hypotheses that the preselection's two-colour decomposition
         allows (:mod:`chitah.survey.decompose`; columns ``two_colour`` and ``red_point`` of a
-        cutout stack, stacks without them are not gated): Cases 1/2 where it found light
-        of a second colour, Cases 3/4 only where that light is point-like (a red
-        quasar's images; extended red light is the lens galaxy of a bluer quasar); an
-        object of one colour (no quasar to be lensed) gets ``status = "one_colour"``.
-        Beyond the paper.
+        cutout stack, stacks without them are not gated): both where it found light of
+        a second colour; an object of one colour (no quasar to be lensed) gets
+        ``status = "one_colour"``.  A Case 3/4 double also needs that light point-like (a
+        red quasar's two images; extended red light is the lens galaxy of a bluer
+        quasar), else ``status = "red_extended"`` with its fit kept.  Beyond the paper.
     light_limit : float
         Lenses whose red-band magnitude (of the whole object, when the cutout stack
         gives one) and Einstein radius have ``mag + 5 log10(theta_e / 1") >

@@ -62,6 +62,7 @@ def _classify_chunk(path, start, stop, settings):
                           var_g=c["var_g"], var_z=c["var_z"], ids=c["ids"], settings=settings,
                           matcher=matcher,
                           hypotheses=_hypotheses(stack.objects[start:stop]),
+                          red_point=_flag(stack.objects[start:stop], "red_point"),
                           mag=_column(stack.objects[start:stop], "mag"))
     return _with_passthrough(rows, stack.objects[start:stop],
                              _passthrough_dtype(stack.objects))
@@ -72,15 +73,17 @@ def _column(objects, name):
     return np.asarray(objects[name], float) if name in names else None
 
 
-def _hypotheses(objects):
-    """The colour hypotheses the preselection allows (columns ``two_colour`` and
-    ``red_point`` of the stack's objects; :func:`chitah.method.classify.classify_batch`), or
-    None without them."""
+def _flag(objects, name):
     names = objects.dtype.names or ()
-    if not {"two_colour", "red_point"} <= set(names):
-        return None
-    return np.column_stack([np.asarray(objects["two_colour"], bool),
-                            np.asarray(objects["red_point"], bool)])
+    return np.asarray(objects[name], bool) if name in names else None
+
+
+def _hypotheses(objects):
+    """The colour hypotheses the preselection allows (column ``two_colour`` of the stack's
+    objects: both where it found light of a second colour;
+    :func:`chitah.method.classify.classify_batch`), or None without it."""
+    two = _flag(objects, "two_colour")
+    return None if two is None else np.column_stack([two, two])
 
 
 def classify_stack(stack_path, out_path, *, settings=None, jobs=1, chunk_size=64,

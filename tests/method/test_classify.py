@@ -329,7 +329,8 @@ def test_the_recentred_centroid_must_move_back_towards_the_galaxy():
     args = [m[k].astype(float)[None] for k in ("g", "z")] + [
         m[k].astype(float) for k in ("psf_g", "psf_z")]
     kw = dict(var_g=m["var_g"].astype(float)[None], var_z=m["var_z"].astype(float)[None],
-              hypotheses=np.array([[bool(m["two_colour"]), bool(m["red_point"])]]),
+              hypotheses=np.array([[bool(m["two_colour"])] * 2]),
+              red_point=np.array([bool(m["red_point"])]),
               mag=np.array([float(m["mag"])]))
     row = classify_batch(*args, float(m["pixel_scale"]), **kw)[0]
     assert not row["is_lens"]

@@ -1,10 +1,12 @@
 """What the preselection tells the classifier: the colour hypotheses it allows, and the
-brightness that bounds a lens's Einstein radius (classify_batch ``hypotheses``, ``mag``)."""
+brightness that bounds a lens's Einstein radius (classify_batch ``hypotheses``,
+``red_point``, ``mag``)."""
 
 import numpy as np
 import pytest
-from synth import make_system
+from synth import QSO_RED_GZ, make_system
 
+from chitah.evaluation.evaluate import accepted
 from chitah.method.classify import classify_batch
 from chitah.method.settings import Settings
 
@@ -56,4 +58,25 @@ def test_a_lens_too_faint_for_its_einstein_radius_is_vetoed_and_keeps_its_fit(qu
     ok = _run(quad, mag=np.array([faint_mag - 0.2]))
     assert ok["is_lens"]
     off = _run(quad, mag=np.array([faint_mag]), settings=Settings(light_limit=0))
+    assert off["is_lens"]
+
+
+def test_a_case_3_4_double_needs_point_like_red_light_and_keeps_its_fit():
+    # a red quasar's double beside a bluer galaxy: found under Cases 3/4 ...
+    s = make_system("double", theta_e=1.3, qso_z=20.0, lens_z=19.5, qso_gz=QSO_RED_GZ,
+                    lens_gz=1.5, seed=20)
+    both = np.array([[True, True]])
+    r = _run(s, hypotheses=both, red_point=np.array([True]))
+    assert r["is_lens"] and r["kind"] == "double" and r["case"] in (3, 4)
+    # ... but not where the preselection found its red light extended
+    v = _run(s, hypotheses=both, red_point=np.array([False]))
+    assert not v["is_lens"] and v["status_2"] == "red_extended" and v["kind_2"] == "double"
+    assert v["chi2_2"] == pytest.approx(r["chi2"])  # the fit is recorded
+    # re-decided with that veto off, it is the lens again
+    from astropy.table import Table
+
+    kind, lens, _ = accepted(Table(np.array([v])), allow=["red_extended"])
+    assert lens[0] and kind[0] == "double"
+    # the paper's method and the gate off ignore it
+    off = _run(s, hypotheses=both, red_point=np.array([False]), settings=Settings(two_colour=False))
     assert off["is_lens"]
