@@ -31,7 +31,10 @@ the hybrid kernel of :mod:`chitah.method.matching`):
    from the blue band and finds what is left.
 4. Point-like red light is a red quasar's images (or a red star, or the images of a
    compact lens too near its galaxy to tell apart): the galaxy is the more extended (in
-   z) of the bluest light and the red peak.  Without red light the object is of one
+   z) of the bluest light and the red peak.  Where it is the red peak (a compact
+   blue-quasar lens), its colour is fitted with the blue point sources as a
+   composite's, the redder of that and the colour at its centre.  Without red light the
+   object is of one
    colour (a galaxy, a star, a blue galaxy): its centre is the brightest ``f_z`` point
    near the detection and its colour ``f_g / f_z`` there.
 5. ``spread``: the extendedness of SExtractor's ``SPREAD_MODEL`` (Desai et al. 2012),
@@ -300,15 +303,20 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
     ratio_gal = fl_g[k, iy, ix] / np.where(fl_z[k, iy, ix] > 0, fl_z[k, iy, ix], np.nan)
     ap = (np.hypot(xx[None] - x[:, None, None], yy[None] - y[:, None, None]) <= aperture)
     flux_gal = np.sum(np.where(ap & ~bad, mz, 0.0), axis=(1, 2))
-    galaxy = _galaxy_template(psf, fwhm) if composite.any() else None
-    for i in np.flatnonzero(composite):
-        lg[i], lz[i], gg, gz = _without_points(mg[i], mz[i], vmg[i], vmz[i], fg[i], snr_g[i],
-                                               psf, galaxy, x[i], y[i], fwhm, inside[i],
-                                               min_snr)
+    # ... and so is the red-peak galaxy of a compact blue-quasar lens (its images too
+    # near to tell the red light from a point: the same blue point sources beside it)
+    red_galaxy = red_point & ~blue_galaxy
+    galaxy = _galaxy_template(psf, fwhm) if (composite | red_galaxy).any() else None
+    for i in np.flatnonzero(composite | red_galaxy):
+        fit = _without_points(mg[i], mz[i], vmg[i], vmz[i], fg[i], snr_g[i], psf, galaxy,
+                              x[i], y[i], fwhm, inside[i], min_snr)
+        gg, gz = fit[2], fit[3]
         # quasar light left in either estimate makes the galaxy look bluer: the redder
         if (gz > 0 and gg / gz < ratio_gal[i]) or not np.isfinite(ratio_gal[i]):
             ratio_gal[i] = gg / gz if gz > 0 else np.nan
-        flux_gal[i] = gz
+        if composite[i]:
+            lg[i], lz[i] = fit[0], fit[1]
+            flux_gal[i] = gz
     spread, spread_err = spread_model(np.where(bad, np.nan, lz), np.where(bad, np.inf, vmz),
                                       psf, x, y)
     masked = bad[k, np.clip(np.rint(y).astype(int), 0, ny - 1),

@@ -140,3 +140,15 @@ def test_colour_residual_is_signed_and_nan_without_pixels():
     assert abs(snr[0]) < 1e-6  # exactly one colour
     assert abs(snr[1]) > 2 * _OTHER_COLOUR_SNR  # a red point beside the galaxy
     assert np.isnan(snr[2])
+
+
+def test_a_compact_blue_quasar_lens_has_its_galaxy_colour_measured_without_the_points():
+    # a quad of theta_e 1.3" with images as bright as its galaxy: the red light is too
+    # near the images to look extended, the galaxy is the red peak and its colour there
+    # the blend's (0.59); fitted with the blue point sources beside it, it is red enough
+    # for the preselection's colour cut (synth.LENS_GZ is 1.8)
+    s = make_system("quad", theta_e=1.3, qso_z=20.5, lens_z=20.0, psf="moffat", seed=1)
+    d = _decompose(s)
+    assert d["red_point"][0] and not d["composite"][0]
+    assert -2.5 * np.log10(s.g.sum() / s.z.sum()) < 0.8
+    assert -2.5 * np.log10(d["ratio_gal"][0]) > 0.8
