@@ -263,9 +263,10 @@ class OneColour(Check):
     light point-like (``red_point``): two images of a double lie apart and the
     decomposition resolves them from their galaxy, while a quad's four images merge into
     light that can look extended.  Without it the double keeps its fit and gets
-    :attr:`double_status` (on the survey benchmark's seeds 202, 303 and 404 these were
-    10 doubles on field galaxies and look-alikes, and one quad found as a double; the
-    Case 3/4 quads this lets in were 2 of the 20 bright large ones of seed 303)."""
+    :attr:`double_status` (on the survey benchmark's seeds 202, 303 and 404: 8 false
+    doubles on field galaxies and look-alikes, and 2 injected quads that only a Case 3/4
+    double had found; the Case 3/4 quads the retry for every two-coloured object lets in
+    were 2 of the 20 bright large ones of seed 303)."""
 
     status, settings = "one_colour", ("two_colour",)
     note = "the preselection found light of one colour only"
