@@ -124,13 +124,13 @@ EXTRA_COLUMNS = [
                               "decomposition)"),
     ("composite", "?", "", "the decomposition found extended red light beside blue point "
                            "sources"),
-    ("two_colour", "?", "", "the decomposition found light of a second colour: at a peak, "
-                            "or 7 sigma of blue light the red band's light does not explain "
-                            "(`colour_residual`); Cases 1/2 are tried; True without a "
-                            "decomposition"),
-    ("red_point", "?", "", "that second colour's light is point-like, or found only by "
-                           "`colour_residual` (its sign does not say which hypothesis "
-                           "holds): Cases 3/4 are tried; True without a decomposition"),
+    ("two_colour", "?", "", "the decomposition found light of a second colour: 7 sigma of "
+                            "blue light the red band's light and a smooth gradient do not "
+                            "explain (`colour_residual`); only then is it classified; True "
+                            "without a decomposition"),
+    ("red_point", "?", "", "the peaks found the second colour's light point-like and "
+                           "redder, or found none (its sign then unknown): a Case 3/4 "
+                           "double is allowed; True without a decomposition"),
     ("cd1_1", _F, "deg / pix", "CD matrix of the red tile's WCS at the cutout: "
                                "d(ra cos dec) / d(column)"),
     ("cd1_2", _F, "deg / pix", "CD matrix: d(ra cos dec) / d(row)"),

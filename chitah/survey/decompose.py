@@ -24,11 +24,13 @@ the hybrid kernel of :mod:`chitah.method.matching`):
    template at the peak: its colour is the ratio of the template's fluxes (or the
    colour at its centre, whichever is redder: quasar light left makes a galaxy bluer),
    its centre the peak.
-   Where there is no such red light, the object may still hold light of two colours
-   that the peaks cannot tell apart (one blended peak in the flux maps: a red quasar's
-   images over a bluer galaxy, faint blue images beside a bright red galaxy):
-   :func:`colour_residual` removes the red light's own colour (with a smooth gradient)
-   from the blue band and finds what is left.
+   Whether the object holds light of two colours at all is decided by
+   :func:`colour_residual`: it removes the red light's own colour (with a smooth
+   gradient) from the blue band and finds what is left.  It sees what the peaks cannot
+   tell apart (one blended peak in the flux maps: a red quasar's images over a bluer
+   galaxy, faint blue images beside a bright red galaxy), and is not fooled, as the
+   peaks are, by a galaxy bluer outside (its red core is "redder light" than a blue
+   peak in its outskirts).
 4. Point-like red light is a red quasar's images (or a red star, or the images of a
    compact lens too near its galaxy to tell apart): the galaxy is the more extended (in
    z) of the bluest light and the red peak.  Where it is the red peak (a compact
@@ -70,7 +72,9 @@ _RED_EXTENDED = 1.2e-3
 #: this significance: on the survey benchmark's dev release (seed 202) 99% of the field
 #: galaxies the peaks call one-coloured stay below 6.7 sigma (half below 3.7), and the
 #: Case 1 (faint blue images) and Case 4 (red quasar over a bluer galaxy) lenses that
-#: the peaks miss reach 7-27 sigma.
+#: the peaks miss reach 7-27 sigma.  Of the lens candidates of seeds 303, 202 and 404,
+#: 82 of 83 real doubles and 73 of 75 real quads reach it, and 9 of the 22 false ones on
+#: field galaxies: it is the whole two-colour test (the peaks' red light alone is not).
 _OTHER_COLOUR_SNR = 7.0
 #: The widths (in PSF sigma) of the smoothed red band that model a smooth colour gradient
 #: in :func:`colour_residual` (two: a galaxy's g profile is both wider and less
@@ -216,10 +220,9 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
         flux ratios of the galaxy and of the bluest point), ``snr_red`` (of the red light
         left), ``snr_colour`` (:func:`colour_residual`), ``composite`` (bool: extended
         red light with blue point sources),
-        ``two_colour`` (bool: light of a second colour found, extended or not: a
-        composite, a red quasar's images beside its bluer galaxy, or light of another
-        colour by :func:`colour_residual`), ``red_point`` (point-like red light, or
-        light of another colour whose sign the peaks cannot tell: Cases 3/4 are tried),
+        ``two_colour`` (bool: ``|snr_colour|`` of 7 sigma or more: light of a second
+        colour), ``red_point`` (point-like red light, or light of another colour whose
+        sign the peaks cannot tell: Case 3/4 doubles are allowed),
         ``flux_gal`` (red band: the galaxy template's flux
         for a composite, else the flux within ``aperture``),
         ``spread``, ``spread_err`` (of the galaxy's PSF-matched red light), ``masked``
@@ -323,7 +326,8 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
                  np.clip(np.rint(x).astype(int), 0, nx - 1)]
     return {"x": x, "y": y, "ratio_gal": ratio_gal, "ratio_point": ratio_point,
             "snr_red": snr_red, "snr_colour": snr_colour, "flux_gal": flux_gal,
-            "composite": composite, "two_colour": red_found | other,
+            "composite": composite,
+            "two_colour": np.abs(np.nan_to_num(snr_colour)) >= _OTHER_COLOUR_SNR,
             "red_point": red_point | other,
             "spread": spread, "spread_err": spread_err,
             "masked": masked}
