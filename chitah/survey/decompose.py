@@ -277,9 +277,8 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
                                        np.where(bad, np.inf, d_var), psf, rxf, ryf,
                                        window=_RED_WINDOW)
     composite = red_found & (red_spread > np.maximum(_RED_EXTENDED, 3 * red_err))
-    # 3b. light of another colour either way, where the bluest point is not the quasar's
-    #     (a blend with one blue peak: a red quasar's images over a bluer galaxy, faint
-    #     blue images beside a bright red galaxy)
+    # 3b. light of another colour, of either sign: whether the object is two-coloured
+    #     (also where the peaks see one blended peak, or are fooled by a gradient)
     snr_colour = colour_residual(mg, mz, vmg, vmz, psf, inside,
                                  usable & (r <= galaxy_radius))
     other = ~red_found & (np.abs(snr_colour) >= _OTHER_COLOUR_SNR)
@@ -342,9 +341,8 @@ def colour_residual(mg, mz, vmg, vmz, psf, fit, search):
     Gaussians of one and two PSF sigma (``S1``, ``S2``: a smooth colour gradient, a galaxy
     bluer outside) and a constant.  An object of one colour leaves noise; light of
     another colour at other places (quasar images beside their galaxy, of either
-    colour) is left whole.  The
-    residual is matched-filtered by the PSF and its significance taken at its largest
-    absolute value over ``search``.
+    colour) is left whole.  The residual is matched-filtered by the PSF and its
+    significance taken at its largest absolute value over ``search``.
 
     Parameters
     ----------
