@@ -284,6 +284,11 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
         prepared[i] = (mg, mz, mvg, mvz, bad, shifted, fwhm)
         t0[i] += time.perf_counter() - start
     allowed = ONE_COLOUR.allowed(hypotheses, n, settings)
+    if red_point is not None:
+        red_point = np.asarray(red_point, dtype=bool)
+        if red_point.shape != (n,):
+            raise ValueError(f"red_point must be an (N,) bool array for N = {n} objects, "
+                             f"got shape {red_point.shape}")
     for i in np.flatnonzero(~allowed.any(axis=1)):
         if prepared[i] is not None:
             prepared[i] = None
@@ -300,7 +305,7 @@ def classify_batch(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None, i
     if settings.retry:
         todo = [i for i in todo if allowed[i, 1] and (settings.retry_all or needs_retry(
             first[i].is_lens(settings), first[i].kind, settings))]
-        point = None if red_point is None else np.asarray(red_point, bool)[todo]
+        point = None if red_point is None else red_point[todo]
         for i, a in zip(todo, _hypothesis(prepared, todo, "redder", pixel_scale, settings, t0,
                                           red_point=point), strict=True):
             second[i] = a

@@ -62,27 +62,22 @@ def _classify_chunk(path, start, stop, settings):
                           var_g=c["var_g"], var_z=c["var_z"], ids=c["ids"], settings=settings,
                           matcher=matcher,
                           hypotheses=_hypotheses(stack.objects[start:stop]),
-                          red_point=_flag(stack.objects[start:stop], "red_point"),
+                          red_point=_column(stack.objects[start:stop], "red_point", bool),
                           mag=_column(stack.objects[start:stop], "mag"))
     return _with_passthrough(rows, stack.objects[start:stop],
                              _passthrough_dtype(stack.objects))
 
 
-def _column(objects, name):
+def _column(objects, name, dtype=float):
     names = objects.dtype.names or ()
-    return np.asarray(objects[name], float) if name in names else None
-
-
-def _flag(objects, name):
-    names = objects.dtype.names or ()
-    return np.asarray(objects[name], bool) if name in names else None
+    return np.asarray(objects[name], dtype) if name in names else None
 
 
 def _hypotheses(objects):
     """The colour hypotheses the preselection allows (column ``two_colour`` of the stack's
     objects: both where it found light of a second colour;
     :func:`chitah.method.classify.classify_batch`), or None without it."""
-    two = _flag(objects, "two_colour")
+    two = _column(objects, "two_colour", bool)
     return None if two is None else np.column_stack([two, two])
 
 

@@ -281,7 +281,8 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
     #     (also where the peaks see one blended peak, or are fooled by a gradient)
     snr_colour = colour_residual(mg, mz, vmg, vmz, psf, inside,
                                  usable & (r <= galaxy_radius))
-    other = ~red_found & (np.abs(snr_colour) >= _OTHER_COLOUR_SNR)
+    coloured = np.abs(np.nan_to_num(snr_colour)) >= _OTHER_COLOUR_SNR
+    other = ~red_found & coloured
     # 4. one colour: the brightest red point near the detection; point-like red light:
     #    the galaxy is the more extended (in z) of the bluest light and the red peak (a red
     #    quasar's galaxy is its bluest light; a compact blue-quasar lens's galaxy the red
@@ -326,7 +327,7 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
     return {"x": x, "y": y, "ratio_gal": ratio_gal, "ratio_point": ratio_point,
             "snr_red": snr_red, "snr_colour": snr_colour, "flux_gal": flux_gal,
             "composite": composite,
-            "two_colour": np.abs(np.nan_to_num(snr_colour)) >= _OTHER_COLOUR_SNR,
+            "two_colour": coloured,
             "red_point": red_point | other,
             "spread": spread, "spread_err": spread_err,
             "masked": masked}
@@ -364,8 +365,6 @@ def colour_residual(mg, mz, vmg, vmz, psf, fit, search):
         Sersic index 3 for 4) exceed 7 sigma: such an object is classified, not lost.
     """
     from scipy.ndimage import gaussian_filter
-
-    from ..method.psf import psf_fwhm
 
     sigma = psf_fwhm(psf) / 2.3548
     n = mg.shape[0]
