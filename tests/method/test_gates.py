@@ -45,6 +45,8 @@ def test_only_the_allowed_hypotheses_are_tried(quad):
     assert r["kind_2"] == "none" and r["attempt"] == 1
     with pytest.raises(ValueError, match=r"\(N, 2\) bool array"):
         _run(quad, hypotheses=np.array([True, False]))
+    with pytest.raises(ValueError, match=r"red_point must be an \(N,\) bool array"):
+        _run(quad, red_point=np.array([True, False]))
 
 
 def test_a_lens_too_faint_for_its_einstein_radius_is_vetoed_and_keeps_its_fit(quad):
