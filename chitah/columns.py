@@ -29,6 +29,7 @@ FLAGS = {
     "spike": 4096,          # isolated pixels sharper than the PSF (cosmic ray, hot pixel,
                             # a 1e30) were masked (counted in n_masked)
     "recentred": 8192,      # the lens centroid measured again with the images masked
+    "merged_double": 16384,  # a potential quad's sources on one image merged: a double
 }
 
 _F = "f8"

@@ -62,6 +62,7 @@ FLAG_NOTES = {
     "spike": (True, "isolated pixels sharper than the PSF (a cosmic ray, a hot pixel) were "
                     "masked"),
     "recentred": (False, "the lens centroid was measured again with the images masked"),
+    "merged_double": (False, "point sources on one image merged: fitted as a double"),
 }
 
 #: Colours of what a simulated release's truth table says of a candidate.

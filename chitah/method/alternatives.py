@@ -6,9 +6,10 @@ Two sorts, each a :class:`~chitah.method.step.Step`:
   (:data:`PROPOSALS`): a source on the lens centre refitted as lens light
   (:class:`OffCentre`), a source far out of the configuration refitted as a neighbour
   (:class:`Outlier`), a potential double's four sources fitted as a quad
-  (:class:`QuadFromDouble`); and the same sources about a lens centre measured with the
-  images masked (:class:`Recentred`).  Each proposal is fitted by the lens stage beside
-  the attempt and replaces it where it fits better;
+  (:class:`QuadFromDouble`), a potential quad's sources left closer than the merging
+  distance merged into one image (:class:`MergedDouble`); and the same sources about a
+  lens centre measured with the images masked (:class:`Recentred`).  Each proposal is
+  fitted by the lens stage beside the attempt and replaces it where it fits better;
 - **the image stage again** with other options, for the attempts that are not lenses
   (:data:`AGAIN`): with the lens-residual templates (:class:`Templates`);
   :func:`~chitah.method.decision.decide` chooses.  (The other case of the colour
@@ -32,7 +33,8 @@ from .decision import decide, needs_retry
 from .pointsources import PointSources, ShiftedPSF, refit_off_centre, refit_with_nuisance
 from .step import Step
 
-__all__ = ["AGAIN", "PROPOSALS", "Merging", "OffCentre", "Outlier", "QuadFromDouble",
+__all__ = ["AGAIN", "PROPOSALS", "MergedDouble", "Merging", "OffCentre", "Outlier",
+           "QuadFromDouble",
            "Recentred", "SourceFit", "Templates"]
 
 
@@ -139,6 +141,63 @@ class QuadFromDouble(_Proposal):
         return replace(fit.configuration, kind=np.array(["quad"]))
 
 
+class MergedDouble(_Proposal):
+    """A potential quad whose fit ended with sources closer than the merging distance
+    (``merge_fwhm`` PSF FWHM: :class:`Merging`'s own, the restarts having put the freed
+    source back on the same image) is also tried with each such group merged into one
+    source (fluxes summed, positions flux-weighted), where the Section 2.3 rule then makes
+    it a potential double, the rule's ``B4 / B1`` taken of the faintest source left (a
+    quad whose unresolved fold pair is merged keeps three images as bright as it: no
+    double).
+
+    A bright image whose profile the measured PSF does not match to its S/N (~1000 at
+    z ~ 17.5) takes two or three sources a quarter of an arcsecond apart: as sources of
+    comparable flux, they make theta12 small and the double a failed quad (theta_e
+    4-10").  Two images of a quad closer than half the FWHM are unresolved and blend
+    into one anyway, so merging them loses no configuration the fit could have told
+    apart."""
+
+    settings, flag = ("merge_fwhm",), "merged_double"
+
+    def enabled(self, settings):
+        return settings.merge_fwhm > 0
+
+    @staticmethod
+    def merged(sources, distance):
+        """``sources`` with every pair of positive sources closer than ``distance``
+        (pixels) merged, the brighter's slot keeping the sum, the other's set to flux 0 at
+        the same place; None where no pair is that close."""
+        x, y, f = sources.x.copy(), sources.y.copy(), sources.flux.copy()
+        found = False
+        while True:
+            live = np.flatnonzero(f > 0)
+            d = np.hypot(x[live, None] - x[None, live], y[live, None] - y[None, live])
+            d[np.diag_indices_from(d)] = np.inf
+            if live.size < 2 or d.min() >= distance:
+                break
+            a, b = live[list(np.unravel_index(int(np.argmin(d)), d.shape))]
+            a, b = (a, b) if f[a] >= f[b] else (b, a)
+            s = f[a] + f[b]
+            x[a], y[a] = (f[a] * x[a] + f[b] * x[b]) / s, (f[a] * y[a] + f[b] * y[b]) / s
+            f[a], f[b], x[b], y[b] = s, 0.0, x[a], y[a]
+            found = True
+        return replace(sources, x=x, y=y, flux=f) if found else None
+
+    def propose(self, fit, settings):
+        if fit.configuration.kind[0] != "quad":
+            return None
+        merged = self.merged(fit.sources, settings.merge_fwhm * fit.fwhm)
+        if merged is None:
+            return None
+        # the rule's B4 / B1 for what is left: the freed slot's 0 would always pass it
+        b = np.sort(merged.flux)[::-1]
+        return merged if b[2] < settings.double_ratio * b[0] else None
+
+    def configuration(self, sources, fit):
+        conf = fit.configure(sources)
+        return conf if conf.kind[0] == "double" else None
+
+
 class Recentred(Step):
     """The lens-light centroid measured again with discs of ``recentre_fwhm`` PSF FWHM
     about the fitted quasar images masked, for a potential quad: where the images'
@@ -182,7 +241,7 @@ class Recentred(Step):
 
 
 #: The proposals of other point sources, in the order they are tried.
-PROPOSALS = (OffCentre(), Outlier(), QuadFromDouble())
+PROPOSALS = (OffCentre(), Outlier(), QuadFromDouble(), MergedDouble())
 
 
 class Merging(Step):

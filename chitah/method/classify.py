@@ -363,7 +363,8 @@ def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings
 
 def _timed_lens_stage(attempts, settings, index, t0, wanted=None):
     """The lens stage (of the attempts and their alternatives, keeping the one with the
-    lower chi2 / chi2_th, or a quad lens over a double with ``quad_over_double``); its
+    lower chi2 / chi2_th, or a quad lens over a double, either way, with
+    ``quad_over_double``); its
     time shared among the fitted objects.
 
     Only what can be kept is fitted.  An alternative that a check rejected before the fit
@@ -390,7 +391,10 @@ def _timed_lens_stage(attempts, settings, index, t0, wanted=None):
         a = attempts[k]
         upgrade = settings.quad_over_double and a.kind == "double" and b.kind == "quad" \
             and b.is_lens(settings)
-        if upgrade or b.score(settings) < a.score(settings):
+        # nor does a double alternative (MergedDouble) replace a quad lens
+        keep = settings.quad_over_double and a.kind == "quad" and b.kind == "double" \
+            and a.is_lens(settings)
+        if upgrade or (not keep and b.score(settings) < a.score(settings)):
             attempts[k] = b
     for a in attempts:
         if a is not None:
@@ -541,8 +545,9 @@ def replay_image_stage(g, z, psf_g, psf_z, pixel_scale, row, *, var_g=None, var_
     The row's hypothesis and case (forced: catalogues made before 2026-12-18 hold
     attempts of the other case, separated with it), the lens-residual templates where
     its flags say they were fitted, and the proposal of other point sources it came from
-    (flags ``off_centre``, ``outlier``, ``quad_of_double``): what a figure of the row must
-    show.  (The refit at the model's images is not replayed: its sources are the row's.)
+    (flags ``off_centre``, ``outlier``, ``quad_of_double``, ``merged_double``): what a
+    figure of the row must show.  (The refit at the model's images is not replayed: its
+    sources are the row's.)
 
     Parameters
     ----------

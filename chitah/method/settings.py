@@ -79,8 +79,10 @@ class Settings:
         Point sources fitted to the quasar image (the paper: 4).
     merge_fwhm : float
         Two fitted point sources closer than this many PSF FWHM describe one image: they
-        are merged and the freed source restarted on the residual (0 disables it; the
-        paper does not say what it did).
+        are merged and the freed source restarted on the residual; a potential quad whose
+        fit still ends with such sources is also tried with them merged, as a double
+        where the rule then says double (0 disables both; the paper does not say what it
+        did).
     centre_exclusion : float
         A point source that ends within this many PSF FWHM of the lens-light centroid is
         lens light, not a quasar image, when the refit with one more source there (a

@@ -427,3 +427,29 @@ def test_zero_weight_pixels_say_how_many_which_band_and_why():
     r = classify_object(s.g, s.z, s.psf_g, s.psf_z, SCALE, var_g=s.var_g, var_z=var_z)
     assert r["status"] == "nan_pixels" and "central" in r["note"]
     assert "z 9 zero weight" in r["note"], r["note"]
+
+
+def test_a_double_whose_bright_image_took_three_sources_is_a_double_lens(monkeypatch):
+    """Survey bench object demo03-00452 (seed 303; injected double inj0049, Case 2,
+    images z = 17.6 and 20.6 mag, 3" apart, the faint one 0.13" from a z = 18.9 galaxy).
+    At S/N ~1000 the measured PSF leaves the bright image's profile unmatched: the fit
+    puts three of the four sources on it, 0.2-0.25" apart, theta12 is small and the rule
+    says quad (a failed one, theta_e 5.8").  Merged as one image the sources make the
+    double it is."""
+    import chitah.method.classify as classify_module
+
+    m = np.load(DATA / "survey_split_double_303.npz")
+    args = [m[k].astype(float)[None] for k in ("g", "z")] + [
+        m[k].astype(float) for k in ("psf_g", "psf_z")]
+    kw = dict(var_g=m["var_g"].astype(float)[None], var_z=m["var_z"].astype(float)[None],
+              hypotheses=np.array([[bool(m["two_colour"])] * 2]),
+              red_point=np.array([bool(m["red_point"])]), mag=np.array([float(m["mag"])]))
+    row = classify_batch(*args, float(m["pixel_scale"]), **kw)[0]
+    assert row["is_lens"] and row["kind"] == "double"
+    assert row["flags"] & FLAGS["merged_double"]
+    circ = np.sqrt(float(m["q"])) * float(m["theta_e"])  # the SIS's radius: circularised
+    assert abs(row["theta_e"] - circ) < 0.2 * circ, (row["theta_e"], circ)
+    without = tuple(p for p in classify_module.PROPOSALS if p.flag != "merged_double")
+    monkeypatch.setattr(classify_module, "PROPOSALS", without)
+    plain = classify_batch(*args, float(m["pixel_scale"]), **kw)[0]
+    assert plain["kind"] == "quad" and not plain["is_lens"]

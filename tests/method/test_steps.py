@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from chitah.columns import COLUMNS, FLAGS
-from chitah.method.alternatives import AGAIN, QuadFromDouble, SourceFit, Templates
+from chitah.method.alternatives import AGAIN, MergedDouble, QuadFromDouble, SourceFit, Templates
 from chitah.method.attempt import Attempt, ImageFit
 from chitah.method.classify import STEPS
 from chitah.method.lensstage import ImagePlane, lens_stage
@@ -96,6 +96,41 @@ def test_a_double_by_the_rule_is_proposed_as_a_quad_with_the_same_sources():
     dark = PointSources(x, y, flux * np.array([1, 1, 1, -1]), 1.0, ps.model, 3, True)
     assert step.propose(SourceFit(dark, None, None, (20.0, 20.0), 4.0, {}, conf, configure),
                         Settings()) is None  # a negative B4 is no image
+
+
+def test_sources_left_on_one_image_are_merged_into_a_double():
+    # three sources within 1.2 px (FWHM 4 px, merging distance 2 px) and a counter-image
+    x, y = np.array([30.0, 31.0, 30.2, 12.0]), np.array([30.0, 30.3, 31.0, 11.0])
+    flux = np.array([500.0, 250.0, 250.0, 60.0])
+    ps = PointSources(x, y, flux, 1.0, np.zeros((41, 41)), 3, True, np.full(4, 5.0))
+
+    def configure(sources):
+        return classify_configuration(sources.x - 20.0, sources.y - 20.0, sources.flux,
+                                      np.zeros(2))
+
+    conf = configure(ps)
+    assert conf.kind[0] == "quad"  # B1 and B2 on one image: theta12 ~ 0
+    fit = SourceFit(ps, None, None, (20.0, 20.0), 4.0, {}, conf, configure)
+    step = MergedDouble()
+    merged = step.propose(fit, Settings())
+    assert merged is not None and np.sum(merged.flux > 0) == 2
+    assert np.isclose(merged.flux.sum(), flux.sum()) and merged.flux.max() == 1000.0
+    k = int(np.argmax(merged.flux))  # the flux-weighted place of the three
+    assert np.isclose(merged.x[k], 30.3) and np.isclose(merged.y[k], 30.325)
+    assert merged.x[3] == 12.0 and merged.flux[3] == 60.0  # the counter-image untouched
+    assert step.configuration(merged, fit).kind[0] == "double"
+    # none closer than the merging distance: nothing proposed; nor with merging off
+    apart = PointSources(np.array([30.0, 10.0, 30.0, 10.0]), np.array([30.0, 30.0, 10.0, 10.0]),
+                         flux, 1.0, ps.model, 3, True)
+    assert step.propose(SourceFit(apart, None, None, (20.0, 20.0), 4.0, {},
+                                  configure(apart), configure), Settings()) is None
+    assert not step.enabled(Settings(merge_fwhm=0.0)) and step.enabled(Settings())
+    # a quad with an unresolved pair keeps three bright images: not a double
+    four = PointSources(np.array([30.0, 31.0, 10.0, 20.0]), np.array([20.0, 20.0, 20.0, 31.0]),
+                        np.array([100.0, 90.0, 80.0, 70.0]), 1.0, ps.model, 3, True)
+    assert step.merged(four, 2.0) is not None
+    assert step.propose(SourceFit(four, None, None, (20.0, 20.0), 4.0, {}, configure(four),
+                                  configure), Settings()) is None
 
 
 def _ring_attempt():

@@ -74,7 +74,9 @@ properties:
     minimum: 0
     description: '[point sources and the quad/double rule (Section 2.3)] Two fitted point sources closer
       than this many PSF FWHM describe one image: they are merged and the freed source restarted on the
-      residual (0 disables it; the paper does not say what it did). Default 0.5, paper 0.0.'
+      residual; a potential quad whose fit still ends with such sources is also tried with them merged,
+      as a double where the rule then says double (0 disables both; the paper does not say what it did).
+      Default 0.5, paper 0.0.'
   lens_templates:
     type: string
     enum:
