@@ -22,7 +22,7 @@ from .alternatives import AGAIN, PROPOSALS, Merging, Recentred, SourceFit
 from .attempt import Attempt, ImageFit, QuasarImage
 from .centroid import lens_centroid
 from .checks import CHECKS, OneColour, Underluminous, run_checks
-from .decision import decide, needs_retry
+from .decision import decide, needs_retry, replaces
 from .lensstage import FLUX_TERM, IMAGE_PLANE, REFIT_AT_MODEL, TENSOR_RESTART, lens_stage
 from .matching import PSFMatcher, matched_images
 from .pointsources import fit_point_sources, lens_templates
@@ -388,13 +388,7 @@ def _timed_lens_stage(attempts, settings, index, t0, wanted=None):
              if a is not None and (wanted is None or fitted(k, a))]
     lens_stage(mains + [b for _, b in alts], settings, checked=True)
     for k, b in alts:
-        a = attempts[k]
-        upgrade = settings.quad_over_double and a.kind == "double" and b.kind == "quad" \
-            and b.is_lens(settings)
-        # nor does a double alternative (MergedDouble) replace a quad lens
-        keep = settings.quad_over_double and a.kind == "quad" and b.kind == "double" \
-            and a.is_lens(settings)
-        if upgrade or (not keep and b.score(settings) < a.score(settings)):
+        if replaces(attempts[k], b, settings):
             attempts[k] = b
     for a in attempts:
         if a is not None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["decide", "needs_retry"]
+__all__ = ["decide", "needs_retry", "replaces"]
 
 
 def decide(first, second, settings):
@@ -47,3 +47,29 @@ def needs_retry(is_lens, kind, settings):
         True for a non-lens, or a double lens with ``settings.quad_over_double``.
     """
     return not is_lens or (settings.quad_over_double and kind == "double")
+
+
+def replaces(attempt, alternative, settings):
+    """Whether a proposal's ``alternative`` (the same image, other point sources) replaces
+    ``attempt`` after both were fitted.
+
+    The lower ``chi2 / chi2_th`` wins; with ``settings.quad_over_double`` a quad lens
+    wins over a double either way (a double attempt gives way to a quad lens, a quad lens
+    keeps its place against a double alternative).
+
+    Parameters
+    ----------
+    attempt, alternative : chitah.method.attempt.Attempt
+    settings : chitah.method.settings.Settings
+
+    Returns
+    -------
+    bool
+    """
+    a, b = attempt, alternative
+    if settings.quad_over_double:
+        if a.kind == "double" and b.kind == "quad" and b.is_lens(settings):
+            return True
+        if a.kind == "quad" and b.kind == "double" and a.is_lens(settings):
+            return False
+    return b.score(settings) < a.score(settings)

@@ -90,6 +90,21 @@ def test_a_first_stage_double_lens_loses_to_a_quad_lens_of_the_retry():
     assert decide(poor, None, Settings()) == 0
 
 
+def test_an_alternative_replaces_by_score_but_a_quad_lens_beats_a_double_either_way():
+    from chitah.method.attempt import Attempt
+    from chitah.method.decision import replaces
+
+    quad_lens = Attempt("bluer", kind="quad", chi2=3.0)  # score 0.75
+    good_double = Attempt("bluer", kind="double", chi2=0.1)  # score 0.1
+    assert not replaces(quad_lens, good_double, Settings())  # the quad lens stays
+    assert replaces(quad_lens, good_double, Settings(quad_over_double=False))  # by score
+    failed_quad = Attempt("bluer", kind="quad", chi2=65.0)
+    assert replaces(failed_quad, good_double, Settings())  # a failed quad gives way
+    assert replaces(good_double, quad_lens, Settings())  # a quad lens over a double lens
+    assert not replaces(good_double, quad_lens, Settings(quad_over_double=False))
+    assert not replaces(failed_quad, Attempt("bluer", kind="quad", chi2=70.0), Settings())
+
+
 def test_variance_and_thresholds():
     s = make_system("quad", theta_e=1.2)
     r = classify_object(s.g, s.z, s.psf_g, s.psf_z, 0.186, var_g=s.var_g, var_z=s.var_z)
