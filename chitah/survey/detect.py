@@ -137,28 +137,38 @@ def _mag(flux, zp):
         return np.where(flux > 0, zp - 2.5 * np.log10(np.where(flux > 0, flux, 1.0)), np.nan)
 
 
-def _aperture_fluxes(tile, ra, dec, radius):
-    """Aperture fluxes at sky positions, on a small section around each (cut from strips
-    of the tile read once, the sources in row order: :meth:`chitah.io.tiles.Tile.strips`)."""
+def _aperture_fluxes(tile, ra, dec, radius, rows=256):
+    """Aperture fluxes at sky positions (NaN off the tile or where a source's section of
+    ``2 ceil(r) + 5`` pixels is all bad).  The sources are taken in row order, a band of
+    ``rows`` rows at a time: the band's rows are read once (with the margin its apertures
+    need) and measured in one :func:`photutils.aperture.aperture_photometry` call (one
+    call per source cost 1.8 s of a 2000-pixel tile's 3.5 s, in its overhead)."""
     x, y = tile.wcs.wcs_world2pix(ra, dec, 0)
     r = radius / tile.pixel_scale
     h = int(np.ceil(r)) + 2
+    ny, nx = tile.shape
     out = np.full(len(x), np.nan)
-    strips = tile.strips()
-    for i in np.argsort(np.where(np.isfinite(y), y, np.inf), kind="stable"):
-        xi, yi = x[i], y[i]
-        if not (np.isfinite(xi) and np.isfinite(yi)):
+    ok = np.isfinite(x) & np.isfinite(y)
+    ix, iy = np.zeros(len(x), int), np.zeros(len(x), int)
+    ix[ok], iy[ok] = np.rint(x[ok]).astype(int), np.rint(y[ok]).astype(int)
+    # a source's section, clipped to the tile (empty off it)
+    sx0, sx1 = np.maximum(ix - h, 0), np.minimum(ix + h + 1, nx)
+    sy0, sy1 = np.maximum(iy - h, 0), np.minimum(iy + h + 1, ny)
+    ok &= (sx1 > sx0) & (sy1 > sy0)
+    band = np.where(ok, iy // rows, -1)
+    for b in np.unique(band[ok]):
+        sel = np.flatnonzero(band == b)
+        y0, y1 = int(sy0[sel].min()), int(sy1[sel].max())
+        img, _, bad = tile.read(y0, y1, 0, nx)
+        some = np.array([not bad[sy0[i] - y0:sy1[i] - y0, sx0[i]:sx1[i]].all() for i in sel])
+        sel = sel[some]
+        if not sel.size:
             continue
-        ix, iy = int(round(xi)), int(round(yi))
-        img, _, bad = strips.read(iy - h, iy + h + 1, ix - h, ix + h + 1)
-        if img.size == 0 or bad.all():
-            continue
-        y0, x0 = max(iy - h, 0), max(ix - h, 0)
-        ap = CircularAperture((xi - x0, yi - y0), r)
+        ap = CircularAperture(np.column_stack([x[sel], y[sel] - y0]), r)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             res = aperture_photometry(np.where(bad, 0.0, img), ap, mask=bad)
-        out[i] = float(res["aperture_sum"][0])
+        out[sel] = np.asarray(res["aperture_sum"], dtype=float)
     return out
 
 

@@ -84,7 +84,8 @@ def test_sections_cut_from_strips_are_those_read_by_section(tmp_path):
     fits.PrimaryHDU(img.astype(np.float32), header=h).writeto(tmp_path / "n_z.fits")
     rng = np.random.default_rng(1)
     windows = [(-5, 10, -3, 20), (390, 420, 380, 410), (500, 520, 0, 10), (0, 300, 5, 9),
-               (250, 260, 0, 400), (10, 20, 10, 20)]  # the last goes back up the tile
+               (250, 260, 0, 400), (-30, -10, 5, 9), (5, 9, -47, -33),
+               (10, 20, 10, 20)]  # the last goes back up the tile
     for _ in range(40):
         y, x = rng.integers(-20, 420, 2)
         windows.insert(-1, (y, y + rng.integers(1, 60), x, x + rng.integers(1, 60)))
@@ -93,6 +94,8 @@ def test_sections_cut_from_strips_are_those_read_by_section(tmp_path):
             strips = t.strips(rows=64)
             for w in windows:
                 a, b = t.read(*w), strips.read(*w)
+                if w[1] <= 0 or w[3] <= 0:  # wholly before the first row or column
+                    assert a[0].size == 0, w
                 assert a[0].shape == b[0].shape and np.array_equal(a[0], b[0]), w
                 assert (a[1] is None) == (b[1] is None), w
                 if a[1] is not None:
@@ -135,6 +138,42 @@ def test_detection_and_star_psf(tmp_path):
             build_psf(t, det[:3], min_stars=5)
         _, fb = build_psf(t, det[:3], min_stars=5, fallback=0.8)
         assert fb["method"] == "fallback"
+
+
+def test_aperture_fluxes_in_bands_of_rows_are_those_of_each_source_alone(tmp_path):
+    """The forced photometry measures a band of rows at a time; every flux must be what
+    photutils gives for that source on its own section (the masked pixels left out), and
+    NaN off the tile or where the section is all masked."""
+    from photutils.aperture import CircularAperture, aperture_photometry
+
+    from chitah.survey.detect import _aperture_fluxes
+
+    img, x, y = _star_field(n=300, n_stars=30, seed=3)
+    mask = np.zeros(img.shape)
+    mask[200:230, 200:230] = 1  # a masked block: one star inside it, one at its edge
+    x = np.concatenate([x, [215.0, 231.0, 2.0, -40.0, 150.3]])
+    y = np.concatenate([y, [215.0, 214.0, 297.6, 20.0, 63.9]])  # ... at the edge, off it
+    h = _wcs(300).to_header()
+    _write(tmp_path / "p_z.fits", img, h, MASK=mask)
+    with open_tile(tmp_path, "p", "z") as t:
+        ra, dec = t.wcs.wcs_pix2world(x, y, 0)
+        got = _aperture_fluxes(t, ra, dec, 1.0, rows=64)
+        r = 1.0 / t.pixel_scale
+        k = int(np.ceil(r)) + 2
+        for i in range(len(x)):
+            ix, iy = int(round(x[i])), int(round(y[i]))
+            if not (-k <= ix < 300 + k and -k <= iy < 300 + k):  # no pixel of it on the tile
+                assert np.isnan(got[i]), i
+                continue
+            im, _, bad = t.read(iy - k, iy + k + 1, ix - k, ix + k + 1)
+            if bad.all():
+                assert np.isnan(got[i]), i
+                continue
+            ap = CircularAperture((x[i] - max(ix - k, 0), y[i] - max(iy - k, 0)), r)
+            want = aperture_photometry(np.where(bad, 0.0, im), ap, mask=bad)["aperture_sum"][0]
+            # (the same pixels summed as a slice of a larger array: the last bits may differ)
+            assert got[i] == pytest.approx(float(want), rel=1e-9, abs=1e-6), i
+    assert np.isnan(got[-2]) and np.isnan(got[-5]) and np.isfinite(got[-4])
 
 
 def test_star_isolation_by_nearest_neighbour():
