@@ -245,8 +245,9 @@ class Tile:
         """
         ny, nx = self.shape
         y0, y1, x0, x1 = max(y0, 0), min(y1, ny), max(x0, 0), min(x1, nx)
-        y1, x1 = max(y1, y0), max(x1, x0)  # a window off the tile is empty (not a slice
-        img = self._image.read(y0, y1, x0, x1)  # counted from the far end)
+        # a window off the tile is empty (not a slice counted from the far end)
+        y1, x1 = max(y1, y0), max(x1, x0)
+        img = self._image.read(y0, y1, x0, x1)
         bad = ~np.isfinite(img)
         var = None
         if self._noise is not None:

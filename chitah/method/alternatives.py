@@ -34,8 +34,7 @@ from .pointsources import PointSources, ShiftedPSF, refit_off_centre, refit_with
 from .step import Step
 
 __all__ = ["AGAIN", "PROPOSALS", "MergedDouble", "Merging", "OffCentre", "Outlier",
-           "QuadFromDouble",
-           "Recentred", "SourceFit", "Templates"]
+           "QuadFromDouble", "Recentred", "SourceFit", "Templates"]
 
 
 @dataclass(frozen=True)

@@ -362,10 +362,9 @@ def _try_again(step, attempts, prepared, todo, pixel_scale, hypothesis, settings
 
 
 def _timed_lens_stage(attempts, settings, index, t0, wanted=None):
-    """The lens stage (of the attempts and their alternatives, keeping the one with the
-    lower chi2 / chi2_th, or a quad lens over a double, either way, with
-    ``quad_over_double``); its
-    time shared among the fitted objects.
+    """The lens stage (of the attempts and their alternatives, keeping the one that
+    :func:`~chitah.method.decision.replaces` says); its time shared among the fitted
+    objects.
 
     Only what can be kept is fitted.  An alternative that a check rejected before the fit
     can never replace its attempt (its score is infinite), so it is not fitted.  With
