@@ -78,24 +78,30 @@ def test_a_new_attempt_is_fitted_only_where_a_lens_of_its_kind_could_win():
     assert not t.could_replace(double_lens, "double", s)  # another double cannot win
 
 
+def _configure(sources):
+    """The Section 2.3 rule about a lens at pixel (20, 20)."""
+    return classify_configuration(sources.x - 20.0, sources.y - 20.0, sources.flux,
+                                  np.zeros(2))
+
+
+def _fit_of(ps):
+    """A SourceFit of ``ps`` (no image) about the lens at (20, 20), FWHM 4 px."""
+    return SourceFit(ps, None, None, (20.0, 20.0), 4.0, {}, _configure(ps), _configure)
+
+
 def test_a_double_by_the_rule_is_proposed_as_a_quad_with_the_same_sources():
     x, y = np.array([21.0, 10.0, 14.0, 25.0]), np.array([20.0, 20.5, 26.0, 14.0])
     flux = np.array([100.0, 80.0, 10.0, 5.0])
     ps = PointSources(x, y, flux, 1.0, np.zeros((41, 41)), 3, True, np.full(4, 5.0))
-
-    def configure(sources):
-        return classify_configuration(sources.x - 20.0, sources.y - 20.0, sources.flux,
-                                      np.zeros(2))
-
-    conf = configure(ps)
-    assert conf.kind[0] == "double"
-    fit = SourceFit(ps, None, None, (20.0, 20.0), 4.0, {}, conf, configure)
+    fit = _fit_of(ps)
+    assert fit.configuration.kind[0] == "double"
     step = QuadFromDouble()
     assert step.propose(fit, Settings()) is ps
     assert step.configuration(ps, fit).kind[0] == "quad"
     dark = PointSources(x, y, flux * np.array([1, 1, 1, -1]), 1.0, ps.model, 3, True)
-    assert step.propose(SourceFit(dark, None, None, (20.0, 20.0), 4.0, {}, conf, configure),
-                        Settings()) is None  # a negative B4 is no image
+    dark_fit = SourceFit(dark, None, None, (20.0, 20.0), 4.0, {}, fit.configuration,
+                         _configure)  # the rule's verdict on the positive fluxes
+    assert step.propose(dark_fit, Settings()) is None  # a negative B4 is no image
 
 
 def test_sources_left_on_one_image_are_merged_into_a_double():
@@ -103,14 +109,8 @@ def test_sources_left_on_one_image_are_merged_into_a_double():
     x, y = np.array([30.0, 31.0, 30.2, 12.0]), np.array([30.0, 30.3, 31.0, 11.0])
     flux = np.array([500.0, 250.0, 250.0, 60.0])
     ps = PointSources(x, y, flux, 1.0, np.zeros((41, 41)), 3, True, np.full(4, 5.0))
-
-    def configure(sources):
-        return classify_configuration(sources.x - 20.0, sources.y - 20.0, sources.flux,
-                                      np.zeros(2))
-
-    conf = configure(ps)
-    assert conf.kind[0] == "quad"  # B1 and B2 on one image: theta12 ~ 0
-    fit = SourceFit(ps, None, None, (20.0, 20.0), 4.0, {}, conf, configure)
+    fit = _fit_of(ps)
+    assert fit.configuration.kind[0] == "quad"  # B1 and B2 on one image: theta12 ~ 0
     step = MergedDouble()
     merged = step.propose(fit, Settings())
     assert merged is not None and np.sum(merged.flux > 0) == 2
@@ -122,15 +122,13 @@ def test_sources_left_on_one_image_are_merged_into_a_double():
     # none closer than the merging distance: nothing proposed; nor with merging off
     apart = PointSources(np.array([30.0, 10.0, 30.0, 10.0]), np.array([30.0, 30.0, 10.0, 10.0]),
                          flux, 1.0, ps.model, 3, True)
-    assert step.propose(SourceFit(apart, None, None, (20.0, 20.0), 4.0, {},
-                                  configure(apart), configure), Settings()) is None
+    assert step.propose(_fit_of(apart), Settings()) is None
     assert not step.enabled(Settings(merge_fwhm=0.0)) and step.enabled(Settings())
     # a quad with an unresolved pair keeps three bright images: not a double
     four = PointSources(np.array([30.0, 31.0, 10.0, 20.0]), np.array([20.0, 20.0, 20.0, 31.0]),
                         np.array([100.0, 90.0, 80.0, 70.0]), 1.0, ps.model, 3, True)
     assert step.merged(four, 2.0) is not None
-    assert step.propose(SourceFit(four, None, None, (20.0, 20.0), 4.0, {}, configure(four),
-                                  configure), Settings()) is None
+    assert step.propose(_fit_of(four), Settings()) is None
 
 
 def _ring_attempt():
