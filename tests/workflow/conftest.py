@@ -4,6 +4,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -68,7 +69,9 @@ def demo_run(tmp_path_factory):
     wd = tmp_path_factory.mktemp("demo")
     config = {"releases": {"demo": {"path": "resources/demo", "simulate": True}},
               "demo": TINY_DEMO}
+    t0 = time.perf_counter()
     res = run_snakemake(wd, config, "--cores", "2")
+    res.elapsed = time.perf_counter() - t0  # wall seconds (the fault test kills within it)
     return wd, config, res
 
 

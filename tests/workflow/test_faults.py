@@ -70,17 +70,18 @@ SEEDS = [int(s) for s in os.environ.get("CHITAH_FAULT_SEEDS", "0").split(",")]
 def test_killed_and_rerun_gives_the_uninterrupted_release(demo_run, tmp_path, seed):
     """Two kills at random points of one run (the restart resumes, then is killed again),
     then a rerun to the end: the release of an uninterrupted run."""
-    ref, config, _ = demo_run
+    ref, config, res = demo_run
+    span = res.elapsed  # the uninterrupted run's wall time: kills land inside a run
     rng = random.Random(seed)
     t0 = time.time()
     kills = []
     for _ in range(2):
-        delay = rng.uniform(4.0, 25.0)
+        delay = rng.uniform(0.15, 0.85) * span
         kills.append((round(delay, 1), _kill_after(tmp_path, config, delay)))
         run_snakemake(tmp_path, config, "--unlock")
     run_snakemake(tmp_path, config, "--cores", "2")
     _assert_same_release(ref / "results/demo/candidates.h5",
                          tmp_path / "results/demo/candidates.h5")
     assert not list((tmp_path / "results").rglob("*.tmp"))
-    assert any(killed for _, killed in kills), "no kill landed: the run is faster than the delays"
+    assert any(killed for _, killed in kills), f"no kill landed (a run took {span:.0f} s)"
     print(f"seed {seed}: kills (delay s, killed) {kills}, total {time.time() - t0:.0f} s")
