@@ -15,6 +15,8 @@ the demo's, runs the workflow on it as a plain (non-simulated) release, and prin
 * the funnel: objects after each step, and where each injected object was lost;
 * false candidates (candidates farther than 1.5" from every injected lens) per tile and
   per deg^2, split into those on the field population and those on injected look-alikes;
+* the objects behind them: each bright large lens not found (the stage where it was
+  lost, its kind and status there) and each false candidate (what it sits on);
 * the run's wall time and CPU time (Snakemake and all its jobs, ``getrusage``), in
   core-hours per deg^2 of the release's area.
 
@@ -130,19 +132,32 @@ def evaluate(workdir, truth_path):
     from astropy.coordinates import SkyCoord
 
     cands = cat[np.asarray(cat["is_lens"], bool)]
-    on_dud = 0
+    on_dud, false = 0, []
     if len(cands):
         lens = np.isin(np.asarray(truth["type"]), ("quad", "double"))
         sc = catalogue_positions(cands)
         d_lens = sc.match_to_catalog_sky(SkyCoord(truth["ra"][lens], truth["dec"][lens],
                                                   unit="deg"))[1].arcsec
-        d_dud = sc.match_to_catalog_sky(SkyCoord(truth["ra"][~lens], truth["dec"][~lens],
-                                                 unit="deg"))[1].arcsec
+        k_dud, d_dud = sc.match_to_catalog_sky(SkyCoord(truth["ra"][~lens], truth["dec"][~lens],
+                                                        unit="deg"))[:2]
+        d_dud = d_dud.arcsec
         on_dud = int(np.sum((d_lens > 1.5) & (d_dud < 1.5)))
+        kinds = np.asarray(truth["dud_kind"][~lens]) if "dud_kind" in truth.colnames else None
+        for j in np.flatnonzero(d_lens > 1.5):  # what each false candidate sits on
+            on = "field" if d_dud[j] >= 1.5 else (
+                f"look-alike ({kinds[k_dud[j]]})" if kinds is not None else "look-alike")
+            false.append({"id": str(cands["id"][j]), "kind": str(cands["kind"][j]),
+                          "case": int(cands["case"][j]), "chi2": float(cands["chi2"][j]),
+                          "on": on})
     score["false_on_duds"] = on_dud
     score["false_on_field"] = score["false_candidates"] - on_dud
     score["n_duds"] = int(np.sum(np.asarray(truth["type"]) == "dud"))
-    return {"score": score, "funnel": funnel, "fates": fates, "n_tiles": len(tiles)}
+    groups = {str(i): (str(g), str(sp)) for i, g, sp in zip(truth["id"], truth["group"],
+                                                               truth["sep"], strict=True)}
+    for f in fates:
+        f["group"], f["sep"] = groups[f["id"]]
+    return {"score": score, "funnel": funnel, "fates": fates, "n_tiles": len(tiles),
+            "false": false}
 
 
 def report(name, res, wall, cpu):
@@ -167,6 +182,15 @@ def report(name, res, wall, cpu):
           f" per tile, {s['false_per_deg2']:.0f} per deg^2): {s['false_on_field']} on the "
           f"field ({s['false_on_field'] / a:.0f} per deg^2), {s['false_on_duds']} on the "
           f"{s['n_duds']} injected look-alikes")
+    # the objects behind the numbers: each bright large lens not found, each false one
+    for x in res["fates"]:
+        if x["type"] in ("quad", "double") and (x["group"], x["sep"]) == ("bright", "large") \
+                and x["stage"] != "candidate":
+            got = f": {x['kind']} {x['status']}" if x["kind"] else ""
+            print(f"  lost bright large {x['type']:6s} {x['id']} at {x['stage']}{got}")
+    for x in res.get("false", []):
+        print(f"  false {x['kind']:6s} {x['id']} (case {x['case']}, chi2 {x['chi2']:.3g}) "
+              f"on the {x['on']}")
 
 
 def _revision(root):
@@ -217,7 +241,7 @@ def main():
         cpu = cpu_seconds(wd)
         report(name, res, wall, cpu)
         out[name] = {"score": res["score"], "funnel": res["funnel"], "wall_s": wall,
-                     "cpu_s": cpu}
+                     "cpu_s": cpu, "fates": res["fates"], "false": res["false"]}
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=float))
 
