@@ -165,10 +165,17 @@ def report(name, res, wall, cpu):
     a = s["area_deg2"]
     print(f"\n== {name}: {res['n_tiles']} tiles, {a:.4f} deg^2; {wall:.0f} s wall, "
           f"{cpu / 3600:.3f} core-hours ({cpu / 3600 / a:.2f} core-hours per deg^2)")
-    print("recall (found / injected):")
+    print("recall (found / injected; a lens candidate of either kind is found):")
+    wrong = {}
+    for x in res["fates"]:
+        if x["stage"] == "candidate" and x["type"] in ("quad", "double") \
+                and x["kind"] != x["type"]:
+            key = f"{x['type']} {x['group']} {x['sep']}"
+            wrong[key] = wrong.get(key, 0) + 1
     for k, (n, m) in s["recall"].items():
         if m:
-            print(f"  {k:22s} {n:3d} / {m:3d} = {n / m:.2f}")
+            other = f" ({wrong[k]} as the other kind)" if wrong.get(k) else ""
+            print(f"  {k:22s} {n:3d} / {m:3d} = {n / m:.2f}{other}")
     br = s["bright_reached_classification"]
     print(f"bright lenses that reached classification: {br[0]} / {br[1]}")
     print("funnel: " + " -> ".join(f"{k} {v}" for k, v in f.items() if v is not None))
