@@ -155,10 +155,12 @@ def with_lens_positions(rows, pixel_scale):
     return out
 
 
-def unique_objects(rows, *, radius=1.0):
+def unique_objects(rows, *, radius=1.0, lens_radius=0.5):
     """Which rows to keep so that each sky object appears once: of the rows of different
     tiles within ``radius`` arcsec of one another (an object in a tile overlap), the one
-    farthest from its tile's edge (``edge_dist``; the first on a tie).
+    farthest from its tile's edge (``edge_dist``; the first on a tie); of the rows of one
+    tile whose fitted lens centres lie within ``lens_radius`` arcsec (one galaxy found
+    from two detections), the lens candidate, else the lower chi2.
 
     Returns
     -------
@@ -186,7 +188,39 @@ def unique_objects(rows, *, radius=1.0):
     for a, b in zip(i[pair], j[pair], strict=True):
         if keep[a] and keep[b]:
             keep[b if score[a] >= score[b] else a] = False
-    return keep
+    return keep & _one_per_galaxy(rows, keep, lens_radius)
+
+
+def _one_per_galaxy(rows, keep, radius):
+    """Of kept rows of one tile whose fitted lens centres (``ra_lens, dec_lens``) lie
+    within ``radius`` arcsec (one galaxy analysed from two detections, e.g. a segment's
+    centroid and its own peak, :func:`chitah.survey.detect._sub_peaks`), the lens
+    candidate, else the lower chi2 (the first on a tie)."""
+    import astropy.units as u
+
+    out = np.ones(rows.size, bool)
+    names = rows.dtype.names or ()
+    if not {"ra_lens", "dec_lens", "tile", "is_lens", "chi2"} <= set(names):
+        return out
+    ra, dec = np.asarray(rows["ra_lens"], float), np.asarray(rows["dec_lens"], float)
+    ok = keep & np.isfinite(ra) & np.isfinite(dec)
+    if ok.sum() < 2:
+        return out
+    idx = np.flatnonzero(ok)
+    sc = SkyCoord(ra[ok], dec[ok], unit="deg")
+    i, j, _, _ = sc.search_around_sky(sc, radius * u.arcsec)
+    i, j = idx[i], idx[j]
+    tiles = np.asarray(rows["tile"])
+    pair = (i < j) & (tiles[i] == tiles[j])
+    chi2 = np.asarray(rows["chi2"], float)
+    rank = np.lexsort((np.where(np.isfinite(chi2), chi2, np.inf),
+                       ~np.asarray(rows["is_lens"], bool)))  # best first
+    order = np.empty(rows.size, int)
+    order[rank] = np.arange(rows.size)
+    for a, b in zip(i[pair], j[pair], strict=True):
+        if out[a] and out[b]:
+            out[b if order[a] <= order[b] else a] = False
+    return out
 
 
 def _is_image(path):

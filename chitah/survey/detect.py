@@ -2,6 +2,9 @@
 
 Memory does not grow with the tile: the tile is read in overlapping blocks, each
 detected on its own, and a source is kept by the block whose core holds its centroid.
+There is no deblending (it cut lenses into pieces re-centred on different things:
+docs/survey.md); a segment's significant peaks far from its centroid are detected as
+objects of their own (:func:`_sub_peaks`).
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ def _blocks(n, size, margin):
     return [(s, min(s + size, n), max(s - margin, 0), min(s + size + margin, n)) for s in starts]
 
 
-def _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background):
+def _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background, pixel_scale):
     good = ~bad
     if good.sum() < 100:
         return None
@@ -61,7 +64,52 @@ def _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background):
                                           else cat.ellipticity),
                 "peak": np.asarray(cat.max_value), "area": np.asarray(
                     cat.area.value if hasattr(cat.area, "value") else cat.area)}
-    return Table(cols), (img if background else None)
+    t = Table(cols)
+    t["sub_peak"] = np.zeros(len(t), bool)
+    sub = _sub_peaks(conv, np.where(np.isfinite(nconv), nconv, np.inf), seg.data,
+                     np.asarray(cat.labels), cols["x"], cols["y"], pixel_scale)
+    if sub is not None:  # each a row of its own, with its segment's photometry
+        parent, px, py = sub
+        extra = t[parent]
+        extra["x"], extra["y"] = px, py
+        extra["sub_peak"] = True
+        t = vstack([t, extra])
+    return t, (img if background else None)
+
+
+#: A segment's peak this far (arcsec) from its centroid is detected too ...
+SUB_PEAK_SEPARATION = 1.5
+#: ... where it is the highest point within this radius (arcsec) of the smoothed image
+#: and this significant (sigma per smoothed pixel).
+SUB_PEAK_RADIUS, SUB_PEAK_SNR = 1.0, 20.0
+
+
+def _sub_peaks(conv, noise, segments, labels, cx, cy, pixel_scale):
+    """The peaks of a segment that its centroid misses, as ``(segment row, x, y)``
+    (pixels), or None (``segments``: the segmentation image; ``labels``, ``cx``, ``cy``:
+    the label and centroid of each segment row).
+
+    Detection has no deblending: a lens galaxy blended with a quasar image 1.5 mag
+    brighter, or with a bright neighbour 3" away, is one segment whose centroid sits
+    1.5-3" from the galaxy, beyond the decomposition's reach (``galaxy_radius`` 2").  Each
+    such peak is an object of its own for the preselection, measured with its segment's
+    photometry (the magnitude cut is on the whole object) and ``sub_peak`` True.  Where
+    its analysis and its segment's end on the same galaxy, the release keeps one
+    (:func:`chitah.steps.release.unique_objects`)."""
+    from scipy.ndimage import maximum_filter
+
+    window = 2 * max(1, int(round(SUB_PEAK_RADIUS / pixel_scale))) + 1
+    snr = np.where(noise > 0, conv / np.where(noise > 0, noise, 1.0), 0.0)
+    peak = (conv == maximum_filter(conv, size=window)) & (snr >= SUB_PEAK_SNR) \
+        & (segments > 0)
+    py, px = np.nonzero(peak)
+    if not py.size:
+        return None
+    parent = np.searchsorted(labels, segments[py, px])
+    far = np.hypot(px - cx[parent], py - cy[parent]) >= SUB_PEAK_SEPARATION / pixel_scale
+    if not far.any():
+        return None
+    return parent[far], px[far].astype(float), py[far].astype(float)
 
 
 def detect_tile(tile, *, nsigma=3.0, npixels=8, smooth_fwhm=2.0, background=False,
@@ -96,8 +144,9 @@ def detect_tile(tile, *, nsigma=3.0, npixels=8, smooth_fwhm=2.0, background=Fals
     astropy.table.Table
         ``x, y`` (detection-band pixels), ``ra, dec`` (deg), ``flux, flux_err, mag``,
         ``fwhm`` (pixels), ``ellipticity``, ``peak``, ``area``, ``edge_dist`` (pixels to the
-        tile edge), and ``apflux_<band>``, ``apmag_<band>`` for the detection band and
-        every forced band.
+        tile edge), ``apflux_<band>``, ``apmag_<band>`` for the detection band and
+        every forced band, and ``sub_peak`` (a segment's peak far from its centroid,
+        :func:`_sub_peaks`, with the segment's photometry).
     """
     ny, nx = tile.shape
     zp = zeropoint if isinstance(zeropoint, dict) else {}
@@ -105,7 +154,8 @@ def detect_tile(tile, *, nsigma=3.0, npixels=8, smooth_fwhm=2.0, background=Fals
     for y_core0, y_core1, y0, y1 in _blocks(ny, block, margin):
         for x_core0, x_core1, x0, x1 in _blocks(nx, block, margin):
             img, var, bad = tile.read(y0, y1, x0, x1)
-            out = _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background)
+            out = _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background,
+                                 tile.pixel_scale)
             if progress is not None:
                 progress(1)
             if out is None:
@@ -177,4 +227,4 @@ def _empty_table(band, forced):
              "mag", "edge_dist"]
     for b in [band, *(forced or {})]:
         names += [f"apflux_{b}", f"apmag_{b}"]
-    return Table({n: np.zeros(0) for n in names})
+    return Table({**{n: np.zeros(0) for n in names}, "sub_peak": np.zeros(0, bool)})

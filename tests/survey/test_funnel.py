@@ -87,6 +87,28 @@ def test_each_sky_object_is_kept_once_from_its_best_centred_tile():
     assert unique_objects(same_tile).all()
 
 
+def test_one_galaxy_found_from_two_detections_of_a_tile_is_kept_once():
+    """A segment's centroid and its own peak (chitah.survey.detect) can lead to the same
+    galaxy: rows of one tile whose fitted lens centres lie within 0.5" are one object,
+    and the lens candidate (else the lower chi2) is kept."""
+    rows = np.zeros(6, dtype=[("id", "U8"), ("tile", "U8"), ("ra", "f8"), ("dec", "f8"),
+                              ("edge_dist", "f8"), ("ra_lens", "f8"), ("dec_lens", "f8"),
+                              ("is_lens", "?"), ("chi2", "f8")])
+    rows["tile"] = "t0"
+    rows["ra"] = [150.0, 150.0 + 1.5 * ARCSEC, 150.01, 150.01 + 1.8 * ARCSEC, 150.02,
+                  150.02 + 1.6 * ARCSEC]  # the cutout centres differ ...
+    rows["dec"], rows["dec_lens"] = 2.0, 2.0
+    rows["ra_lens"] = [150.0, 150.0 + 0.1 * ARCSEC, 150.01, 150.01 + 0.2 * ARCSEC, 150.02,
+                       150.02 + 0.9 * ARCSEC]  # ... the lens centres do, but for the last
+    rows["is_lens"] = [False, True, False, False, True, True]
+    rows["chi2"] = [20.0, 0.5, 8.0, np.nan, 0.2, 0.3]
+    rows["edge_dist"] = 100.0
+    assert list(unique_objects(rows)) == [False, True, True, False, True, True]
+    apart = rows.copy()
+    apart["tile"] = ["t0", "t1", "t0", "t1", "t0", "t1"]  # other tiles: the first rule's
+    assert list(unique_objects(apart)) == [True, True, True, True, True, True]
+
+
 def _wcs(crpix):
     w = WCS(naxis=2)
     w.wcs.ctype = ["RA---TAN", "DEC--TAN"]

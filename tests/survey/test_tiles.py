@@ -176,6 +176,30 @@ def test_aperture_fluxes_in_bands_of_rows_are_those_of_each_source_alone(tmp_pat
     assert np.isnan(got[-2]) and np.isnan(got[-5]) and np.isfinite(got[-4])
 
 
+def test_a_galaxy_blended_with_a_brighter_point_source_is_detected_too(tmp_path,
+                                                                      monkeypatch):
+    """No deblending: a galaxy 2.4" from a point source 1.5 mag brighter is in its
+    segment, whose centroid sits on the point source.  The galaxy's own peak is detected
+    as an object of its own (with the segment's photometry); nothing else is."""
+    import chitah.survey.detect as detect
+
+    n, scale = 200, 0.2
+    yy, xx = np.mgrid[0:n, 0:n]
+    gal = np.exp(-0.5 * ((xx - 112.0) ** 2 + (yy - 100.0) ** 2) / 4.0**2)
+    img = point_sources((n, n), np.array([100.0]), np.array([100.0]), np.array([4e4]),
+                        gaussian_psf(31, 4.0)) + 1e4 * gal / gal.sum()
+    img = img + np.random.default_rng(4).normal(0, 1.0, img.shape)
+    _write(tmp_path / "b_z.fits", img, _wcs(n, scale).to_header())
+    with open_tile(tmp_path, "b", "z") as t:
+        det = detect_tile(t)
+        monkeypatch.setattr(detect, "SUB_PEAK_SNR", np.inf)
+        plain = detect_tile(t)
+    assert len(plain) == 1 and abs(plain["x"][0] - 112.0) > 7  # one segment, off the galaxy
+    assert len(det) == 2 and list(det["sub_peak"]) == [False, True]
+    d = np.hypot(det["x"] - 112.0, det["y"] - 100.0)
+    assert d.min() < 1.5 and det["flux"][np.argmin(d)] == plain["flux"][0]
+
+
 def test_star_isolation_by_nearest_neighbour():
     rng = np.random.default_rng(3)
     x, y = rng.uniform(0, 2000, 300), rng.uniform(0, 2000, 300)
