@@ -171,56 +171,48 @@ def unique_objects(rows, *, radius=1.0, lens_radius=0.5):
     names = rows.dtype.names or ()
     if n < 2 or not {"ra", "dec", "tile"} <= set(names):
         return keep
-    ra, dec = np.asarray(rows["ra"], float), np.asarray(rows["dec"], float)
-    ok = np.isfinite(ra) & np.isfinite(dec)
-    if ok.sum() < 2:
-        return keep
-    import astropy.units as u
-
-    sc = SkyCoord(ra[ok], dec[ok], unit="deg")
-    idx = np.flatnonzero(ok)
-    i, j, _, _ = sc.search_around_sky(sc, radius * u.arcsec)
-    i, j = idx[i], idx[j]
     tiles = np.asarray(rows["tile"])
-    pair = (i < j) & (tiles[i] != tiles[j])
     score = np.asarray(rows["edge_dist"], float) if "edge_dist" in names else np.zeros(n)
-    score = np.where(np.isfinite(score), score, -np.inf)
-    for a, b in zip(i[pair], j[pair], strict=True):
-        if keep[a] and keep[b]:
-            keep[b if score[a] >= score[b] else a] = False
-    return keep & _one_per_galaxy(rows, keep, lens_radius)
+    keep = _drop_the_worse(keep, rows["ra"], rows["dec"], radius, tiles, same_tile=False,
+                           rank=_rank(np.where(np.isfinite(score), -score, np.inf)))
+    # one galaxy analysed from two detections of a tile (a segment's centroid and its
+    # own peak, :func:`chitah.survey.detect._sub_peaks`): the lens, else the lower chi2
+    if {"ra_lens", "dec_lens", "is_lens", "chi2"} <= set(names):
+        chi2 = np.asarray(rows["chi2"], float)
+        keep = _drop_the_worse(keep, rows["ra_lens"], rows["dec_lens"], lens_radius, tiles,
+                               same_tile=True,
+                               rank=_rank(np.where(np.isfinite(chi2), chi2, np.inf),
+                                          ~np.asarray(rows["is_lens"], bool)))
+    return keep
 
 
-def _one_per_galaxy(rows, keep, radius):
-    """Of kept rows of one tile whose fitted lens centres (``ra_lens, dec_lens``) lie
-    within ``radius`` arcsec (one galaxy analysed from two detections, e.g. a segment's
-    centroid and its own peak, :func:`chitah.survey.detect._sub_peaks`), the lens
-    candidate, else the lower chi2 (the first on a tie)."""
+def _rank(*keys):
+    """Each row's place when sorted by ``keys`` (the last the primary, as
+    :func:`numpy.lexsort`; ties in row order): lower is better."""
+    order = np.empty(len(keys[0]), int)
+    order[np.lexsort(keys)] = np.arange(len(keys[0]))
+    return order
+
+
+def _drop_the_worse(keep, ra, dec, radius, tiles, *, same_tile, rank):
+    """``keep`` with, of every pair of kept rows within ``radius`` arcsec of one another
+    (in one tile, or in different tiles), the one of higher ``rank`` dropped."""
     import astropy.units as u
 
-    out = np.ones(rows.size, bool)
-    names = rows.dtype.names or ()
-    if not {"ra_lens", "dec_lens", "tile", "is_lens", "chi2"} <= set(names):
-        return out
-    ra, dec = np.asarray(rows["ra_lens"], float), np.asarray(rows["dec_lens"], float)
+    ra, dec = np.asarray(ra, float), np.asarray(dec, float)
     ok = keep & np.isfinite(ra) & np.isfinite(dec)
     if ok.sum() < 2:
-        return out
+        return keep
     idx = np.flatnonzero(ok)
     sc = SkyCoord(ra[ok], dec[ok], unit="deg")
     i, j, _, _ = sc.search_around_sky(sc, radius * u.arcsec)
     i, j = idx[i], idx[j]
-    tiles = np.asarray(rows["tile"])
-    pair = (i < j) & (tiles[i] == tiles[j])
-    chi2 = np.asarray(rows["chi2"], float)
-    rank = np.lexsort((np.where(np.isfinite(chi2), chi2, np.inf),
-                       ~np.asarray(rows["is_lens"], bool)))  # best first
-    order = np.empty(rows.size, int)
-    order[rank] = np.arange(rows.size)
+    pair = (i < j) & ((tiles[i] == tiles[j]) == same_tile)
+    keep = keep.copy()
     for a, b in zip(i[pair], j[pair], strict=True):
-        if out[a] and out[b]:
-            out[b if order[a] <= order[b] else a] = False
-    return out
+        if keep[a] and keep[b]:
+            keep[b if rank[a] <= rank[b] else a] = False
+    return keep
 
 
 def _is_image(path):

@@ -36,9 +36,8 @@ the hybrid kernel of :mod:`chitah.method.matching`):
    z) of the bluest light and the red peak.  Where it is the red peak (a compact
    blue-quasar lens), its colour is fitted with the blue point sources as a
    composite's, the redder of that and the colour at its centre.  Without red light the
-   object is of one
-   colour (a galaxy, a star, a blue galaxy): its centre is the brightest ``f_z`` point
-   near the detection and its colour ``f_g / f_z`` there.
+   object is of one colour (a galaxy, a star, a blue galaxy): its centre is the
+   brightest ``f_z`` point near the detection and its colour ``f_g / f_z`` there.
 5. ``spread``: the extendedness of SExtractor's ``SPREAD_MODEL`` (Desai et al. 2012),
    ``G'Wx / P'Wx - G'WP / P'WP`` at the galaxy centre with the PSF ``P`` and ``G`` the PSF
    convolved with an exponential of scale FWHM / 16: 0 for a point source whatever its
@@ -311,24 +310,21 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
     red_galaxy = red_point & ~blue_galaxy
     galaxy = _galaxy_template(psf, fwhm) if (composite | red_galaxy).any() else None
     for i in np.flatnonzero(composite | red_galaxy):
-        fit = _without_points(mg[i], mz[i], vmg[i], vmz[i], fg[i], snr_g[i], psf, galaxy,
-                              x[i], y[i], fwhm, inside[i], min_snr)
-        gg, gz = fit[2], fit[3]
+        gal_g, gal_z, gg, gz = _without_points(mg[i], mz[i], vmg[i], vmz[i], fg[i],
+                                               snr_g[i], psf, galaxy, x[i], y[i], fwhm,
+                                               inside[i], min_snr)
         # quasar light left in either estimate makes the galaxy look bluer: the redder
         if (gz > 0 and gg / gz < ratio_gal[i]) or not np.isfinite(ratio_gal[i]):
             ratio_gal[i] = gg / gz if gz > 0 else np.nan
         if composite[i]:
-            lg[i], lz[i] = fit[0], fit[1]
-            flux_gal[i] = gz
+            lg[i], lz[i], flux_gal[i] = gal_g, gal_z, gz
     spread, spread_err = spread_model(np.where(bad, np.nan, lz), np.where(bad, np.inf, vmz),
                                       psf, x, y)
     masked = bad[k, np.clip(np.rint(y).astype(int), 0, ny - 1),
                  np.clip(np.rint(x).astype(int), 0, nx - 1)]
     return {"x": x, "y": y, "ratio_gal": ratio_gal, "ratio_point": ratio_point,
             "snr_red": snr_red, "snr_colour": snr_colour, "flux_gal": flux_gal,
-            "composite": composite,
-            "two_colour": coloured,
-            "red_point": red_point | other,
+            "composite": composite, "two_colour": coloured, "red_point": red_point | other,
             "spread": spread, "spread_err": spread_err,
             "masked": masked}
 

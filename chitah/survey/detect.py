@@ -192,7 +192,8 @@ def _aperture_fluxes(tile, ra, dec, radius, rows=256):
     ``2 ceil(r) + 5`` pixels is all bad).  The sources are taken in row order, a band of
     ``rows`` rows at a time: the band's rows are read once (with the margin its apertures
     need) and measured in one :func:`photutils.aperture.aperture_photometry` call (one
-    call per source cost 1.8 s of a 2000-pixel tile's 3.5 s, in its overhead)."""
+    call per source, its overhead each time: 0.29 against 0.08 CPU-s per band of a
+    2000-pixel tile)."""
     x, y = tile.wcs.wcs_world2pix(ra, dec, 0)
     r = radius / tile.pixel_scale
     h = int(np.ceil(r)) + 2
