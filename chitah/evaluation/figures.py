@@ -34,16 +34,16 @@ from ..lensmodel.solve import lens_map, solve_lens_equation
 from ..method.classify import replay_image_stage
 from ..method.fftconv import fftconvolve
 from ..method.pointsources import fifth_source, point_model
+from .canvas import FIGSIZE as CANDIDATE_FIGSIZE
+from .canvas import frame as candidate_frame
 
-__all__ = ["FLAG_NOTES", "candidate_figure", "chi2_figure", "contact_sheet", "flag_names",
-           "format_chi2", "separated_images", "true_colour", "truth_words", "verdict"]
+__all__ = ["CANDIDATE_FIGSIZE", "FLAG_NOTES", "candidate_figure", "chi2_figure",
+           "contact_sheet", "flag_names", "format_chi2", "separated_images", "true_colour",
+           "truth_words", "verdict"]
 
 #: What each flag of the ``flags`` column (:data:`chitah.columns.FLAGS`) means on a figure:
 #: ``(warning, words)``.  A warning is a reason to doubt the fit, shown in red under the
 #: figure's heading and marked on the contact sheets; the others say how it was fitted.
-#: Size (inches) of :func:`candidate_figure`'s figure; pixels are this times its ``dpi``.
-CANDIDATE_FIGSIZE = (14, 8.2)
-
 FLAG_NOTES = {
     "masked": (True, "some pixels were masked (non-finite, zero variance or the mask)"),
     "edge": (True, "the cutout crosses a tile edge and was padded"),
@@ -233,57 +233,31 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
         r_img, drawn["fifth"] = _residual(quasar, row, replayed.fwhm / pixel_scale,
                                           pixel_scale)
         drawn["residual"] = r_img
-    fig = plt.figure(figsize=CANDIDATE_FIGSIZE)
-    drawn["heading"], below = _heading(fig, row, title, settings, truth)
-    grid = fig.add_gridspec(2, 4, left=0.05, right=0.985, bottom=0.06,
-                            top=below - 0.4 / fig.get_figheight(), wspace=0.3, hspace=0.16)
-    axes = [fig.add_subplot(grid[i, j]) for i in range(2) for j in range(3 if i else 4)]
-    legend = []  # (handle, label) of every marker drawn
-
-    def mark(handle, label):
-        if label not in [lab for _, lab in legend]:
-            legend.append((handle, label))
-
     blue, red = bands
     names = (f"{blue}, {red} true colour" if tuple(bands) != ("blue", "red") else "true colour",
              *(f"{b} ({which} band)" if b != which else f"{which} band"
                for b, which in zip(bands, ("blue", "red"), strict=True)),
              "lens light L", "quasar images Q and the best model",
              "Q - point sources (PSF-smoothed)")
-    images = (None, g, z, l_img, q_img, r_img)
-    # whole arcsec, about five to a side (each tick is four artists: a tenth of the time)
-    step = max(1, int(np.ceil((ext[1] - ext[0]) / 5)))
-    ticks = np.arange(np.ceil(ext[0] / step) * step, ext[1], step)
-    for k, (ax, img, name) in enumerate(zip(axes[:6], images, names, strict=True)):
-        if k == 0:
-            ax.imshow(true_colour(g, z, zeropoints), origin="lower", extent=ext,
-                      interpolation="nearest")
-        elif img is None:
-            ax.set_facecolor("0.85")
-            ax.text(0.5, 0.5, "no separation", ha="center", va="center", fontsize=11,
-                    transform=ax.transAxes)
-        elif k == 5:  # smoothed by the PSF (what the fifth-source search sees)
-            sm = fftconvolve(np.nan_to_num(img), psf.flip, mode="same")
-            v = float(np.nanpercentile(np.abs(sm), 99.5)) or 1.0
-            im = ax.imshow(sm, origin="lower", cmap="RdBu_r", extent=ext,
-                           interpolation="nearest", vmin=-v, vmax=v)
-            cax = ax.inset_axes([1.03, 0.0, 0.05, 1.0])
-            cb = fig.colorbar(im, cax=cax)
-            cb.set_label("residual (Q units, PSF-smoothed)", fontsize=9)
-            cb.ax.tick_params(labelsize=8)
-        else:
-            ax.imshow(_stretch(img), origin="lower", cmap="gray", extent=ext,
-                      interpolation="nearest")
-        ax.set_title(name, fontsize=10.5, y=1.0)  # (a fixed place: no layout search)
-        ax.set_aspect("equal")
-        # whole arcsec, labelled on the left and at the bottom of each row (one frame)
-        ax.set_xticks(ticks, labels=[f"{t:g}" for t in ticks] if k >= 4 else [])
-        ax.set_yticks(ticks, labels=[f"{t:g}" for t in ticks] if k in (0, 4) else [])
-        ax.tick_params(labelsize=8)
-    for ax in axes[4:6]:
-        ax.set_xlabel('x (arcsec)', fontsize=9)
-    for ax in (axes[0], axes[4]):
-        ax.set_ylabel('y (arcsec)', fontsize=9)
+    canvas = candidate_frame((ny, nx), pixel_scale, names)
+    fig, axes = canvas.fig, canvas.axes
+    canvas.reset()
+    drawn["heading"], below = _heading(fig, row, title, settings, truth)
+    canvas.place(top=below - 0.4 / fig.get_figheight())
+    legend = []  # (handle, label) of every marker drawn
+
+    def mark(handle, label):
+        if label not in [lab for _, lab in legend]:
+            legend.append((handle, label))
+
+    canvas.show(0, true_colour(g, z, zeropoints))
+    for k, img in ((1, g), (2, z), (3, l_img), (4, q_img)):
+        canvas.show(k, None if img is None else _stretch(img))
+    if r_img is None:
+        canvas.show(5, None)
+    else:  # smoothed by the PSF (what the fifth-source search sees)
+        sm = fftconvolve(np.nan_to_num(r_img), psf.flip, mode="same")
+        canvas.show(5, sm, vmax=float(np.nanpercentile(np.abs(sm), 99.5)) or 1.0)
     lx, ly = _value(row, "light_x"), _value(row, "light_y")
     if np.isfinite(lx):
         h = axes[3].plot(lx, ly, "+", color="red", ms=14, mew=2)[0]
@@ -317,24 +291,21 @@ def candidate_figure(path, g, z, row, *, pixel_scale, psf_g, psf_z, var_g=None, 
     if drawn["fifth"] is not None:
         h = axes[5].plot(*drawn["fifth"][:2], "x", color="magenta", ms=12, mew=2)[0]
         mark(h, "brightest point source left")
-    for a in axes[:6]:
+    for a in axes[:6]:  # (markers beyond the cutout must not move its limits)
         a.set_xlim(ext[0], ext[1])
         a.set_ylim(ext[2], ext[3])
     _scale_bar(axes[1], ext)
     if wcs is not None:
         _compass(axes[2], wcs, ext, pixel_scale, (nx, ny))
     _text(axes[6], row)
-    ax = fig.add_subplot(grid[1, 3])
-    ax.axis("off")
+    ax = canvas.legend_ax
     if legend:
         leg = ax.legend(*zip(*legend, strict=True), loc="upper left", fontsize=9,
                         title="markers", title_fontsize=10, facecolor="0.2", framealpha=1,
                         labelcolor="white", borderaxespad=0.0)
         leg.get_title().set_color("white")
     drawn["legend"] = [lab for _, lab in legend]
-    # zlib level 1: the PNG written in a fifth of the time of level 6, ~5% larger
-    fig.savefig(path, dpi=dpi, pil_kwargs={"compress_level": 1})
-    plt.close(fig)
+    canvas.save(path, dpi)
     return drawn
 
 

@@ -81,6 +81,42 @@ def test_the_heading_says_what_a_candidate_is_and_what_puts_it_in_doubt(tmp_path
     assert truth_words(None) is None
 
 
+def test_a_figure_drawn_on_the_reused_frame_is_the_figure_drawn_afresh(tmp_path):
+    """The frame of the candidate figure is made once per layout and process and only
+    what belongs to a candidate is drawn again: whatever came before (a heading of more
+    lines, a failed object without separated images), a candidate's figure has the
+    pixels of its figure on a new frame; another dpi draws all of it."""
+    from chitah.evaluation import canvas
+
+    q, d = make_system("quad", theta_e=1.3, seed=4), make_system("double", seed=2)
+    rq = classify_object(q.g, q.z, q.psf_g, q.psf_z, 0.186)
+    rd = dict(classify_object(d.g, d.z, d.psf_g, d.psf_z, 0.186))
+    rd.update(flags=FLAGS["theta_e_beyond"] | FLAGS["at_bound"])  # two warning lines
+    failed = dict(rd, case=0, kind="none", status="no_peak", is_lens=False, flags=0)
+    cases = {"q": (q, rq, {}), "d": (d, rd, {"truth": {"type": "dud", "id": "i"}}),
+             "f": (d, failed, {})}
+
+    def draw(name, path, **more):
+        s, row, kw = cases[name]
+        candidate_figure(tmp_path / path, s.g, s.z, row, pixel_scale=0.186, psf_g=s.psf_g,
+                         psf_z=s.psf_z, **kw, **more)
+        with Image.open(tmp_path / path) as im:
+            return np.asarray(im.convert("RGBA"))
+
+    fresh = {}
+    for name in cases:
+        canvas._FRAMES.clear()
+        fresh[name] = draw(name, f"{name}_fresh.png")
+    canvas._FRAMES.clear()
+    for k, name in enumerate(("f", "d", "q", "f", "q", "d")):
+        assert np.array_equal(draw(name, f"{name}{k}.png"), fresh[name]), (k, name)
+    assert len(canvas._FRAMES) == 1
+    assert not np.array_equal(fresh["q"], fresh["d"])
+    small = draw("q", "q_dpi.png", dpi=50)
+    assert small.shape == (410, 700, 4)
+    assert np.array_equal(draw("q", "q_again.png"), fresh["q"])
+
+
 def test_flags_and_chi2_in_words():
     assert set(FLAG_NOTES) == set(FLAGS)  # a new flag needs its words on the figures
     assert FLAG_NOTES["at_bound"][0] and FLAG_NOTES["theta_e_beyond"][0]
