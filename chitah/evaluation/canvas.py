@@ -186,7 +186,8 @@ class Frame:
             self.legend_ax.draw_artist(self.legend_ax.get_legend())
         for t in self.fig.texts:
             self.fig.draw_artist(t)
-        Image.fromarray(np.asarray(canvas.buffer_rgba())).save(
+        # opaque: RGB, a quarter fewer bytes to compress
+        Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]).save(
             path, format="png", compress_level=1, dpi=(dpi, dpi))
 
 
