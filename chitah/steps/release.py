@@ -670,7 +670,7 @@ def gallery(catalogue, out_dir, sheets, chi2_png, *, top=50, settings=None, jobs
     With the ``truth`` table of a simulated release, every figure and thumbnail says whether
     the candidate is an injected lens or a false candidate
     (:func:`chitah.survey.funnel.match_truth`, within ``match`` arcsec).  The catalogue and
-    its cutouts are read once; ``jobs`` processes draw the figures (~0.3 s each);
+    its cutouts are read once; ``jobs`` processes draw the figures (~0.16 CPU-s each);
     ``progress(n_figures)``, if given, makes their progress reporter (as
     :class:`chitah.progress.Progress`; default one on stderr).  Returns the number of
     candidate figures drawn.
