@@ -36,7 +36,7 @@ psf:
   fallback_fwhm: null              # arcsec: a Gaussian PSF when a tile has too few stars
 
 cutouts:
-  size: 43                         # pixels (8" at 0.186"/pixel)
+  size: null                       # pixels; null: 8" at the red tile's pixel scale (43 here)
 
 classify:                          # chitah.method.settings.Settings fields, by stage, in
   preset: default                  # workflow/schemas/classify.schema.yaml; paper: as published

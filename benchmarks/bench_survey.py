@@ -114,6 +114,12 @@ def evaluate(workdir, truth_path):
         cat = cat[unique_objects(rows)]
     truth = Table.read(truth_path)
     pre = [Table.read(p) for p in sorted((wd / "results/bench/preselect").glob("*.ecsv"))]
+    # a tile that failed (e.g. at its PSF) has an empty table without the columns: its
+    # objects count as lost before classification
+    failed = sum("cut" not in t.colnames for t in pre)
+    pre = [t for t in pre if "cut" in t.colnames] if failed < len(pre) else pre
+    if failed:
+        print(f"{wd}: {failed} tile(s) without a preselection table (failed)")
     tiles = sorted(Path(truth_path).parent.glob("*_z.fits"))
     area = release_area([str(p) for p in tiles])
     if pre and "cut" in pre[0].colnames:

@@ -292,7 +292,8 @@ def cutout_step(release_dir, tile, blue, red, preselected, psf_blue, psf_red, si
         from ..io.stack import write_stack
 
         objects = np.zeros(0, dtype=[("id", "U48"), ("tile", "U32")])
-        empty = np.zeros((0, size, size), np.float32)
+        side = size or 1  # (None: the tile's, unknown here)
+        empty = np.zeros((0, side, side), np.float32)
         write_stack(out, objects, {blue: empty, red: empty},
                     {blue: np.ones((1, 1)), red: np.ones((1, 1))}, 1.0, blue, red,
                     attrs={"tile": tile, "chitah_version": __version__, "status": FAILED,

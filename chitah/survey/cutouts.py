@@ -72,6 +72,18 @@ def _section(tile, ix, iy, h):
     return img, (var if vr is not None else None), bad, edge
 
 
+#: The sky side (arcsec) of a cutout whose size in pixels is not given: a lens's galaxy
+#: and images (theta_e up to ~2.5") with the PSF's wings about them.
+CUTOUT_ARCSEC = 8.0
+
+
+def cutout_side(pixel_scale, arcsec=CUTOUT_ARCSEC):
+    """The odd number of pixels nearest ``arcsec`` at ``pixel_scale`` (arcsec/pixel): 43
+    at CFHTLS's 0.186", 47 at HSC's 0.168", 31 at DES's 0.263" for 8"."""
+    n = arcsec / float(pixel_scale)
+    return int(2 * np.floor((n - 1) / 2 + 0.5) + 1)
+
+
 def make_cutouts(tile_blue, tile_red, ra, dec, size):
     """Cutouts of both bands around sky positions, on the red band's pixel grid.
 
@@ -80,8 +92,9 @@ def make_cutouts(tile_blue, tile_red, ra, dec, size):
     tile_blue, tile_red : chitah.io.tiles.Tile
     ra, dec : array_like
         Object positions (deg).
-    size : int
-        Cutout side (odd, red-band pixels).
+    size : int or None
+        Cutout side (odd, red-band pixels); None: :data:`CUTOUT_ARCSEC` at the red tile's
+        pixel scale (:func:`cutout_side`).
 
     Returns
     -------
@@ -91,6 +104,8 @@ def make_cutouts(tile_blue, tile_red, ra, dec, size):
         tile has a noise map); ``edge`` (N,) bool; ``x``, ``y`` (red-tile
         pixel of each cutout centre); ``pixel_scale`` (arcsec, red band); ``same_grid``.
     """
+    if size is None:
+        size = cutout_side(tile_red.pixel_scale)
     if size % 2 == 0:
         raise ValueError(f"cutout size must be odd, got {size}")
     h = size // 2

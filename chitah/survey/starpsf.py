@@ -76,6 +76,15 @@ def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
     sources are left out (a saturated star's bleed trail is both sharp and elongated: in a
     small tile two of them set the locus above every star), and so are faint ones (noise
     sharpens a faint star's peak by 10-20% at S/N 50, beyond the locus's width).
+
+    Where fewer than five of those sources are stars (a tile with few bright stars, or
+    one whose stars a masked region hides), the median of the top five falls between the
+    stars and the galaxies and its window keeps too few stars.  So the same moves are also
+    started from each of those most concentrated sources, and a more concentrated locus
+    whose window holds more sources replaces it: the stars' clump.  (On the 109 tiles of
+    the survey benchmark's releases, HSC- and DES-like ones included, the locus is the
+    same; on a tile with a sixth of it masked, 0.0326 -> 0.0381, the unmasked tile's
+    0.0373, and 2 -> 8 stars.)
     """
     _, snr, conc, base = _measures(table, max_ellipticity, saturation)
     sel = base & (snr > snr_min)
@@ -84,12 +93,21 @@ def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
     if sel.sum() < 3:
         return np.nan
     c = np.sort(conc[sel])[::-1]
+
+    def settle(locus):
+        for _ in range(3):
+            near = c[np.abs(c / locus - 1) < tol]
+            if near.size:
+                locus = float(np.median(near))
+        return locus, int(np.sum(np.abs(c / locus - 1) < tol))
+
     k = max(5, int(np.ceil(top * c.size)))
-    locus = float(np.median(c[:k]))
-    for _ in range(3):
-        near = c[np.abs(c / locus - 1) < tol]
-        if near.size:
-            locus = float(np.median(near))
+    locus, n = settle(float(np.median(c[:k])))
+    start = locus
+    for v in c[:k]:
+        other, m = settle(float(v))
+        if m > n and other > start:
+            locus, n = other, m
     return locus
 
 

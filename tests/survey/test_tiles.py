@@ -11,7 +11,7 @@ from astropy.wcs import WCS
 from chitah.io.tiles import Tile, TileError, find_tiles, folder_names, open_tile, sibling_files
 from chitah.method.psf import gaussian_psf, psf_fwhm
 from chitah.sim.render import point_sources
-from chitah.survey.cutouts import make_cutouts, resample_psf
+from chitah.survey.cutouts import cutout_side, make_cutouts, resample_psf
 from chitah.survey.detect import detect_tile
 from chitah.survey.starpsf import (
     PSFError,
@@ -240,6 +240,26 @@ def test_star_locus_ignores_sharp_elongated_bleed_trails():
     assert picked == set(range(n))
 
 
+def test_star_locus_of_a_tile_with_few_bright_stars():
+    """A tile whose bright sources (S/N > 100) are two stars, a compact source 14% less
+    concentrated and three galaxies, as where a masked region hides most of a tile's
+    stars: the median of the five most concentrated is the compact source, whose window
+    holds none of the stars, and the locus must still be the stars' (the fainter stars,
+    S/N 60, then selected too)."""
+    bright = np.array([0.0406, 0.0381, 0.0326, 0.0176, 0.012, 0.0035])
+    faint = np.full(5, 0.0385)
+    flux = np.concatenate([np.linspace(3e4, 1e5, 6), np.full(5, 3000.0)])
+    n = flux.size
+    rng = np.random.default_rng(5)
+    t = Table({"flux": flux, "peak": np.concatenate([bright, faint]) * flux,
+               "x": rng.uniform(50, 450, n), "y": rng.uniform(50, 450, n),
+               "ellipticity": np.full(n, 0.03), "flux_err": np.full(n, 50.0),
+               "fwhm": np.full(n, 3.8)})
+    assert abs(concentration_locus(t) / 0.0381 - 1) < 0.01
+    picked = set(select_stars(t, (500, 500), 0.186, isolation=0.0).tolist())
+    assert picked == {0, 1, 2, *range(6, 11)}
+
+
 def test_edge_objects_are_padded_and_flagged(tmp_path):
     img, _, _ = _star_field(n=200, n_stars=5)
     h = _wcs(200).to_header()
@@ -250,6 +270,24 @@ def test_edge_objects_are_padded_and_flagged(tmp_path):
         c = make_cutouts(tg, tz, ra, dec, 31)
     assert c["edge"].tolist() == [True, False] and c["same_grid"]
     assert np.isnan(c["red"][0][:, :10]).all() and np.isfinite(c["red"][1]).all()
+
+
+def test_cutouts_without_a_size_are_8_arcsec_at_the_tiles_pixel_scale(tmp_path):
+    """The default cutout side follows the survey's pixels: 8" is 43 pixels of CFHTLS's
+    0.186", 47 of HSC's 0.168" and 31 of DES's 0.263" (a fixed 43 would be 11.3" on DES
+    tiles, 7.2" on HSC's)."""
+    assert [cutout_side(s) for s in (0.186, 0.168, 0.263)] == [43, 47, 31]
+    assert all(cutout_side(s) % 2 == 1 for s in np.linspace(0.05, 1.0, 97))
+    img, _, _ = _star_field(n=200, n_stars=4)
+    for scale, side in ((0.263, 31), (0.168, 47)):
+        h = _wcs(200, scale).to_header()
+        for b in "gz":
+            _write(tmp_path / f"s{side}_{b}.fits", img, h)
+        with open_tile(tmp_path, f"s{side}", "g") as tg, \
+                open_tile(tmp_path, f"s{side}", "z") as tz:
+            ra, dec = tz.wcs.wcs_pix2world([100.0], [100.0], 0)
+            c = make_cutouts(tg, tz, ra, dec, None)
+        assert c["red"].shape == (1, side, side) and c["blue"].shape == (1, side, side)
 
 
 def test_resample_psf_keeps_the_width_in_arcsec():

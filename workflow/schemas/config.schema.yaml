@@ -111,7 +111,7 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      size: {type: integer, minimum: 11, maximum: 201, default: 43, description: "Cutout side (odd, red-band pixels; an even size is named at load)."}
+      size: {type: [integer, "null"], minimum: 11, maximum: 201, default: null, description: "Cutout side (odd, red-band pixels; an even size is named at load). null: the odd number of pixels nearest 8 arcsec at the red tile's pixel scale (43 at 0.186\"/pixel, 47 at HSC's 0.168\", 31 at DES's 0.263\")."}
   classify:
     description: "Settings of the classification (chitah.method.settings.Settings), with `preset: default|paper`; every key, its stage, type, range and meaning in classify.schema.yaml. Unknown keys, wrong types and values out of range are rejected when the workflow is parsed, the key named."
     default: {}
