@@ -263,7 +263,8 @@ def decompose(g, z, var_g, var_z, psf_g, psf_z, match: PSFMatch, *, radius=16.0,
     rp = np.where(np.isfinite(ratio_point) & (ratio_point > 0), ratio_point, np.inf)[:, None,
                                                                                      None]
     red = fz - fg / rp
-    snr = red / np.sqrt(v_fz + v_fg / rp**2)
+    with np.errstate(invalid="ignore", divide="ignore"):  # masked pixels: no variance
+        snr = red / np.sqrt(v_fz + v_fg / rp**2)
     # the galaxy of a composite lies within ``galaxy_radius`` of the detection (a blend's
     # centroid is pulled towards its images, not farther): red light beyond is a neighbour
     ry, rx, snr_red = _peak(snr, usable & (r <= galaxy_radius))

@@ -44,8 +44,10 @@ def _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background, pixe
     kernel = Gaussian2DKernel(smooth_fwhm / 2.3548).array
     work = np.where(good, img, 0.0)
     conv = fftconvolve(work, kernel, mode="same")
-    # noise of the convolved image: sqrt(sum k^2) of the per-pixel noise
-    nconv = np.sqrt(fftconvolve(np.where(good, noise**2, 0.0), kernel**2, mode="same"))
+    # noise of the convolved image: sqrt(sum k^2) of the per-pixel noise (by a masked
+    # region the transform's round-off can leave it below 0: NaN, no detection there)
+    with np.errstate(invalid="ignore"):
+        nconv = np.sqrt(fftconvolve(np.where(good, noise**2, 0.0), kernel**2, mode="same"))
     thresh = nsigma * np.where(np.isfinite(nconv), nconv, np.inf)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", AstropyUserWarning)
