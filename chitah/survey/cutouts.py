@@ -141,9 +141,28 @@ def make_cutouts(tile_blue, tile_red, ra, dec, size):
             "x": ix, "y": iy, "pixel_scale": tile_red.pixel_scale, "same_grid": shared}
 
 
+def window_wcs(wcs, x0, y0, nx, ny):
+    """The WCS of the ``ny x nx`` window of an image whose pixel (0, 0) is the image's
+    ``(x0, y0)``, which may lie before its first column or row.
+
+    (``astropy.wcs.WCS.slice`` counts a negative start from the far end when the WCS knows
+    its image's shape, as numpy does: a window over the low edge then had its WCS from the
+    opposite side of the tile.)"""
+    from astropy.wcs import Sip
+
+    lo = (max(int(y0), 0), max(int(x0), 0))
+    out = wcs.slice((slice(lo[0], lo[0] + ny), slice(lo[1], lo[1] + nx)))
+    shift = np.array([min(int(x0), 0), min(int(y0), 0)], float)  # x, y
+    if shift.any():
+        out.wcs.crpix = out.wcs.crpix - shift
+        if out.sip is not None:
+            out.sip = Sip(out.sip.a, out.sip.b, out.sip.ap, out.sip.bp, out.sip.crpix - shift)
+    return out
+
+
 def _resampled(tile_blue, tile_red, ix, iy, h, area):
     n = 2 * h + 1
-    wcs_out = tile_red.wcs.slice((slice(iy - h, iy + h + 1), slice(ix - h, ix + h + 1)))
+    wcs_out = window_wcs(tile_red.wcs, ix - h, iy - h, n, n)
     g = np.linspace(-0.5, n - 0.5, 7)
     cy, cx = np.meshgrid(g, g, indexing="ij")
     ra, dec = wcs_out.wcs_pix2world(cx.ravel(), cy.ravel(), 0)

@@ -290,6 +290,25 @@ def test_cutouts_without_a_size_are_8_arcsec_at_the_tiles_pixel_scale(tmp_path):
         assert c["red"].shape == (1, side, side) and c["blue"].shape == (1, side, side)
 
 
+def test_a_resampled_blue_cutout_over_the_low_edge_is_the_same_sky(tmp_path):
+    """Bands on different pixel grids: a cutout that crosses the red tile's first column
+    or row has its blue light resampled from the same sky (astropy's WCS.slice counts a
+    negative start from the far end: the blue cutout came from the other side of the
+    tile, off the tile where the red was on it)."""
+    img, _, _ = _star_field(n=200, n_stars=9)
+    _write(tmp_path / "w_z.fits", img, _wcs(200, 0.186).to_header())
+    wb = _wcs(186, 0.2)  # the same sky on 0.2" pixels, centred alike
+    _write(tmp_path / "w_g.fits", np.ones((186, 186)), wb.to_header())
+    with open_tile(tmp_path, "w", "g") as tg, open_tile(tmp_path, "w", "z") as tz:
+        ra, dec = tz.wcs.wcs_pix2world([8.0, 100.0, 190.0], [100.0, 6.0, 100.0], 0)
+        c = make_cutouts(tg, tz, ra, dec, 43)
+    assert not c["same_grid"]
+    for k in range(3):
+        red, blue = np.isfinite(c["red"][k]), np.isfinite(c["blue"][k])
+        assert 0 < red.mean() < 1 and (blue & red).sum() >= 0.9 * red.sum(), k
+        assert (blue & ~red).sum() <= 0.1 * red.size, k
+
+
 def test_resample_psf_keeps_the_width_in_arcsec():
     psf = gaussian_psf(31, 4.0)  # 4 px at 0.45" = 1.8"
     out = resample_psf(psf, 0.45, 0.26)
