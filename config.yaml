@@ -33,7 +33,8 @@ preselect:                         # potential lens galaxies (chitah.survey.pres
 psf:
   size: 31
   min_stars: 5
-  fallback_fwhm: null              # arcsec: a Gaussian PSF when a tile has too few stars
+  fallback_fwhm: null              # too few stars: set, a Moffat fitted to those there are
+                                   # (none: a Gaussian of this FWHM, arcsec); null: fail
 
 cutouts:
   size: null                       # pixels; null: 8" at the red tile's pixel scale (43 here)

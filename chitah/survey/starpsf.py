@@ -16,7 +16,7 @@ import numpy as np
 from astropy.nddata import NDData
 from astropy.table import Table
 
-from ..method.psf import gaussian_psf, psf_fwhm
+from ..method.psf import gaussian_psf, moffat_psf, psf_fwhm
 
 __all__ = ["METHODS", "PSFError", "build_psf", "concentration_locus", "psfex_stamp",
            "select_stars", "star_locus"]
@@ -84,7 +84,10 @@ def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
     whose window holds more sources replaces it: the stars' clump.  (On the 109 tiles of
     the survey benchmark's releases, HSC- and DES-like ones included, the locus is the
     same; on a tile with a sixth of it masked, 0.0326 -> 0.0381, the unmasked tile's
-    0.0373, and 2 -> 8 stars.)
+    0.0373, and 2 -> 8 stars.)  And where a bright round source is sharper than the locus
+    by more than twice ``tol`` (one or two bright stars among galaxies, 600 stars per
+    deg^2), the locus is that source's: none of the 162 tiles of the benchmark's and the
+    hostile tests' other releases has one.
     """
     _, snr, conc, base = _measures(table, max_ellipticity, saturation)
     sel = base & (snr > snr_min)
@@ -108,6 +111,12 @@ def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
         other, m = settle(float(v))
         if m > n and other > start:
             locus, n = other, m
+    if c[0] > locus * (1 + 2 * tol):
+        # a point source is the sharpest thing on a tile: a locus below a bright, round
+        # source is galaxies' (a tile with one or two bright stars), so the locus is that
+        # source's, whose window then holds what stars there are (too few: the tile says
+        # so, rather than a PSF of compact galaxies 1.5 times too wide)
+        locus, n = settle(float(c[0]))
     return locus
 
 
@@ -161,7 +170,10 @@ def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxite
     min_stars : int
         Fewer usable stars is a failure.
     fallback : float, optional
-        FWHM (arcsec) of a Gaussian PSF to use on failure instead of raising.
+        Instead of raising with too few stars: a Moffat fitted to the stars there are
+        (:func:`_moffat_fit`) where its FWHM is within a factor 1.5 of this one (arcsec),
+        else a Gaussian of this FWHM; either way with a warning naming the tile and what
+        was used (``info["note"]``).
     band_snr_min : float
         Least signal-to-noise ratio of a star in *this* band (within 1.5" of it): the
         stars are chosen on the detection band, where a red star can be bright and its
@@ -211,10 +223,21 @@ def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxite
                f"star selection or set psf.fallback_fwhm (arcsec) in the config")
         if fallback is None:
             raise PSFError(msg)
-        psf = gaussian_psf(size, fallback / tile.pixel_scale)
+        fit = _moffat_fit(stamps) if stamps else None
+        if fit is not None and not 0.5 < psf_fwhm(moffat_psf(size, *fit)) * \
+                tile.pixel_scale / fallback < 1.5:
+            fit = None  # not the seeing the config expects: galaxies taken for stars
+        if fit is not None:  # the stars there are: their seeing, a smooth profile
+            psf = moffat_psf(size, *fit)
+            how = f"a Moffat (alpha {fit[0]:.2f} px, beta {fit[1]:.2f}) fitted to them"
+        else:
+            psf = gaussian_psf(size, fallback / tile.pixel_scale)
+            how = f"a Gaussian of psf.fallback_fwhm = {fallback:g}\""
+        warnings.warn(f"{msg}: using {how}", UserWarning, stacklevel=2)
         return psf, {"n_stars": len(stamps), "fwhm_pix": psf_fwhm(psf),
                      "fwhm_arcsec": psf_fwhm(psf) * tile.pixel_scale, "method": "fallback",
-                     "note": msg}
+                     "fallback": "moffat_fit" if fit is not None else "gaussian",
+                     "note": f"{msg}: using {how}"}
     if method == "stack":
         psf = _registered_stack(stamps, size)
         info = {}
@@ -225,6 +248,43 @@ def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxite
     f = psf_fwhm(psf)
     return psf, {"n_stars": len(stamps), "fwhm_pix": f, "fwhm_arcsec": f * tile.pixel_scale,
                  "method": method, **info}
+
+
+def _moffat_fit(stamps):
+    """``(alpha, beta)`` (pixels) of the circular Moffat that fits the ``stamps``
+    (``(image, x, y)``: each star with its own flux and background, on the centre of its
+    light), or None where the fit fails.  The fallback of a tile with too few stars for a
+    stack: a parametric profile, the usual model of seeing (Trujillo et al. 2001), with
+    the stars' width and wings; a Gaussian lacks the wings, which the point-source fits
+    then read as extra sources."""
+    from scipy.optimize import least_squares
+
+    data = []
+    for img, x, y in stamps:
+        yy, xx = np.indices(img.shape, dtype=float)
+        w = np.clip(img - np.median(img), 0.0, None)
+        c = (np.sum(w * xx) / w.sum(), np.sum(w * yy) / w.sum()) if w.sum() > 0 else (x, y)
+        edge = np.concatenate([img[:3].ravel(), img[-3:].ravel(), img[:, :3].ravel(),
+                               img[:, -3:].ravel()])
+        sigma = 1.4826 * np.median(np.abs(edge - np.median(edge))) or 1.0
+        data.append((img.ravel(), img.shape[0], c, sigma))
+
+    def resid(u):
+        alpha, beta = np.exp(u[0]), 1.0 + np.exp(u[1])
+        out = []
+        for z, n, c, sigma in data:  # pixel-integrated, as the stamp it is compared with
+            m = moffat_psf(n, alpha, beta, center=c, oversample=3).ravel()
+            a = np.column_stack([m, np.ones_like(m)])
+            coef, *_ = np.linalg.lstsq(a, z, rcond=None)
+            out.append((z - a @ coef) / sigma)  # in units of each stamp's noise
+        return np.concatenate(out)
+
+    try:
+        sol = least_squares(resid, [np.log(2.0), np.log(2.0)], bounds=([-3, -4], [4, 3]))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    alpha, beta = float(np.exp(sol.x[0])), float(1.0 + np.exp(sol.x[1]))
+    return (alpha, beta) if sol.success and np.isfinite([alpha, beta]).all() else None
 
 
 def _registered_stack(stamps, size):

@@ -136,8 +136,16 @@ def test_detection_and_star_psf(tmp_path):
         assert abs(psf.sum() - 1) < 1e-9
         with pytest.raises(PSFError, match="usable PSF stars"):
             build_psf(t, det[:3], min_stars=5)
-        _, fb = build_psf(t, det[:3], min_stars=5, fallback=0.8)
-        assert fb["method"] == "fallback"
+        # the fallback: the three stars' own seeing (a Moffat fitted to them), not the
+        # 0.8" Gaussian the config names, which is for a tile without any star
+        with pytest.warns(UserWarning, match="only 3 usable PSF stars.*Moffat"):
+            fpsf, fb = build_psf(t, det[:3], min_stars=5, fallback=0.8)
+        assert fb["method"] == "fallback" and fb["fallback"] == "moffat_fit"
+        assert abs(psf_fwhm(fpsf) / psf_fwhm(gaussian_psf(31, 4.0)) - 1) < 0.05
+        with pytest.warns(UserWarning, match="only 0 usable PSF stars.*Gaussian"):
+            gpsf, gb = build_psf(t, det[:0], min_stars=5, fallback=0.8)
+        assert gb["fallback"] == "gaussian"
+        assert abs(psf_fwhm(gpsf) * 0.2 - 0.8) < 0.03
 
 
 def test_aperture_fluxes_in_bands_of_rows_are_those_of_each_source_alone(tmp_path):
@@ -270,6 +278,25 @@ def test_edge_objects_are_padded_and_flagged(tmp_path):
         c = make_cutouts(tg, tz, ra, dec, 31)
     assert c["edge"].tolist() == [True, False] and c["same_grid"]
     assert np.isnan(c["red"][0][:, :10]).all() and np.isfinite(c["red"][1]).all()
+
+
+def test_star_locus_of_a_tile_with_one_bright_star():
+    """600 stars per deg^2: one round source of S/N > 100 is a star, five are galaxies a
+    third as concentrated; the galaxies' window is the more populated, and a PSF from them
+    would be 1.5 times too wide.  A point source is the sharpest thing on a tile: the
+    locus is the star's, and the selection the stars there are (too few: the PSF step then
+    says so, or falls back)."""
+    bright = np.array([0.0478, 0.0136, 0.0132, 0.0118, 0.0118, 0.0118])
+    faint = np.full(2, 0.047)
+    flux = np.concatenate([np.linspace(3e4, 1e5, 6), np.full(2, 3000.0)])
+    n = flux.size
+    rng = np.random.default_rng(6)
+    t = Table({"flux": flux, "peak": np.concatenate([bright, faint]) * flux,
+               "x": rng.uniform(50, 450, n), "y": rng.uniform(50, 450, n),
+               "ellipticity": np.full(n, 0.03), "flux_err": np.full(n, 50.0),
+               "fwhm": np.full(n, 3.8)})
+    assert abs(concentration_locus(t) / 0.0478 - 1) < 0.02
+    assert set(select_stars(t, (500, 500), 0.186, isolation=0.0).tolist()) == {0, 6, 7}
 
 
 def test_cutouts_without_a_size_are_8_arcsec_at_the_tiles_pixel_scale(tmp_path):

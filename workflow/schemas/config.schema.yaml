@@ -97,7 +97,7 @@ properties:
     properties:
       size: {type: integer, minimum: 11, maximum: 101, default: 31, description: "PSF stamp side (odd, pixels; an even size is named at load)."}
       min_stars: {type: integer, minimum: 1, maximum: 1000, default: 5, description: "Fewer usable stars fails the tile (or uses the fallback)."}
-      fallback_fwhm: {type: [number, "null"], minimum: 0.1, maximum: 10, default: null, description: "FWHM (arcsec) of a Gaussian PSF used when a tile has too few stars; null fails instead."}
+      fallback_fwhm: {type: [number, "null"], minimum: 0.1, maximum: 10, default: null, description: "When a tile has too few stars (psf.min_stars): set, the tile goes on with a Moffat fitted to the stars it has, or with none a Gaussian of this FWHM (arcsec), with a warning in its psf log; null fails the tile instead."}
       method: {type: string, enum: [stack, epsf], default: stack, description: "stack: stars centred (photutils centroid_2dg), Fourier-shifted and median-stacked; epsf: photutils EPSFBuilder (needs some 20+ bright stars per tile to be accurate)."}
   tiles_per_job:
     description: "Tiles per job of the per-tile rules (detect, psf, preselect, cutouts, classify): the release's tiles in name order, in chunks of this many (chitah.steps.chunk). One job costs an interpreter's start-up (~1 s) and Snakemake ~3 ms to plan, so a survey wants tens of tiles per job (docs/scaling.md); a rerun still redoes only the tiles whose inputs or options changed. Chunks run in parallel, the tiles of one chunk one after the other: keep at least as many chunks as cores (or cluster jobs). 1: a job per tile."
