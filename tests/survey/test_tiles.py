@@ -248,24 +248,38 @@ def test_star_locus_ignores_sharp_elongated_bleed_trails():
     assert picked == set(range(n))
 
 
+def _locus_table(bright, faint, seed):
+    """Round sources of peak / flux ``bright`` (S/N 600-2000) and ``faint`` (S/N 60)."""
+    flux = np.concatenate([np.linspace(3e4, 1e5, len(bright)), np.full(len(faint), 3000.0)])
+    n = flux.size
+    rng = np.random.default_rng(seed)
+    return Table({"flux": flux, "peak": np.concatenate([bright, faint]) * flux,
+                  "x": rng.uniform(50, 450, n), "y": rng.uniform(50, 450, n),
+                  "ellipticity": np.full(n, 0.03), "flux_err": np.full(n, 50.0),
+                  "fwhm": np.full(n, 3.8)})
+
+
 def test_star_locus_of_a_tile_with_few_bright_stars():
     """A tile whose bright sources (S/N > 100) are two stars, a compact source 14% less
     concentrated and three galaxies, as where a masked region hides most of a tile's
     stars: the median of the five most concentrated is the compact source, whose window
     holds none of the stars, and the locus must still be the stars' (the fainter stars,
     S/N 60, then selected too)."""
-    bright = np.array([0.0406, 0.0381, 0.0326, 0.0176, 0.012, 0.0035])
-    faint = np.full(5, 0.0385)
-    flux = np.concatenate([np.linspace(3e4, 1e5, 6), np.full(5, 3000.0)])
-    n = flux.size
-    rng = np.random.default_rng(5)
-    t = Table({"flux": flux, "peak": np.concatenate([bright, faint]) * flux,
-               "x": rng.uniform(50, 450, n), "y": rng.uniform(50, 450, n),
-               "ellipticity": np.full(n, 0.03), "flux_err": np.full(n, 50.0),
-               "fwhm": np.full(n, 3.8)})
+    t = _locus_table([0.0406, 0.0381, 0.0326, 0.0176, 0.012, 0.0035], np.full(5, 0.0385), 5)
     assert abs(concentration_locus(t) / 0.0381 - 1) < 0.01
     picked = set(select_stars(t, (500, 500), 0.186, isolation=0.0).tolist())
     assert picked == {0, 1, 2, *range(6, 11)}
+
+
+def test_star_locus_of_a_tile_with_one_bright_star():
+    """600 stars per deg^2: one round source of S/N > 100 is a star, five are galaxies a
+    third as concentrated; the galaxies' window is the more populated, and a PSF from them
+    would be 1.5 times too wide.  A point source is the sharpest thing on a tile: the
+    locus is the star's, and the selection the stars there are (too few: the PSF step then
+    says so, or falls back)."""
+    t = _locus_table([0.0478, 0.0136, 0.0132, 0.0118, 0.0118, 0.0118], np.full(2, 0.047), 6)
+    assert abs(concentration_locus(t) / 0.0478 - 1) < 0.02
+    assert set(select_stars(t, (500, 500), 0.186, isolation=0.0).tolist()) == {0, 6, 7}
 
 
 def test_edge_objects_are_padded_and_flagged(tmp_path):
@@ -278,25 +292,6 @@ def test_edge_objects_are_padded_and_flagged(tmp_path):
         c = make_cutouts(tg, tz, ra, dec, 31)
     assert c["edge"].tolist() == [True, False] and c["same_grid"]
     assert np.isnan(c["red"][0][:, :10]).all() and np.isfinite(c["red"][1]).all()
-
-
-def test_star_locus_of_a_tile_with_one_bright_star():
-    """600 stars per deg^2: one round source of S/N > 100 is a star, five are galaxies a
-    third as concentrated; the galaxies' window is the more populated, and a PSF from them
-    would be 1.5 times too wide.  A point source is the sharpest thing on a tile: the
-    locus is the star's, and the selection the stars there are (too few: the PSF step then
-    says so, or falls back)."""
-    bright = np.array([0.0478, 0.0136, 0.0132, 0.0118, 0.0118, 0.0118])
-    faint = np.full(2, 0.047)
-    flux = np.concatenate([np.linspace(3e4, 1e5, 6), np.full(2, 3000.0)])
-    n = flux.size
-    rng = np.random.default_rng(6)
-    t = Table({"flux": flux, "peak": np.concatenate([bright, faint]) * flux,
-               "x": rng.uniform(50, 450, n), "y": rng.uniform(50, 450, n),
-               "ellipticity": np.full(n, 0.03), "flux_err": np.full(n, 50.0),
-               "fwhm": np.full(n, 3.8)})
-    assert abs(concentration_locus(t) / 0.0478 - 1) < 0.02
-    assert set(select_stars(t, (500, 500), 0.186, isolation=0.0).tolist()) == {0, 6, 7}
 
 
 def test_cutouts_without_a_size_are_8_arcsec_at_the_tiles_pixel_scale(tmp_path):
