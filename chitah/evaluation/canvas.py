@@ -22,6 +22,11 @@ __all__ = ["Frame", "frame"]
 
 #: Size (inches) of the candidate figure; pixels are this times its ``dpi``.
 FIGSIZE = (14, 8.2)
+#: The dots per inch the frame is drawn at (a figure saved at another is drawn whole).
+DPI = 100
+#: Frames kept per process (layouts: cutout shape, pixel scale, bands), and backgrounds
+#: per frame (headings of different heights), each ~4.6 MB: the oldest go first.
+MAX_FRAMES, MAX_BACKGROUNDS = 4, 8
 
 _FRAMES: dict = {}
 
@@ -48,7 +53,7 @@ class Frame:
                     -half[1] - pixel_scale / 2, half[1] + pixel_scale / 2]
         ext = self.ext
         # not pyplot's: a figure kept for the process must not count as an open one
-        self.fig = fig = Figure(figsize=FIGSIZE)
+        self.fig = fig = Figure(figsize=FIGSIZE, dpi=DPI)  # (not rcParams': see save)
         FigureCanvasAgg(fig)
         self.grid = fig.add_gridspec(2, 4, left=0.05, right=0.985, bottom=0.06, top=0.85,
                                      wspace=0.3, hspace=0.16)
@@ -152,10 +157,15 @@ class Frame:
             shown = [a.get_visible() for a in dynamic]
             for a in dynamic:
                 a.set_visible(False)
-            self.fig.canvas.draw()
-            self._backgrounds[key] = self.fig.canvas.copy_from_bbox(self.fig.bbox)
-            for a, v in zip(dynamic, shown, strict=True):
-                a.set_visible(v)
+            try:
+                self.fig.canvas.draw()
+                region = self.fig.canvas.copy_from_bbox(self.fig.bbox)
+            finally:  # (a drawing error must not leave the frame's axes hidden)
+                for a, v in zip(dynamic, shown, strict=True):
+                    a.set_visible(v)
+            if len(self._backgrounds) >= MAX_BACKGROUNDS:
+                self._backgrounds.pop(next(iter(self._backgrounds)))
+            self._backgrounds[key] = region
         return self._backgrounds[key]
 
     def save(self, path, dpi):
@@ -193,7 +203,9 @@ class Frame:
 
 def frame(shape, pixel_scale, names):
     """The :class:`Frame` of this layout, made on first use in this process."""
-    key = (tuple(int(v) for v in shape), float(pixel_scale), tuple(names))
+    key = (tuple(int(v) for v in shape), round(float(pixel_scale), 6), tuple(names))
     if key not in _FRAMES:
+        if len(_FRAMES) >= MAX_FRAMES:
+            _FRAMES.pop(next(iter(_FRAMES)))
         _FRAMES[key] = Frame(shape, pixel_scale, names)
     return _FRAMES[key]

@@ -77,11 +77,30 @@ def _section(tile, ix, iy, h):
 CUTOUT_ARCSEC = 8.0
 
 
+#: The cutout sides (pixels) the workflow's schema allows for ``cutouts.size``.
+CUTOUT_SIDES = (11, 201)
+
+
 def cutout_side(pixel_scale, arcsec=CUTOUT_ARCSEC):
-    """The odd number of pixels nearest ``arcsec`` at ``pixel_scale`` (arcsec/pixel): 43
-    at CFHTLS's 0.186", 47 at HSC's 0.168", 31 at DES's 0.263" for 8"."""
+    """The odd number of pixels nearest ``arcsec`` at ``pixel_scale``, within
+    :data:`CUTOUT_SIDES`.
+
+    Parameters
+    ----------
+    pixel_scale : float
+        Arcsec per pixel.
+    arcsec : float
+        Side on the sky (arcsec).
+
+    Returns
+    -------
+    int
+        43 at CFHTLS's 0.186", 47 at HSC's 0.168", 31 at DES's 0.263" for 8"; 11 from
+        about 0.7"/pixel and 201 below about 0.04".
+    """
     n = arcsec / float(pixel_scale)
-    return int(2 * np.floor((n - 1) / 2 + 0.5) + 1)
+    side = int(2 * np.floor((n - 1) / 2 + 0.5) + 1)
+    return int(np.clip(side, *CUTOUT_SIDES))
 
 
 def make_cutouts(tile_blue, tile_red, ra, dec, size):
@@ -142,21 +161,37 @@ def make_cutouts(tile_blue, tile_red, ra, dec, size):
 
 
 def window_wcs(wcs, x0, y0, nx, ny):
-    """The WCS of the ``ny x nx`` window of an image whose pixel (0, 0) is the image's
-    ``(x0, y0)``, which may lie before its first column or row.
+    """The WCS of a window of an image, which may start before its first column or row.
 
     (``astropy.wcs.WCS.slice`` counts a negative start from the far end when the WCS knows
     its image's shape, as numpy does: a window over the low edge then had its WCS from the
-    opposite side of the tile.)"""
+    opposite side of the tile.)
+
+    Parameters
+    ----------
+    wcs : astropy.wcs.WCS
+        The image's (SIP distortion included).
+    x0, y0 : int
+        The image pixel (column, row) of the window's pixel (0, 0).
+    nx, ny : int
+        The window's size (columns, rows).
+
+    Returns
+    -------
+    astropy.wcs.WCS
+        With ``pixel_shape`` ``(nx, ny)``.
+    """
     from astropy.wcs import Sip
 
-    lo = (max(int(y0), 0), max(int(x0), 0))
+    x0, y0 = int(np.floor(x0)), int(np.floor(y0))
+    lo = (max(y0, 0), max(x0, 0))
     out = wcs.slice((slice(lo[0], lo[0] + ny), slice(lo[1], lo[1] + nx)))
-    shift = np.array([min(int(x0), 0), min(int(y0), 0)], float)  # x, y
+    shift = np.array([min(x0, 0), min(y0, 0)], float)  # x, y
     if shift.any():
         out.wcs.crpix = out.wcs.crpix - shift
         if out.sip is not None:
             out.sip = Sip(out.sip.a, out.sip.b, out.sip.ap, out.sip.bp, out.sip.crpix - shift)
+    out.pixel_shape = (nx, ny)
     return out
 
 

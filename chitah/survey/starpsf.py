@@ -18,12 +18,17 @@ from astropy.table import Table
 
 from ..method.psf import gaussian_psf, moffat_psf, psf_fwhm
 
-__all__ = ["METHODS", "PSFError", "build_psf", "concentration_locus", "psfex_stamp",
-           "select_stars", "star_locus"]
+__all__ = ["METHODS", "PSFError", "PSFFallbackWarning", "build_psf", "concentration_locus",
+           "psfex_stamp", "select_stars", "star_locus"]
 
 
 class PSFError(ValueError):
     """No usable PSF (too few stars, a bad model)."""
+
+
+class PSFFallbackWarning(UserWarning):
+    """A tile's PSF is the fallback (too few stars for a stack): its message names the
+    tile and what was used, for callers to filter or log."""
 
 
 def star_locus(table, *, snr_min=30.0):
@@ -85,9 +90,10 @@ def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
     the survey benchmark's releases, HSC- and DES-like ones included, the locus is the
     same; on a tile with a sixth of it masked, 0.0326 -> 0.0381, the unmasked tile's
     0.0373, and 2 -> 8 stars.)  And where a bright round source is sharper than the locus
-    by more than twice ``tol`` (one or two bright stars among galaxies, 600 stars per
-    deg^2), the locus is that source's: none of the 162 tiles of the benchmark's and the
-    hostile tests' other releases has one.
+    by more than twice ``tol`` and another round source of S/N > 30 is within ``tol`` of
+    it (one or two bright stars among galaxies, 600 stars per deg^2), the locus is that
+    source's: none of the 162 tiles of the benchmark's and the hostile tests' other
+    releases has one.
     """
     _, snr, conc, base = _measures(table, max_ellipticity, saturation)
     sel = base & (snr > snr_min)
@@ -115,8 +121,12 @@ def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
         # a point source is the sharpest thing on a tile: a locus below a bright, round
         # source is galaxies' (a tile with one or two bright stars), so the locus is that
         # source's, whose window then holds what stars there are (too few: the tile says
-        # so, rather than a PSF of compact galaxies 1.5 times too wide)
-        locus, n = settle(float(c[0]))
+        # so, rather than a PSF of compact galaxies 1.5 times too wide) -- where it has
+        # company (another round source of S/N > 30 within ``tol``): one sharp source
+        # alone is an artefact (a hot pixel, a star cut by a mask), not the stars
+        faint = conc[base & (snr > 30.0)]
+        if np.sum(np.abs(faint / c[0] - 1) < tol) >= 2:
+            locus, n = settle(float(c[0]))
     return locus
 
 
@@ -185,7 +195,8 @@ def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxite
     -------
     psf : ndarray (size, size)
     info : dict
-        ``n_stars``, ``fwhm_pix``, ``fwhm_arcsec``, ``method`` (the method, or "fallback").
+        ``n_stars``, ``fwhm_pix``, ``fwhm_arcsec``, ``method`` (the method, or "fallback",
+        then also ``fallback``: "moffat_fit" or "gaussian", and ``note``: why and what).
 
     Raises
     ------
@@ -223,8 +234,9 @@ def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxite
                f"star selection or set psf.fallback_fwhm (arcsec) in the config")
         if fallback is None:
             raise PSFError(msg)
-        fit = _moffat_fit(stamps) if stamps else None
-        if fit is not None and not 0.5 < psf_fwhm(moffat_psf(size, *fit)) * \
+        fit = _moffat_fit(stamps, 1.5 / tile.pixel_scale, 2.5 / tile.pixel_scale) \
+            if stamps else None
+        if fit is not None and not 1 / 1.5 < psf_fwhm(moffat_psf(size, *fit)) * \
                 tile.pixel_scale / fallback < 1.5:
             fit = None  # not the seeing the config expects: galaxies taken for stars
         if fit is not None:  # the stars there are: their seeing, a smooth profile
@@ -233,7 +245,7 @@ def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxite
         else:
             psf = gaussian_psf(size, fallback / tile.pixel_scale)
             how = f"a Gaussian of psf.fallback_fwhm = {fallback:g}\""
-        warnings.warn(f"{msg}: using {how}", UserWarning, stacklevel=2)
+        warnings.warn(f"{msg}: using {how}", PSFFallbackWarning, stacklevel=2)
         return psf, {"n_stars": len(stamps), "fwhm_pix": psf_fwhm(psf),
                      "fwhm_arcsec": psf_fwhm(psf) * tile.pixel_scale, "method": "fallback",
                      "fallback": "moffat_fit" if fit is not None else "gaussian",
@@ -250,10 +262,11 @@ def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxite
                  "method": method, **info}
 
 
-def _moffat_fit(stamps):
+def _moffat_fit(stamps, core_radius, fit_radius):
     """``(alpha, beta)`` (pixels) of the circular Moffat that fits the ``stamps``
-    (``(image, x, y)``: each star with its own flux and background, on the centre of its
-    light), or None where the fit fails.  The fallback of a tile with too few stars for a
+    (``(image, x, y)``: each star with its own flux and background, centred on its light
+    within ``core_radius`` of ``(x, y)``, fitted within ``fit_radius`` of that centre;
+    pixels), or None where the fit fails.  The fallback of a tile with too few stars for a
     stack: a parametric profile, the usual model of seeing (Trujillo et al. 2001), with
     the stars' width and wings; a Gaussian lacks the wings, which the point-source fits
     then read as extra sources."""
@@ -262,21 +275,24 @@ def _moffat_fit(stamps):
     data = []
     for img, x, y in stamps:
         yy, xx = np.indices(img.shape, dtype=float)
-        w = np.clip(img - np.median(img), 0.0, None)
+        r0 = np.hypot(xx - x, yy - y)
+        w = np.where(r0 <= core_radius, np.clip(img - np.median(img), 0.0, None), 0.0)
         c = (np.sum(w * xx) / w.sum(), np.sum(w * yy) / w.sum()) if w.sum() > 0 else (x, y)
         edge = np.concatenate([img[:3].ravel(), img[-3:].ravel(), img[:, :3].ravel(),
                                img[:, -3:].ravel()])
         sigma = 1.4826 * np.median(np.abs(edge - np.median(edge))) or 1.0
-        data.append((img.ravel(), img.shape[0], c, sigma))
+        # the star within ``fit_radius`` (a neighbour, 3" or more away, mostly outside)
+        disc = (np.hypot(xx - c[0], yy - c[1]) <= fit_radius).ravel()
+        data.append((img.ravel(), img.shape[0], c, sigma, disc))
 
     def resid(u):
         alpha, beta = np.exp(u[0]), 1.0 + np.exp(u[1])
         out = []
-        for z, n, c, sigma in data:  # pixel-integrated, as the stamp it is compared with
-            m = moffat_psf(n, alpha, beta, center=c, oversample=3).ravel()
+        for z, n, c, sigma, disc in data:  # pixel-integrated, as the stamp it is
+            m = moffat_psf(n, alpha, beta, center=c, oversample=3).ravel()[disc]
             a = np.column_stack([m, np.ones_like(m)])
-            coef, *_ = np.linalg.lstsq(a, z, rcond=None)
-            out.append((z - a @ coef) / sigma)  # in units of each stamp's noise
+            coef, *_ = np.linalg.lstsq(a, z[disc], rcond=None)
+            out.append((z[disc] - a @ coef) / sigma)  # in units of each stamp's noise
         return np.concatenate(out)
 
     try:

@@ -112,6 +112,11 @@ def test_a_figure_drawn_on_the_reused_frame_is_the_figure_drawn_afresh(tmp_path)
         assert np.array_equal(draw(name, f"{name}{k}.png"), fresh[name]), (k, name)
     assert len(canvas._FRAMES) == 1
     assert not np.array_equal(fresh["q"], fresh["d"])
+    # and the frame's pixels with the candidate's over them are the figure drawn whole
+    frame = next(iter(canvas._FRAMES.values()))
+    frame.fig.canvas.draw()
+    assert np.array_equal(np.asarray(frame.fig.canvas.buffer_rgba())[..., :3],
+                          fresh["d"][..., :3])
     small = draw("q", "q_dpi.png", dpi=50)
     assert small.shape == (410, 700, 4)
     assert np.array_equal(draw("q", "q_again.png"), fresh["q"])

@@ -15,6 +15,7 @@ from chitah.survey.cutouts import cutout_side, make_cutouts, resample_psf
 from chitah.survey.detect import detect_tile
 from chitah.survey.starpsf import (
     PSFError,
+    PSFFallbackWarning,
     _nearest_neighbour,
     build_psf,
     concentration_locus,
@@ -138,14 +139,19 @@ def test_detection_and_star_psf(tmp_path):
             build_psf(t, det[:3], min_stars=5)
         # the fallback: the three stars' own seeing (a Moffat fitted to them), not the
         # 0.8" Gaussian the config names, which is for a tile without any star
-        with pytest.warns(UserWarning, match="only 3 usable PSF stars.*Moffat"):
-            fpsf, fb = build_psf(t, det[:3], min_stars=5, fallback=0.8)
+        # 1.0" expected (5 px): the stars' 4 px tell the fit from the Gaussian
+        with pytest.warns(PSFFallbackWarning, match="only 3 usable PSF stars.*Moffat"):
+            fpsf, fb = build_psf(t, det[:3], min_stars=5, fallback=1.0)
         assert fb["method"] == "fallback" and fb["fallback"] == "moffat_fit"
         assert abs(psf_fwhm(fpsf) / psf_fwhm(gaussian_psf(31, 4.0)) - 1) < 0.05
-        with pytest.warns(UserWarning, match="only 0 usable PSF stars.*Gaussian"):
-            gpsf, gb = build_psf(t, det[:0], min_stars=5, fallback=0.8)
+        with pytest.warns(PSFFallbackWarning, match="only 0 usable PSF stars.*Gaussian"):
+            gpsf, gb = build_psf(t, det[:0], min_stars=5, fallback=1.0)
         assert gb["fallback"] == "gaussian"
-        assert abs(psf_fwhm(gpsf) * 0.2 - 0.8) < 0.03
+        assert abs(psf_fwhm(gpsf) * 0.2 - 1.0) < 0.03
+        # a seeing far from the one expected is not taken: 4 px against 2" (10 px)
+        with pytest.warns(PSFFallbackWarning, match="Gaussian"):
+            _, far = build_psf(t, det[:3], min_stars=5, fallback=2.0)
+        assert far["fallback"] == "gaussian"
 
 
 def test_aperture_fluxes_in_bands_of_rows_are_those_of_each_source_alone(tmp_path):
@@ -271,6 +277,16 @@ def test_star_locus_of_a_tile_with_few_bright_stars():
     assert picked == {0, 1, 2, *range(6, 11)}
 
 
+def test_one_sharp_source_does_not_take_the_star_locus():
+    """A hot pixel (peak / flux 0.9) or a star cut by a mask (0.06) among 25 stars and 60
+    galaxies: one source alone is an artefact, and the locus stays the stars'."""
+    rng = np.random.default_rng(8)
+    stars = np.full(25, 0.038) * rng.normal(1, 0.01, 25)
+    for sharp in (0.9, 0.06):
+        t = _locus_table(np.r_[sharp, stars, rng.uniform(0.005, 0.025, 60)], [], 8)
+        assert abs(concentration_locus(t) / 0.038 - 1) < 0.02
+
+
 def test_star_locus_of_a_tile_with_one_bright_star():
     """600 stars per deg^2: one round source of S/N > 100 is a star, five are galaxies a
     third as concentrated; the galaxies' window is the more populated, and a PSF from them
@@ -299,7 +315,8 @@ def test_cutouts_without_a_size_are_8_arcsec_at_the_tiles_pixel_scale(tmp_path):
     0.186", 47 of HSC's 0.168" and 31 of DES's 0.263" (a fixed 43 would be 11.3" on DES
     tiles, 7.2" on HSC's)."""
     assert [cutout_side(s) for s in (0.186, 0.168, 0.263)] == [43, 47, 31]
-    assert all(cutout_side(s) % 2 == 1 for s in np.linspace(0.05, 1.0, 97))
+    sides = [cutout_side(s) for s in np.geomspace(0.01, 5.0, 200)]  # the scales allowed
+    assert all(v % 2 == 1 and 11 <= v <= 201 for v in sides)
     img, _, _ = _star_field(n=200, n_stars=4)
     for scale, side in ((0.263, 31), (0.168, 47)):
         h = _wcs(200, scale).to_header()
@@ -329,6 +346,29 @@ def test_a_resampled_blue_cutout_over_the_low_edge_is_the_same_sky(tmp_path):
         red, blue = np.isfinite(c["red"][k]), np.isfinite(c["blue"][k])
         assert 0 < red.mean() < 1 and (blue & red).sum() >= 0.9 * red.sum(), k
         assert (blue & ~red).sum() <= 0.1 * red.size, k
+
+
+def test_the_window_wcs_is_the_image_wcs_shifted_over_any_edge():
+    """A window of a distorted (SIP) WCS, starting before the first column or row or
+    running past the last, non-square: every pixel on the sky where the image's WCS puts
+    it."""
+    from astropy.wcs import Sip
+
+    from chitah.survey.cutouts import window_wcs
+
+    w = _wcs(2000, 0.186)
+    w.wcs.ctype = ["RA---TAN-SIP", "DEC--TAN-SIP"]
+    a, b = np.zeros((3, 3)), np.zeros((3, 3))
+    a[2, 0], b[0, 2], a[1, 1] = 1e-6, 2e-6, -1e-6
+    w.sip = Sip(a, b, None, None, w.wcs.crpix)
+    w.pixel_shape = (2000, 2000)
+    px, py = np.meshgrid(np.arange(0, 43, 7.0), np.arange(0, 31, 5.0))
+    for x0, y0 in ((-13, -7), (0, 0), (5, 1985), (1990, -3), (-21, 1990)):
+        ww = window_wcs(w, x0, y0, 43, 31)
+        assert ww.pixel_shape == (43, 31)
+        got = np.array(ww.all_pix2world(px.ravel(), py.ravel(), 0))
+        want = np.array(w.all_pix2world(px.ravel() + x0, py.ravel() + y0, 0))
+        assert np.abs(got - want).max() * 3600 < 1e-6
 
 
 def test_resample_psf_keeps_the_width_in_arcsec():
