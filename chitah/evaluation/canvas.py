@@ -13,6 +13,8 @@ with the heading's lines).  The figure is the one drawn afresh, pixel for pixel
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -29,6 +31,9 @@ DPI = 100
 MAX_FRAMES, MAX_BACKGROUNDS = 4, 8
 
 _FRAMES: dict = {}
+# a forked worker (the gallery's processes) makes its own: a frame holds fonts whose file
+# it would share with its parent, and FreeType then reads glyphs at the other's offset
+os.register_at_fork(after_in_child=_FRAMES.clear)
 
 
 class Frame:
