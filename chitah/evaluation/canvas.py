@@ -33,7 +33,8 @@ MAX_FRAMES, MAX_BACKGROUNDS = 4, 8
 _FRAMES: dict = {}
 # a forked worker (the gallery's processes) makes its own: a frame holds fonts whose file
 # it would share with its parent, and FreeType then reads glyphs at the other's offset
-os.register_at_fork(after_in_child=_FRAMES.clear)
+if hasattr(os, "register_at_fork"):  # (POSIX; elsewhere workers are spawned, not forked)
+    os.register_at_fork(after_in_child=_FRAMES.clear)
 
 
 class Frame:
