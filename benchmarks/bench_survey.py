@@ -115,7 +115,7 @@ def evaluate(workdir, truth_path):
     truth = Table.read(truth_path)
     pre = [Table.read(p) for p in sorted((wd / "results/bench/preselect").glob("*.ecsv"))]
     # a tile that failed (e.g. at its PSF) has an empty table without the columns: its
-    # objects count as lost before classification
+    # objects' fate is "tile failed"
     failed = sum("cut" not in t.colnames for t in pre)
     pre = [t for t in pre if "cut" in t.colnames] if failed < len(pre) else pre
     if failed:
@@ -132,7 +132,8 @@ def evaluate(workdir, truth_path):
         funnel = {"detected": None, "cut out": int(sum(len(t) for t in pre)),
                   "in release catalogue": len(cat),
                   "candidates": int(np.sum(cat["is_lens"]))}
-    fates = lens_fates(truth, stacked, cat)
+    fates = lens_fates(truth, stacked, cat, failed_tiles=[
+        str(f.get("tile", "")) for f in cat.meta.get("failed_tiles", [])])
     score = score_release(truth, cat, fates, area)
     # false candidates on injected look-alikes versus on the field population
     from astropy.coordinates import SkyCoord

@@ -49,7 +49,8 @@ FUNNEL_WORDS = {
 }
 
 #: Where an injected object was lost (:data:`chitah.survey.funnel.STAGES`) in words.
-STAGE_WORDS = {"not detected": "not detected", "magnitude": "cut: galaxy magnitude",
+STAGE_WORDS = {"tile failed": "its tile failed (see failed tiles)",
+               "not detected": "not detected", "magnitude": "cut: galaxy magnitude",
                "masked": "cut: masked", "colour": "cut: galaxy colour",
                "extended": "cut: not extended", "duplicate": "cut: duplicate",
                "not classified": "cut out, not classified",

@@ -18,7 +18,7 @@ __all__ = ["STAGES", "catalogue_positions", "lens_fates", "match_truth", "releas
            "score_release"]
 
 #: Where an injected object can end, in the order of the pipeline.
-STAGES = ("not detected", *CUTS, "not classified", "rejected", "candidate")
+STAGES = ("tile failed", "not detected", *CUTS, "not classified", "rejected", "candidate")
 
 
 def release_funnel(preselect_counts, catalogue):
@@ -49,7 +49,7 @@ def release_funnel(preselect_counts, catalogue):
     return out
 
 
-def lens_fates(truth, preselected, catalogue, *, match=1.5):
+def lens_fates(truth, preselected, catalogue, *, match=1.5, failed_tiles=()):
     """The step at which every injected object was lost (or ``candidate``).
 
     Parameters
@@ -65,6 +65,10 @@ def lens_fates(truth, preselected, catalogue, *, match=1.5):
     match : float
         Arcsec: a detection (its own position or its galaxy's) or a candidate this close
         to an injected object is that object.
+    failed_tiles : sequence of str
+        Tiles that failed at a step (the release catalogue's ``failed_tiles``): an object
+        the truth table puts on one (its ``tile`` column) and nothing found is "tile
+        failed", not "not detected".
 
     Returns
     -------
@@ -76,7 +80,10 @@ def lens_fates(truth, preselected, catalogue, *, match=1.5):
     if n == 0:
         return []
     pos = SkyCoord(truth["ra"], truth["dec"], unit="deg")
-    stage = np.zeros(n, int)
+    stage = np.full(n, STAGES.index("not detected"))
+    if len(failed_tiles) and "tile" in truth.colnames:
+        on_failed = np.isin(np.asarray(truth["tile"]).astype(str), list(failed_tiles))
+        stage[on_failed] = STAGES.index("tile failed")
     kind = np.full(n, "", dtype="U8")
     status = np.full(n, "", dtype="U24")
     if len(preselected):

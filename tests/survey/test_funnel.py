@@ -41,6 +41,20 @@ def test_every_injected_object_ends_at_one_stage():
     assert s["bright_reached_classification"] == [2, 4]
 
 
+
+def test_an_object_on_a_failed_tile_is_lost_with_its_tile_not_undetected():
+    """A tile that failed (its PSF, a bad file) has no detections: its injected objects
+    end at "tile failed"; one found on the overlapping tile keeps its own fate."""
+    t = _truth()
+    t["tile"] = ["t1", "t1", "t2", "t2", "t2"]
+    pre = Table({"ra_det": [t["ra"][1]], "dec_det": [2.0], "ra": [t["ra"][1]], "dec": [2.0],
+                 "cut": ["colour"]})
+    cat = Table({"id": ["x"], "ra": [t["ra"][0]], "dec": [2.0], "kind": ["quad"],
+                 "status": ["ok"], "is_lens": [True]})
+    stages = [f["stage"] for f in lens_fates(t, pre, cat, failed_tiles=["t2"])]
+    assert stages == ["candidate", "colour", "tile failed", "tile failed", "tile failed"]
+    assert [f["stage"] for f in lens_fates(t, pre, cat)][2:] == ["not detected"] * 3
+
 def test_what_the_truth_says_of_each_candidate_agrees_with_the_false_count():
     t = _truth()
     # on lens b; on the look-alike e; nowhere; on lens d by its cutout centre but 3" off by
