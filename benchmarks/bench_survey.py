@@ -114,12 +114,12 @@ def evaluate(workdir, truth_path):
         cat = cat[unique_objects(rows)]
     truth = Table.read(truth_path)
     pre = [Table.read(p) for p in sorted((wd / "results/bench/preselect").glob("*.ecsv"))]
-    # a tile that failed (e.g. at its PSF) has an empty table without the columns: its
-    # objects' fate is "tile failed"
-    failed = sum("cut" not in t.colnames for t in pre)
-    pre = [t for t in pre if "cut" in t.colnames] if failed < len(pre) else pre
-    if failed:
-        print(f"{wd}: {failed} tile(s) without a preselection table (failed)")
+    # a tile that failed (e.g. at its PSF) has an empty table without the columns, as
+    # chitah.steps.release.summarize_release knows them: its objects' fate is "tile failed"
+    n_pre = len(pre)
+    pre = [t for t in pre if t.meta.get("status") != "failed"]
+    if len(pre) < n_pre:
+        print(f"{wd}: {n_pre - len(pre)} tile(s) failed")
     tiles = sorted(Path(truth_path).parent.glob("*_z.fits"))
     area = release_area([str(p) for p in tiles])
     if pre and "cut" in pre[0].colnames:
@@ -132,8 +132,7 @@ def evaluate(workdir, truth_path):
         funnel = {"detected": None, "cut out": int(sum(len(t) for t in pre)),
                   "in release catalogue": len(cat),
                   "candidates": int(np.sum(cat["is_lens"]))}
-    fates = lens_fates(truth, stacked, cat, failed_tiles=[
-        str(f.get("tile", "")) for f in cat.meta.get("failed_tiles", [])])
+    fates = lens_fates(truth, stacked, cat)
     score = score_release(truth, cat, fates, area)
     # false candidates on injected look-alikes versus on the field population
     from astropy.coordinates import SkyCoord

@@ -404,8 +404,7 @@ def summarize_release(catalogue, out_json, out_table, *, truth=None, preselected
         pre = vstack([x[[c for c in ("ra", "dec", "ra_det", "dec_det", "cut") if c in
                          x.colnames]] for x in tables], metadata_conflicts="silent") \
             if tables else Table(names=("ra", "dec", "ra_det", "dec_det", "cut"))
-        fates = lens_fates(t, pre, cat, match=match,
-                           failed_tiles=[str(f.get("tile", "")) for f in failed])
+        fates = lens_fates(t, pre, cat, match=match)
         score = score_release(t, cat, fates, a if a > 0 else np.nan, match=match)
         lenses = t["type"] != "dud"
         found = np.array([f["stage"] == "candidate" for f in fates], bool)

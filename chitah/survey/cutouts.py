@@ -75,8 +75,6 @@ def _section(tile, ix, iy, h):
 #: The sky side (arcsec) of a cutout whose size in pixels is not given: a lens's galaxy
 #: and images (theta_e up to ~2.5") with the PSF's wings about them.
 CUTOUT_ARCSEC = 8.0
-
-
 #: The cutout sides (pixels) the workflow's schema allows for ``cutouts.size``.
 CUTOUT_SIDES = (11, 201)
 

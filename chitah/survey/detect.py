@@ -48,7 +48,8 @@ def _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background, pixe
     # region the transform's round-off can leave it below 0: NaN, no detection there)
     with np.errstate(invalid="ignore"):
         nconv = np.sqrt(fftconvolve(np.where(good, noise**2, 0.0), kernel**2, mode="same"))
-    thresh = nsigma * np.where(np.isfinite(nconv), nconv, np.inf)
+    nconv = np.where(np.isfinite(nconv), nconv, np.inf)
+    thresh = nsigma * nconv
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", AstropyUserWarning)
         seg = detect_sources(conv, thresh, n_pixels=npixels, mask=bad)
@@ -68,8 +69,8 @@ def _measure_block(img, var, bad, nsigma, npixels, smooth_fwhm, background, pixe
                     cat.area.value if hasattr(cat.area, "value") else cat.area)}
     t = Table(cols)
     t["sub_peak"] = np.zeros(len(t), bool)
-    sub = _sub_peaks(conv, np.where(np.isfinite(nconv), nconv, np.inf), seg.data,
-                     np.asarray(cat.labels), cols["x"], cols["y"], pixel_scale)
+    sub = _sub_peaks(conv, nconv, seg.data, np.asarray(cat.labels), cols["x"], cols["y"],
+                     pixel_scale)
     if sub is not None:  # each a row of its own, with its segment's photometry
         parent, px, py = sub
         extra = t[parent]

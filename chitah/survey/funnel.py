@@ -49,7 +49,7 @@ def release_funnel(preselect_counts, catalogue):
     return out
 
 
-def lens_fates(truth, preselected, catalogue, *, match=1.5, failed_tiles=()):
+def lens_fates(truth, preselected, catalogue, *, match=1.5, failed_tiles=None):
     """The step at which every injected object was lost (or ``candidate``).
 
     Parameters
@@ -65,10 +65,10 @@ def lens_fates(truth, preselected, catalogue, *, match=1.5, failed_tiles=()):
     match : float
         Arcsec: a detection (its own position or its galaxy's) or a candidate this close
         to an injected object is that object.
-    failed_tiles : sequence of str
-        Tiles that failed at a step (the release catalogue's ``failed_tiles``): an object
-        the truth table puts on one (its ``tile`` column) and nothing found is "tile
-        failed", not "not detected".
+    failed_tiles : sequence of str, optional
+        Tiles that failed at a step (default: those of the release catalogue's meta,
+        ``failed_tiles``): an object the truth table puts on one (its ``tile`` column) and
+        nothing found is "tile failed", not "not detected".
 
     Returns
     -------
@@ -81,6 +81,9 @@ def lens_fates(truth, preselected, catalogue, *, match=1.5, failed_tiles=()):
         return []
     pos = SkyCoord(truth["ra"], truth["dec"], unit="deg")
     stage = np.full(n, STAGES.index("not detected"))
+    if failed_tiles is None:
+        failed_tiles = [str(f.get("tile", "")) for f in
+                        getattr(catalogue, "meta", {}).get("failed_tiles", [])]
     if len(failed_tiles) and "tile" in truth.colnames:
         on_failed = np.isin(np.asarray(truth["tile"]).astype(str), list(failed_tiles))
         stage[on_failed] = STAGES.index("tile failed")

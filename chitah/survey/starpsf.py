@@ -126,7 +126,7 @@ def concentration_locus(table, *, snr_min=100.0, top=0.1, max_ellipticity=0.2,
         # alone is an artefact (a hot pixel, a star cut by a mask), not the stars
         faint = conc[base & (snr > 30.0)]
         if np.sum(np.abs(faint / c[0] - 1) < tol) >= 2:
-            locus, n = settle(float(c[0]))
+            locus = settle(float(c[0]))[0]
     return locus
 
 
@@ -236,11 +236,10 @@ def build_psf(tile, table, *, size=31, method="stack", oversampling=None, maxite
             raise PSFError(msg)
         fit = _moffat_fit(stamps, 1.5 / tile.pixel_scale, 2.5 / tile.pixel_scale) \
             if stamps else None
-        if fit is not None and not 1 / 1.5 < psf_fwhm(moffat_psf(size, *fit)) * \
-                tile.pixel_scale / fallback < 1.5:
-            fit = None  # not the seeing the config expects: galaxies taken for stars
+        psf = None if fit is None else moffat_psf(size, *fit)
+        if psf is not None and not 1 / 1.5 < psf_fwhm(psf) * tile.pixel_scale / fallback < 1.5:
+            fit = psf = None  # not the seeing the config expects: galaxies taken for stars
         if fit is not None:  # the stars there are: their seeing, a smooth profile
-            psf = moffat_psf(size, *fit)
             how = f"a Moffat (alpha {fit[0]:.2f} px, beta {fit[1]:.2f}) fitted to them"
         else:
             psf = gaussian_psf(size, fallback / tile.pixel_scale)
