@@ -371,7 +371,8 @@ def build_parser():
     p.add_argument("--chi2-double", type=float, help="threshold of doubles (default: the "
                                                      "catalogue's)")
     p.add_argument("--allow", nargs="*", default=[], metavar="VETO",
-                   help="vetoes to switch off: faint_images, extended, fifth_source, "
+                   help="vetoes to switch off: faint_images, extended, fifth_source (catalogues "
+                        "made before 2026-12-18), "
                         "case_conflict, red_extended, underluminous")
     p.set_defaults(func=_cmd_redecide)
 

@@ -63,11 +63,6 @@ COLUMNS = [
                          "farthest image (less 2 sigma of its noise, with variances), over "
                          "the images' summed flux; high for rings, arms, colour gradients "
                          "(the 'extended' veto: above max_extended)"),
-    ("fifth_frac", _F, "", "quads: the brightest point source left in the quasar image "
-                           "after the four (about the lens, over 1 FWHM from its centre and "
-                           "every image) over the faintest image's flux; a lens has four "
-                           "images, a ring or arm more knots (the 'fifth_source' veto: "
-                           "above max_fifth)"),
     ("flux_excess", _F, "mag", "doubles: how much brighter the image of smaller "
                                "magnification is, relative to the other, than the model "
                                "allows: 2.5 log10 of the observed flux ratio over the "

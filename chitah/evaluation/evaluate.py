@@ -56,8 +56,9 @@ def quad_over_double_of(cat):
 #: The vetoes :func:`accepted` can switch off: the checks that reject an attempt before
 #: its lens model (whose fit the catalogue records; a Case 3/4 double without point-like
 #: red light among them, :class:`~chitah.method.checks.OneColour`) and the light limit
-#: of the row.
-ALLOWABLE = (*VETOES, "underluminous")
+#: of the row; and "fifth_source", a veto removed on 2026-12-18 that catalogues made
+#: before then carry.
+ALLOWABLE = (*VETOES, "underluminous", "fifth_source")
 
 
 def accepted(cat, chi2_quad=4.0, chi2_double=1.0, *, quad_over_double=None, allow=()):

@@ -391,7 +391,7 @@ def _text(ax, row):
     fmt = [("id", "{}"), ("kind", "{}"), ("case", "{}"), ("status", "{}"), ("chi2", None),
            ("chi2_src", None), ("chi2_c", None), ("theta_e", '{:.3f}"'), ("q", "{:.2f}"),
            ("pa", "{:.0f} deg"), ("b4_b1", "{:.2f}"), ("theta12", "{:.0f} deg"),
-           ("ext_frac", "{:.2f}"), ("fifth_frac", "{:.2f}"), ("is_lens", "{}")]
+           ("ext_frac", "{:.2f}"), ("is_lens", "{}")]
     lines = []
     for key, f in fmt:
         v = _value(row, key, None)

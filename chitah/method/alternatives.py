@@ -293,7 +293,7 @@ class Templates(_Again):
     settings, flag = ("lens_templates",), "templates"
     #: Statuses the templates may mend: they take up the lens residual that made an image
     #: too faint, left extended light or moved an image off the model's place.
-    mends = ("ok", "no_model", "faint_images", "extended", "fifth_source")
+    mends = ("ok", "no_model", "faint_images", "extended")
     #: Radius (PSF FWHM) about each source where the templates' amplitudes are not fitted.
     exclusion = 1.2
 

@@ -155,7 +155,6 @@ class Attempt:
     chi2_flux: float = np.nan
     n_model_images: int = 0
     ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
-    fifth_frac: float = np.nan  # brightest residual point source over the faintest image
     flux_excess: float = np.nan  # doubles: the demagnified image's excess over the model (mag)
     fit: object = None
     flags: int = 0

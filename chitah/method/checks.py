@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .pointsources import extended_fraction, fifth_source
+from .pointsources import extended_fraction
 from .step import Step
 
 __all__ = ["CHECKS", "VETOES", "CaseConflict", "Check", "ExtendedLight", "FaintImages",
-           "FifthSource", "FluxExcess", "OneColour", "Underluminous", "Unresolved",
+           "FluxExcess", "OneColour", "Underluminous", "Unresolved",
            "run_checks"]
 
 
@@ -125,38 +125,6 @@ class ExtendedLight(Check):
     def note(self, a, settings):
         return (f"extended light {a.ext_frac:.2f} of the images' flux (limit "
                 f"{settings.max_extended:g})")
-
-
-class FifthSource(Check):
-    """Quads whose quasar image keeps, after the four point sources, a point source
-    brighter than ``max_fifth`` of the faintest image (about the lens, more than 1 FWHM
-    from its centre and every image; :func:`chitah.method.pointsources.fifth_source`) and of at
-    least ``fifth_min_snr`` sigma: a quad lens has four bright images, a ring or an arm
-    any number of knots."""
-
-    status, settings, column = "fifth_source", ("max_fifth", "fifth_min_snr"), "fifth_frac"
-    kinds, measured_when_off = ("quad",), True
-
-    def measure(self, a, settings):
-        faintest = np.min(a.flux[:4])
-        if not faintest > 0:
-            return None
-        res = a.phot.residual
-        x, y, x0, y0, fwhm = in_pixels(a, 4)
-        f5, sigma, _ = fifth_source(res, a.phot.weights, a.phot.psf, x, y, x0, y0, fwhm)
-        a.fifth_frac = f5 / faintest
-        return f5 / sigma
-
-    def rejects(self, a, snr, settings):
-        if snr is None:
-            return False
-        # uniform weights give no noise: then the fraction alone decides
-        snr_ok = not settings.use_variance or snr > settings.fifth_min_snr
-        return bool(settings.max_fifth < a.fifth_frac and snr_ok)
-
-    def note(self, a, settings):
-        return (f"a fifth source {a.fifth_frac:.2f} of the faintest image (limit "
-                f"{settings.max_fifth:g})")
 
 
 class FaintImages(Check):
@@ -354,7 +322,7 @@ class Underluminous(Check):
 #: The checks of each stage, in the order they run.
 CHECKS = {
     "configured": (FaintImages(),),
-    "before_fit": (ExtendedLight(), FifthSource(), CaseConflict()),
+    "before_fit": (ExtendedLight(), CaseConflict()),
     "after_fit": (Unresolved(), FluxExcess()),
 }
 

@@ -478,7 +478,6 @@ def _fill_row(row, first, second, settings):
     row["chi2_flux"] = acc.chi2_flux
     row["n_model_images"] = acc.n_model_images
     row["ext_frac"] = acc.ext_frac
-    row["fifth_frac"] = acc.fifth_frac
     row["flux_excess"] = acc.flux_excess
     row["is_lens"] = acc.is_lens(settings)
     row["flags"] |= acc.flags
@@ -515,7 +514,7 @@ def classify_object(g, z, psf_g, psf_z, pixel_scale, *, var_g=None, var_z=None,
     >>> z = np.random.default_rng(1).normal(0, 1, (43, 43))
     >>> r = classify_object(g, z, gaussian_psf(25, 4.3), gaussian_psf(25, 3.8), 0.186)
     >>> bool(r["is_lens"]), r["status"] in ("ok", "no_peak", "bad_fit", "no_quasar",
-    ...                                      "fifth_source", "extended", "faint_images")
+    ...                                      "extended", "faint_images")
     (False, True)
     """
     rows = classify_batch(np.asarray(g)[None], np.asarray(z)[None], psf_g, psf_z, pixel_scale,

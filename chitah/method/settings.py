@@ -119,18 +119,6 @@ class Settings:
         "extended"``: star-forming rings, spiral arms and colour gradients, not a quasar's
         point-like images.  0 disables it.  It would also reject a lensed quasar whose
         host's arc is that bright in the quasar image.  Beyond the paper.
-    max_fifth : float
-        Potential quads whose quasar image keeps, after the four point sources, a point
-        source brighter than this fraction of the faintest image (about the lens, more
-        than 1 FWHM from its centre and from every image;
-        :func:`chitah.method.pointsources.fifth_source`) get ``status = "fifth_source"``: a
-        quad lens has four bright images, a ring or an arm any number of knots.  0
-        disables it.  It would also reject a quad with a bright companion galaxy
-        inside its images.  Beyond the paper.
-    fifth_min_snr : float
-        With ``max_fifth``, only a fifth source of at least this signal-to-noise (with
-        ``use_variance``) rejects: the faintest image of a faint quad is a few sigma, and
-        a noise peak can be half as bright.
     lens_templates : {"off", "best", "always"}
         Remove the lens-light residual shapes left in the quasar image (the lens image,
         its radial derivative, gradient and Laplacian: colour gradients, PSF mismatch,
@@ -231,8 +219,6 @@ class Settings:
     recentre_fwhm: float = 0.75
     refit_below: float = 8.0
     max_extended: float = 0.2
-    max_fifth: float = 0.45
-    fifth_min_snr: float = 3.0
     min_snr: float = 0.0
     double_min_snr: float = 5.0
     theta_e_min_fwhm: float = 0.5
@@ -327,7 +313,7 @@ PAPER = {
     "tensor_restart": False, "centre_exclusion": 0.0, "outlier_ratio": 0.0,
     "quad_from_double": False, "recentre_fwhm": 0.0,
     "refit_below": 0.0, "max_extended": 0.0,
-    "max_fifth": 0.0, "flux_at_model": False, "flux_pair_fwhm": 0.0, "flux_sigma": 0.0,
+    "flux_at_model": False, "flux_pair_fwhm": 0.0, "flux_sigma": 0.0,
     "lens_templates": "off", "min_snr": 0.0, "double_min_snr": 0.0, "theta_e_min_fwhm": 0.0,
     "centroid_start": "peak", "max_peak_offset": 0.0, "quad_over_double": False,
     "double_model": "sis", "two_colour": False, "light_limit": 0.0,
@@ -338,6 +324,11 @@ REMOVED = {k: ("was removed on 2026-12-18 with the other-case retry (it made mor
                "quads than true ones on the study mocks and saved no survey lens: "
                "docs/study.md); delete the key")
            for k in ("other_case", "other_case_kinds", "other_case_above")}
+REMOVED.update({k: ("was removed on 2026-12-18 with the fifth-source veto (on 1,920 study "
+                    "mocks of two seeds never tuned on it rejected 20 true quads for 6 false "
+                    "ones, and changed no lens of six survey releases: docs/steps.md); "
+                    "delete the key")
+                for k in ("max_fifth", "fifth_min_snr")})
 
 #: Names accepted by :meth:`Settings.from_dict`'s ``preset`` key.
 PRESETS = ("default", "paper")
@@ -363,7 +354,6 @@ RANGES = {
     "n_sources": (2, None, True, True), "merge_fwhm": _NONNEG, "centre_exclusion": _NONNEG,
     "outlier_ratio": _NONNEG, "recentre_fwhm": _NONNEG, "refit_below": _NONNEG,
     "max_extended": _NONNEG,
-    "max_fifth": _NONNEG, "fifth_min_snr": _NONNEG,
     "min_snr": _NONNEG, "double_min_snr": _NONNEG, "theta_e_min_fwhm": _NONNEG,
     "centroid_radius": _POS, "max_peak_offset": _NONNEG, "light_limit": _NONNEG,
     "max_bad_fraction": (0, 1, True, False), "kernel_ratio_level": _UNIT_OPEN,
@@ -384,7 +374,7 @@ GROUPS = {
         "double_e_sigma", "q_min", "gamma_max", "image_plane", "image_plane_below",
         "tensor_restart", "refit_below", "flux_sigma", "flux_at_model", "flux_pair_fwhm"),
     "checks beyond the paper": (
-        "max_extended", "max_fifth", "fifth_min_snr", "min_snr", "double_min_snr",
+        "max_extended", "min_snr", "double_min_snr",
         "theta_e_min_fwhm", "max_peak_offset", "light_limit"),
     "decision (Section 4) and the Case 3/4 retry": (
         "chi2_quad", "chi2_double", "retry", "quad_over_double", "retry_all"),

@@ -46,8 +46,7 @@ def test_candidate_figure_draws_the_catalogue_numbers(tmp_path):
     q_img = separated_images(s.g, s.z, s.psf_g, s.psf_z, row["case"])[0]
     assert np.all(np.abs(res[ij[:, 0], ij[:, 1]]) < 0.1 * q_img[ij[:, 0], ij[:, 1]])
     ff = drawn["fifth"][2]  # no fifth source: noise, well below the faintest image
-    assert ff / np.min(row["img_flux"]) == pytest.approx(row["fifth_frac"], abs=0.1)
-    assert row["fifth_frac"] < 0.3
+    assert ff / np.min(row["img_flux"]) < 0.3
     # the model's images of its source fall on the fitted ones
     mx, my = drawn["model_images"]
     ix, iy = np.asarray(row["img_x"]), np.asarray(row["img_y"])

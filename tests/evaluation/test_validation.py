@@ -37,7 +37,7 @@ def test_known_lenses(validation):
         assert any(w in note for w in ("off the image axis", "more lens galaxies", "cluster"))
     # CFHTLS-like renderings (0.7-0.8" seeing) of systems mostly under 1" in theta_e, with
     # their real (anomalous) flux ratios: the default (image plane + flux term) keeps few
-    # quads (5 of 18 measured, 6 without the fifth source's 3 sigma condition; 9 of 18
+    # quads (7 of 18 measured; 9 of 18
     # without the image-plane and flux checks) and about
     # half the doubles (21 of 38: the SIE with its prior fits 28, the 5 sigma limit on
     # both images removes 7 whose faint image is real; the paper's SIS kept 26).  See

@@ -45,7 +45,7 @@ def _attempt(kind="double", case=1, x=(1.0, -0.4), peak=None, snr=None, flux=Non
 
 
 class _RejectAll(Check):
-    status, settings = "first", ("max_fifth",)
+    status, settings = "first", ("max_extended",)
 
     def applies(self, a):
         return True

@@ -44,12 +44,12 @@ def test_quads_doubles_and_non_lenses():
     assert (d["kind"] == "double").all() and (d["chi2"] < 1).all() and d["is_lens"].all()
     # random points fitted as a quad leave the others of a crowded field behind; where no
     # model has their images the status says so (never "ok" with an infinite chi2)
-    assert np.isin(n["status"], ["ok", "fifth_source", "no_model"]).all()
+    assert np.isin(n["status"], ["ok", "extended", "no_model"]).all()
     assert np.all(np.isfinite(n["chi2"][n["status"] == "ok"]))
     assert all(r["note"].startswith("no model has an image") and np.isinf(r["chi2"])
                for r in n[n["status"] == "no_model"])
     # a vetoed row keeps its fit (recorded, not erased)
-    assert all(np.isfinite(r["theta_e"]) and r["note"] for r in n[n["status"] == "fifth_source"])
+    assert all(np.isfinite(r["theta_e"]) and r["note"] for r in n[n["status"] == "extended"])
     # chance alignments can fit (paper Fig. 6 e, f); the SIE of doubles, whose ellipticity
     # bends a pair off the line through the centre, accepts one more of these eight
     assert n["is_lens"].sum() <= 3
@@ -305,7 +305,7 @@ def test_a_star_forming_ring_is_not_taken_for_a_quad():
     the quasar image about the lens."""
     args, var, _ = _study_mock("mock_ring_5073")
     plain = classify_object(*args, 0.186, **var,
-                            settings=Settings(max_extended=0.0, max_fifth=0.0))
+                            settings=Settings(max_extended=0.0))
     assert plain["is_lens"] and plain["kind"] == "quad" and plain["ext_frac"] > 0.5
     r = classify_object(*args, 0.186, **var, settings=Settings(max_extended=0.2))
     assert not r["is_lens"]
@@ -376,27 +376,26 @@ def test_case_conflict_rejects_a_galaxy_core_taken_for_a_cross():
         Settings(max_peak_offset=-1.0)
 
 
-def test_a_fifth_point_source_rejects_a_ring_of_knots():
+def test_a_ring_of_five_knots_is_a_quad_lens_and_its_fifth_knot_is_drawn(tmp_path):
     """Study mock dud00043 (seed 2), a star-forming ring with more knots than four: four
     of them make a quad lens (chi2 1.3, its extended flux under the limit), and the
-    quasar image keeps another knot, 0.8 times as bright as the faintest "image".  A quad
-    lens has four bright images, and no fifth away from its centre."""
+    quasar image keeps another knot, 0.8 times as bright as the faintest "image".  The
+    veto of such a fifth source was removed (2026-12-18, docs/steps.md: on held-out mocks
+    it rejected 9 true quads for none of the false ones); the candidate's figure marks
+    the fifth knot for the eye, and an old configuration that sets it is told why."""
+    from chitah.evaluation.figures import candidate_figure
+
     args, var, _ = _study_mock("mock_ring_5043")
-    off = classify_object(*args, 0.186, **var, settings=Settings(max_fifth=0.0))
-    assert off["is_lens"] and off["kind"] == "quad" and off["ext_frac"] < 0.2
-    assert off["fifth_frac"] > 0.6  # measured with the limit off too
-    r = classify_object(*args, 0.186, **var, settings=Settings(max_fifth=0.45, fifth_min_snr=3.0))
-    assert r["status"] == "fifth_source" and not r["is_lens"]
-    assert r["fifth_frac"] > 0.6  # of the template attempt, which kept the knot
-    # the veto is recorded, not written over the fit: its numbers stay, with the reason
-    assert r["kind"] == "quad" and r["chi2"] < 4 and np.isfinite(r["theta_e"])
-    assert r["chi2_1"] == r["chi2"] and r["note"].startswith("a fifth source 0.")
-    # the knot is a 5.6 sigma source; a limit above that lets the quad through again
-    assert classify_object(*args, 0.186, **var, settings=Settings(fifth_min_snr=8.0))["is_lens"]
-    with pytest.raises(ValueError, match="max_fifth"):
-        Settings(max_fifth=-0.1)
-    with pytest.raises(ValueError, match="fifth_min_snr"):
-        Settings(fifth_min_snr=-1.0)
+    r = classify_object(*args, 0.186, **var)
+    assert r["is_lens"] and r["kind"] == "quad" and r["ext_frac"] < 0.2
+    assert "fifth_frac" not in r
+    drawn = candidate_figure(tmp_path / "ring.png", args[0], args[1], r, pixel_scale=0.186,
+                             psf_g=args[2], psf_z=args[3], var_g=var["var_g"],
+                             var_z=var["var_z"], dpi=100)
+    assert drawn["fifth"][2] > 0.6 * np.min(r["img_flux"])  # the knot, marked
+    for key in ("max_fifth", "fifth_min_snr"):
+        with pytest.raises(ValueError, match=f"'{key}' was removed on 2026-12-18"):
+            Settings.from_dict({key: 0.45})
 
 
 @pytest.mark.parametrize(("band", "value", "where"), [("g", 1e30, (1, 1)), ("z", 1e30, (0, 42)),

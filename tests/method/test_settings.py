@@ -51,7 +51,7 @@ def test_from_dict_names_unknown_keys_and_round_trips():
 def test_paper_preset_turns_the_extensions_off_and_takes_changes():
     d, p = Settings().to_dict(), Settings.paper().to_dict()
     assert {k for k in d if d[k] != p[k]} >= {"use_variance", "image_plane", "two_colour",
-                                              "light_limit", "max_fifth", "recentre_fwhm"}
+                                              "light_limit", "max_extended", "recentre_fwhm"}
     assert Settings.paper(chi2_quad=3.0).chi2_quad == 3.0
     assert Settings.paper().digest() != Settings().digest()
     assert Settings().with_(chi2_quad=2.0).digest() != Settings().digest()

@@ -235,21 +235,6 @@ properties:
       rings, spiral arms and colour gradients, not a quasar''s point-like images.  0 disables it.  It
       would also reject a lensed quasar whose host''s arc is that bright in the quasar image.  Beyond
       the paper. Default 0.2, paper 0.0.'
-  max_fifth:
-    type: number
-    minimum: 0
-    description: '[checks beyond the paper] Potential quads whose quasar image keeps, after the four point
-      sources, a point source brighter than this fraction of the faintest image (about the lens, more
-      than 1 FWHM from its centre and from every image; :func:`chitah.method.pointsources.fifth_source`)
-      get ``status = "fifth_source"``: a quad lens has four bright images, a ring or an arm any number
-      of knots.  0 disables it.  It would also reject a quad with a bright companion galaxy inside its
-      images.  Beyond the paper. Default 0.45, paper 0.0.'
-  fifth_min_snr:
-    type: number
-    minimum: 0
-    description: '[checks beyond the paper] With ``max_fifth``, only a fifth source of at least this signal-to-noise
-      (with ``use_variance``) rejects: the faintest image of a faint quad is a few sigma, and a noise
-      peak can be half as bright. Default 3.0, paper 3.0.'
   min_snr:
     type: number
     minimum: 0
