@@ -134,8 +134,9 @@ def separated_images(g, z, psf_g, psf_z, case, *, var_g=None, var_z=None, settin
 def _residual(quasar, row, fwhm, pixel_scale):
     """``Q`` less everything the classification fitted to it (templates, nuisance
     sources) and the row's point sources, and the brightest point source left about a
-    quad lens (arcsec, cutout frame; None unless a quad), as
-    :class:`chitah.method.checks.FifthSource` measures it."""
+    quad lens (arcsec, cutout frame; None unless a quad;
+    :func:`chitah.method.pointsources.fifth_source`: a lens has four bright images, a ring
+    of knots more, for the eye to judge)."""
     q_img = quasar.points_only()
     ny, nx = q_img.shape
     cx, cy = (nx - 1) / 2, (ny - 1) / 2

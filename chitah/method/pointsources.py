@@ -529,7 +529,8 @@ def fifth_source(residual, weights, psf, x, y, x0, y0, fwhm, *, exclusion=1.0):
     The residual (quasar image minus the point-source fit) is matched-filtered with the
     PSF, which gives at each pixel the flux of a point source there, and its maximum is
     taken in the disc about the lens centre of radius the farthest image's distance plus
-    1 FWHM, outside ``exclusion`` FWHM of the lens centre and of every image.
+    1 FWHM, outside ``exclusion`` FWHM of the lens centre and of every image.  The
+    candidate figure marks it (a veto on it was removed on 2026-12-18: docs/steps.md).
 
     Parameters
     ----------
