@@ -17,6 +17,12 @@ min_version("9.0")
 configfile: "config.yaml"
 
 
+# a key of the classify: block that was removed is named with why, before the schema
+# (which would only call it unexpected)
+from chitah.method.settings import removed_keys_message
+
+if removed_keys_message(config.get("classify") or {}):
+    sys.exit(f"chitah workflow: config classify: {removed_keys_message(config['classify'])}")
 validate(config, "workflow/schemas/config.schema.yaml")
 
 

@@ -56,10 +56,10 @@ def variants():
     for step in STEPS:  # each of its settings that the paper sets and the default changes
         for switch in step.settings:
             if switch in PAPER and getattr(default, switch) != PAPER[switch]:
-                out.setdefault(f"-{switch}", {switch: PAPER[switch]})
+                out.setdefault(f"no_{switch}", {switch: PAPER[switch]})
     for switch in OTHER:
         if getattr(default, switch) != PAPER[switch]:
-            out[f"-{switch}"] = {switch: PAPER[switch]}
+            out[f"no_{switch}"] = {switch: PAPER[switch]}
     return out
 
 
@@ -80,7 +80,9 @@ def survey(runs, out, changes, pool):
 
     scores, times = [], []
     for run in runs:
-        wd = sorted(Path(run).glob("run_*"))[-1]
+        # the newest run of the folder (bench_survey.py names them by commit)
+        wd = max(Path(run).glob("run_*/results/bench/candidates.h5"),
+                 key=lambda p: p.stat().st_mtime).parents[2]
         truth = next(Path(run).glob("release_*/truth.ecsv"))
         new = out / Path(run).name
         (new / "results/bench/classify").mkdir(parents=True, exist_ok=True)
@@ -138,20 +140,22 @@ def study(folder, changes, label, args):
     q = r["roc"]["quad"]["bright"]["large"]["marked"]["4.0"]
     d = r["roc"]["double"]["bright"]["large"]["marked"]["1.0"]
     return {"quad": (q["tpr"], q["fpr"]), "double": (d["tpr"], d["fpr"]),
-            "counts": _study_counts(folder, r["settings"])}
+            "counts": _study_counts(folder, r["settings"], r["simulation"]["key"])}
 
 
-def _study_counts(folder, settings):
+def _study_counts(folder, settings, key):
     """Over every mock of all groups: (true quads found as quad lenses, other mocks
     taken for quad lenses, true doubles found as doubles, others taken for doubles)."""
     from astropy.table import Table
 
+    from chitah.evaluation.study import code_digest
     from chitah.io.catalog import read_catalog
     from chitah.method.settings import Settings
 
+    # the files chitah.evaluation.study.run_study names: this mock set, settings and code
     digest = Settings.from_dict(settings).digest()
-    cat = read_catalog(next(Path(folder).glob(f"catalogue_*_{digest}_*.h5")))
-    truth = Table.read(next(Path(folder).glob("truth_*.ecsv")), format="ascii.ecsv")
+    cat = read_catalog(Path(folder) / f"catalogue_{key}_{digest}_{code_digest()}.h5")
+    truth = Table.read(Path(folder) / f"truth_{key}.ecsv", format="ascii.ecsv")
     kind, lens = np.asarray(cat["kind"]), np.asarray(cat["is_lens"], bool)
     typ = np.asarray(truth["type"])
     out = []
@@ -197,7 +201,11 @@ def main():
     todo = variants()
     for item in args.variant or ():
         name, _, changes = item.partition("=")
-        todo[name] = json.loads(changes)
+        try:
+            todo[name] = json.loads(changes)
+        except ValueError:
+            ap.error(f"--variant {item!r}: expected NAME=JSON, e.g. "
+                     "'strict={\"chi2_quad\": 3}'")
     if args.only:
         todo = {k: v for k, v in todo.items() if k == "default" or k in args.only}
     results = {}
@@ -211,18 +219,24 @@ def main():
           "all mocks: quads found / false, doubles found / false | "
           "CASTLES q/d | real pixels q/d | COSMOS (chi2, theta_e) | HSC+BASS candidates |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    from chitah.evaluation.study import code_digest
+
+    code = code_digest()
     with ProcessPoolExecutor(max_workers=2) as pool:
         for name, changes in todo.items():
             t0 = time.perf_counter()
             done = out / name / "result.json"
-            if done.exists():  # a variant of an earlier run of the same folder: reused
+            inputs = {"changes": changes, "code": code, "runs": [str(r) for r in args.runs],
+                      "study": args.study, "data": args.data}
+            if done.exists():  # an earlier run of the same variant, inputs and code: reused
                 r = json.loads(done.read_text())
-                results[name] = r
-                print(r["line"], flush=True)
-                continue
+                if r.get("inputs") == inputs:
+                    results[name] = r
+                    print(r["line"], flush=True)
+                    continue
             scores, ms = survey(args.runs, out / name, changes, pool)
             p = _pool_survey(scores)
-            r = {"changes": changes, "ms_per_object": ms, "survey": p,
+            r = {"changes": changes, "inputs": inputs, "ms_per_object": ms, "survey": p,
                  "per_release": scores}
             r["ms_bench_mix"] = mix = bench_mix(systems, changes)
             cells = [f"{mix:.1f}", f"{ms:.1f}", "{}/{}".format(*p["quad"]),

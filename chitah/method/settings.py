@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass, fields, replace
 import numpy as np
 
 __all__ = ["CHOICES", "GROUPS", "PAPER", "PRESETS", "RANGES", "REMOVED", "Settings",
-           "config_schema"]
+           "config_schema", "removed_keys_message"]
 
 
 @dataclass(frozen=True)
@@ -287,10 +287,9 @@ class Settings:
         if preset not in PRESETS:
             raise ValueError(f"Settings: preset must be one of {list(PRESETS)}, got {preset!r}")
         names = {f.name for f in fields(cls)}
-        gone = sorted(set(d) & set(REMOVED))
+        gone = removed_keys_message(d)
         if gone:
-            msg = "Settings: " + "; ".join(f"{k!r} {REMOVED[k]}" for k in gone)
-            raise ValueError(msg)
+            raise ValueError(f"Settings: {gone}")
         unknown = set(d) - names
         if unknown:
             msg = f"Settings: unknown key(s) {sorted(unknown)}; known: {sorted(names)}"
@@ -379,6 +378,13 @@ GROUPS = {
     "decision (Section 4) and the Case 3/4 retry": (
         "chi2_quad", "chi2_double", "retry", "quad_over_double", "retry_all"),
 }
+
+
+def removed_keys_message(d):
+    """Why each key of the mapping ``d`` that was a setting and is no more was removed
+    (:data:`REMOVED`), one clause per key; "" when there is none."""
+    gone = sorted(set(d) & set(REMOVED)) if isinstance(d, dict) else []
+    return "; ".join(f"{k!r} {REMOVED[k]}" for k in gone)
 
 
 def _in_range(v, bounds):

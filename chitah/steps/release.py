@@ -277,6 +277,8 @@ def concatenate_rows(parts):
         for name in first.names:
             if name in p.dtype.names:
                 part[name] = p[name]
+            elif part.dtype[name].kind == "f":  # a column an older part lacks: unknown
+                part[name] = np.nan
         out.append(part)
     return np.concatenate(out)
 

@@ -44,12 +44,10 @@ def test_quads_doubles_and_non_lenses():
     assert (d["kind"] == "double").all() and (d["chi2"] < 1).all() and d["is_lens"].all()
     # random points fitted as a quad leave the others of a crowded field behind; where no
     # model has their images the status says so (never "ok" with an infinite chi2)
-    assert np.isin(n["status"], ["ok", "extended", "no_model"]).all()
+    assert np.isin(n["status"], ["ok", "no_model"]).all()
     assert np.all(np.isfinite(n["chi2"][n["status"] == "ok"]))
     assert all(r["note"].startswith("no model has an image") and np.isinf(r["chi2"])
                for r in n[n["status"] == "no_model"])
-    # a vetoed row keeps its fit (recorded, not erased)
-    assert all(np.isfinite(r["theta_e"]) and r["note"] for r in n[n["status"] == "extended"])
     # chance alignments can fit (paper Fig. 6 e, f); the SIE of doubles, whose ellipticity
     # bends a pair off the line through the centre, accepts one more of these eight
     assert n["is_lens"].sum() <= 3
@@ -372,6 +370,8 @@ def test_case_conflict_rejects_a_galaxy_core_taken_for_a_cross():
     r = classify_object(*args, 0.186, **var, settings=Settings(max_peak_offset=0.5,
                                                                retry_all=True))
     assert r["case_2"] == 4 and r["status_2"] == "case_conflict"
+    # the veto is recorded, not written over the fit: the attempt keeps its chi2
+    assert np.isfinite(r["chi2_2"]) and r["chi2_2"] < 4
     with pytest.raises(ValueError, match="max_peak_offset"):
         Settings(max_peak_offset=-1.0)
 
@@ -380,8 +380,8 @@ def test_a_ring_of_five_knots_is_a_quad_lens_and_its_fifth_knot_is_drawn(tmp_pat
     """Study mock dud00043 (seed 2), a star-forming ring with more knots than four: four
     of them make a quad lens (chi2 1.3, its extended flux under the limit), and the
     quasar image keeps another knot, 0.8 times as bright as the faintest "image".  The
-    veto of such a fifth source was removed (2026-12-18, docs/steps.md: on held-out mocks
-    it rejected 9 true quads for none of the false ones); the candidate's figure marks
+    veto of such a fifth source was removed (2026-12-18, docs/steps.md: on 1,920 held-out
+    mocks it rejected 20 true quads for 6 false ones); the candidate's figure marks
     the fifth knot for the eye, and an old configuration that sets it is told why."""
     from chitah.evaluation.figures import candidate_figure
 

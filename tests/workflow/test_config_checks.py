@@ -108,3 +108,13 @@ def test_the_schema_names_classify_values_of_the_wrong_type(block, name):
     with pytest.raises(WorkflowError, match=name):
         validate(config, str(ROOT / "workflow/schemas/config.schema.yaml"))
     validate(_config(), str(ROOT / "workflow/schemas/config.schema.yaml"))  # the valid one
+
+
+def test_a_removed_classify_key_is_named_with_why_before_the_schema(tmp_path):
+    """An old config that still sets a removed setting is told it was removed and why
+    (the schema alone would only call it unexpected, with a page of schema)."""
+    res = run_snakemake(tmp_path, _config(classify={"max_fifth": 0.45}), "-n", check=False)
+    out = res.stdout + res.stderr
+    assert res.returncode != 0
+    assert "config classify: 'max_fifth' was removed on 2026-12-18" in out, out[-2000:]
+    assert "delete the key" in out and "Additional properties" not in out
