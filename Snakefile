@@ -21,8 +21,9 @@ configfile: "config.yaml"
 # (which would only call it unexpected)
 from chitah.method.settings import removed_keys_message
 
-if removed_keys_message(config.get("classify") or {}):
-    sys.exit(f"chitah workflow: config classify: {removed_keys_message(config['classify'])}")
+_removed = removed_keys_message(config.get("classify") or {})
+if _removed:
+    sys.exit(f"chitah workflow: config classify: {_removed}")
 validate(config, "workflow/schemas/config.schema.yaml")
 
 

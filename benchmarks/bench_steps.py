@@ -226,7 +226,7 @@ def main():
         for name, changes in todo.items():
             t0 = time.perf_counter()
             done = out / name / "result.json"
-            inputs = {"changes": changes, "code": code, "runs": [str(r) for r in args.runs],
+            inputs = {"changes": changes, "code": code, "runs": [str(p) for p in args.runs],
                       "study": args.study, "data": args.data}
             if done.exists():  # an earlier run of the same variant, inputs and code: reused
                 r = json.loads(done.read_text())
