@@ -129,9 +129,9 @@ def _pool_survey(scores):
 
 
 def study(folder, changes, label, args):
-    """The realistic study mocks in ``folder`` classified with ``changes``."""
+    """The study mocks in ``folder`` (``--population``) classified with ``changes``."""
     cmd = [sys.executable, "-m", "chitah.cli", "study", "-o", str(folder), "--population",
-           "realistic", "--psf", "gaussian", "--seed", str(args.study_seed), "--n-quads",
+           args.population, "--psf", "gaussian", "--seed", str(args.study_seed), "--n-quads",
            str(args.n_quads), "--n-doubles", str(args.n_doubles), "--n-duds",
            str(args.n_duds), "--jobs", "2", "--quiet", "--label", label,
            "--settings", json.dumps(changes)]
@@ -184,6 +184,8 @@ def main():
     ap.add_argument("--runs", nargs="+", required=True, help="bench_survey.py --keep folders")
     ap.add_argument("--study", help="folder of the realistic study mocks (made if absent)")
     ap.add_argument("--study-seed", type=int, default=67)
+    ap.add_argument("--population", choices=("realistic", "study"), default="realistic",
+                    help="the mocks of --study: realistic (default) or the paper's bench")
     ap.add_argument("--n-quads", type=int, default=200)
     ap.add_argument("--n-doubles", type=int, default=200)
     ap.add_argument("--n-duds", type=int, default=80)
@@ -227,7 +229,8 @@ def main():
             t0 = time.perf_counter()
             done = out / name / "result.json"
             inputs = {"changes": changes, "code": code, "runs": [str(p) for p in args.runs],
-                      "study": args.study, "data": args.data}
+                      "study": args.study, "study_seed": args.study_seed,
+                      "population": args.population, "data": args.data}
             if done.exists():  # an earlier run of the same variant, inputs and code: reused
                 r = json.loads(done.read_text())
                 if r.get("inputs") == inputs:

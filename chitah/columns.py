@@ -63,11 +63,12 @@ COLUMNS = [
                          "farthest image (less 2 sigma of its noise, with variances), over "
                          "the images' summed flux; high for rings, arms, colour gradients "
                          "(the 'extended' veto: above max_extended)"),
-    ("flux_excess", _F, "mag", "doubles: how much brighter the image of smaller "
-                               "magnification is, relative to the other, than the model "
-                               "allows: 2.5 log10 of the observed flux ratio over the "
-                               "model's magnification ratio; large when galaxy light was "
-                               "taken for the inner image (recorded, not a veto)"),
+    ("flux_excess", _F, "mag", "doubles of Cases 1 and 3: how much brighter the inner "
+                               "image (nearer the lens-light centre) is, relative to the "
+                               "outer, than an SIS allows: 2.5 log10 of the observed "
+                               "flux ratio over r_in / r_out; large when the galaxy's own "
+                               "centre was taken for the inner image (the 'flux_excess' "
+                               "veto: above max_flux_excess)"),
     ("n_model_images", "i1", "", "images of the best model (image-plane refinement only)"),
     ("theta_e_circ", _F, "arcsec", "circularised Einstein radius sqrt(q) theta_e"),
     ("q", _F, "", "axis ratio of the mass (1 for the SIS)"),

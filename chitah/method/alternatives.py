@@ -292,8 +292,9 @@ class Templates(_Again):
 
     settings, flag = ("lens_templates",), "templates"
     #: Statuses the templates may mend: they take up the lens residual that made an image
-    #: too faint, left extended light or moved an image off the model's place.
-    mends = ("ok", "no_model", "faint_images", "extended")
+    #: too faint, left extended light, moved an image off the model's place or was read
+    #: as a bright inner image.
+    mends = ("ok", "no_model", "faint_images", "extended", "flux_excess")
     #: Radius (PSF FWHM) about each source where the templates' amplitudes are not fitted.
     exclusion = 1.2
 

@@ -155,7 +155,7 @@ class Attempt:
     chi2_flux: float = np.nan
     n_model_images: int = 0
     ext_frac: float = np.nan  # extended quasar-image flux over the point sources' (quads)
-    flux_excess: float = np.nan  # doubles: the demagnified image's excess over the model (mag)
+    flux_excess: float = np.nan  # doubles: the inner image's excess over an SIS (mag)
     fit: object = None
     flags: int = 0
     templates: bool = False

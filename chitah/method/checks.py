@@ -192,32 +192,59 @@ class Unresolved(Check):
 
 
 class FluxExcess(Check):
-    """Doubles: how much brighter the image of smaller |mu| is, relative to the other,
-    than the fitted model allows (mag).  Recorded, not a veto.
+    """Potential doubles whose inner image is brighter, relative to the outer, than a
+    singular isothermal sphere allows by more than ``max_flux_excess`` mag (column
+    ``flux_excess``, recorded also with the veto off).
 
-    Large values where that image is demagnified (|mu| < 1) mark a galaxy's own centre
-    read as the inner image, but 5 of the 22 rendered CASTLES doubles the classifier
-    recovers have 3.0-8.5 mag too (HE0512-3329, FBQ0951+2635, Q0957+561, HE1104-1805,
-    B2108+213: the fit takes galaxy light for the inner image, or the real flux ratio is
-    anomalous), so it ranks candidates for inspection rather than removing them.
+    An SIS images a source into two images on opposite sides of its centre with
+    ``|mu_in / mu_out| = r_in / r_out`` (radii from the centre; exact for the SIS, to a
+    factor of ~2 for the ellipticities and shears of real lenses), so
+    ``flux_excess = 2.5 log10[(F_in / F_out) / (r_in / r_out)]``, the radii from the
+    lens-light centre.  A galaxy's own core read as the inner image (0.02-0.15" from the
+    light centre and a quarter to all of the outer image's flux: the commonest false
+    double on survey fields) has 3-6 mag.  Real doubles are anomalous (microlensing,
+    dust), mostly fainter than the SIS says: the 38 CASTLES doubles (HST photometry)
+    reach +2.2 mag (HE1104-1805), with an rms of 1.1 mag; in ground-based seeing the
+    lens light adds to the measured inner flux, hence the limit of 3.
+
+    Only Cases 1 and 3 are checked, where the lens outshines the quasar in its band
+    (Table 1): in Cases 2 and 4 the lens-light centroid is pulled onto the quasar's
+    brightest image (0.6" in the rendered HE1104-1805), which then reads as a bright
+    inner image.  A vetoed double is still fitted (its numbers recorded; ``chitah
+    redecide --allow flux_excess`` takes the veto back) and the templates may mend it.
     """
 
-    column, kinds, measured_when_off = "flux_excess", ("double",), True
-
-    def enabled(self, settings):
-        return False
+    status, settings, column, kinds = "flux_excess", ("max_flux_excess",), "flux_excess", \
+        ("double",)
+    measured_when_off = True
 
     def applies(self, a):
-        # not after Unresolved rejected it (the column is NaN for a double not fitted as one)
-        return a.kind in self.kinds and a.fit is not None and a.status == "ok"
+        return a.kind in self.kinds and a.case in (1, 3)
+
+    @staticmethod
+    def excess(x, y, flux, center):
+        """``2.5 log10[(F_in / F_out) / (r_in / r_out)]`` (mag) of the two images ``x, y``
+        (arcsec) with fluxes ``flux`` about ``center`` (arcsec); NaN where a flux is not
+        positive, inf for an inner image on the centre."""
+        r = np.hypot(np.asarray(x, float) - center[0], np.asarray(y, float) - center[1])
+        f = np.asarray(flux, float)
+        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(f)) and np.all(f > 0)):
+            return np.nan
+        i = int(np.argmin(r))
+        if r[1 - i] <= 0:
+            return np.nan
+        with np.errstate(divide="ignore"):
+            return float(2.5 * np.log10((f[i] / f[1 - i]) / (r[i] / r[1 - i])))
 
     def measure(self, a, settings):
-        mu = np.abs(np.asarray(a.fit.magnification, float)[:2])
-        f = np.asarray(a.flux[:2], float)
-        if not (np.all(np.isfinite(mu)) and np.all(mu > 0) and np.all(f > 0)):
-            return None
-        i = int(np.argmin(mu))
-        a.flux_excess = float(2.5 * np.log10((f[i] / f[1 - i]) / (mu[i] / mu[1 - i])))
+        a.flux_excess = self.excess(a.x[:2], a.y[:2], a.flux[:2], a.center)
+
+    def rejects(self, a, value, settings):
+        return bool(a.flux_excess > settings.max_flux_excess)
+
+    def note(self, a, settings):
+        return (f"inner image {a.flux_excess:.1f} mag brighter than an SIS allows (limit "
+                f"{settings.max_flux_excess:g})")
 
 
 class OneColour(Check):
@@ -322,8 +349,8 @@ class Underluminous(Check):
 #: The checks of each stage, in the order they run.
 CHECKS = {
     "configured": (FaintImages(),),
-    "before_fit": (ExtendedLight(), CaseConflict()),
-    "after_fit": (Unresolved(), FluxExcess()),
+    "before_fit": (ExtendedLight(), CaseConflict(), FluxExcess()),
+    "after_fit": (Unresolved(),),
 }
 
 #: The statuses of the checks that reject an attempt before its lens model: such an

@@ -69,7 +69,8 @@ class Settings:
         one measurement: their summed flux is compared with their summed magnification.
         0 compares every image.  Beyond the paper.
     (The flux term is for quads only: an SIE's flux ratio of a double is too loose a
-    prediction, and real doubles break it; the catalogue's ``flux_excess`` records it.)
+    prediction, and real doubles break it; ``max_flux_excess`` bounds a double's inner
+    image from above only.)
     gamma_max : float
         Largest external shear of ``sie_shear``.
     double_ratio, double_angle : float
@@ -119,6 +120,17 @@ class Settings:
         "extended"``: star-forming rings, spiral arms and colour gradients, not a quasar's
         point-like images.  0 disables it.  It would also reject a lensed quasar whose
         host's arc is that bright in the quasar image.  Beyond the paper.
+    max_flux_excess : float
+        Potential doubles whose inner image (the one nearer the lens-light centre) is
+        brighter, relative to the outer, than a singular isothermal sphere allows by more
+        than this many magnitudes get ``status = "flux_excess"`` (fitted for the record),
+        in Cases 1 and 3 (the lens outshines the quasar in its band, so its light centre
+        is its own).  An SIS images a source into ``F_in / F_out = r_in / r_out`` (radii
+        from the lens centre): an "inner image" on the galaxy's own centre and nearly as
+        bright as the outer one is the galaxy's core, not a demagnified quasar image.  The
+        38 CASTLES doubles reach at most 2.2 mag (HE1104-1805, in HST photometry; rms
+        1.1 mag, most below 0), and blending with the lens in ground-based seeing adds to
+        the measured inner flux.  0 disables it.  Beyond the paper.
     lens_templates : {"off", "best", "always"}
         Remove the lens-light residual shapes left in the quasar image (the lens image,
         its radial derivative, gradient and Laplacian: colour gradients, PSF mismatch,
@@ -219,6 +231,7 @@ class Settings:
     recentre_fwhm: float = 0.75
     refit_below: float = 8.0
     max_extended: float = 0.2
+    max_flux_excess: float = 3.0
     min_snr: float = 0.0
     double_min_snr: float = 5.0
     theta_e_min_fwhm: float = 0.5
@@ -311,7 +324,7 @@ PAPER = {
     "use_variance": False, "smooth_peaks": False, "merge_fwhm": 0.0, "image_plane": False,
     "tensor_restart": False, "centre_exclusion": 0.0, "outlier_ratio": 0.0,
     "quad_from_double": False, "recentre_fwhm": 0.0,
-    "refit_below": 0.0, "max_extended": 0.0,
+    "refit_below": 0.0, "max_extended": 0.0, "max_flux_excess": 0.0,
     "flux_at_model": False, "flux_pair_fwhm": 0.0, "flux_sigma": 0.0,
     "lens_templates": "off", "min_snr": 0.0, "double_min_snr": 0.0, "theta_e_min_fwhm": 0.0,
     "centroid_start": "peak", "max_peak_offset": 0.0, "quad_over_double": False,
@@ -352,7 +365,7 @@ RANGES = {
     "double_ratio": (0, 1, False, True), "double_angle": (0, 180, True, True),
     "n_sources": (2, None, True, True), "merge_fwhm": _NONNEG, "centre_exclusion": _NONNEG,
     "outlier_ratio": _NONNEG, "recentre_fwhm": _NONNEG, "refit_below": _NONNEG,
-    "max_extended": _NONNEG,
+    "max_extended": _NONNEG, "max_flux_excess": _NONNEG,
     "min_snr": _NONNEG, "double_min_snr": _NONNEG, "theta_e_min_fwhm": _NONNEG,
     "centroid_radius": _POS, "max_peak_offset": _NONNEG, "light_limit": _NONNEG,
     "max_bad_fraction": (0, 1, True, False), "kernel_ratio_level": _UNIT_OPEN,
@@ -373,7 +386,7 @@ GROUPS = {
         "double_e_sigma", "q_min", "gamma_max", "image_plane", "image_plane_below",
         "tensor_restart", "refit_below", "flux_sigma", "flux_at_model", "flux_pair_fwhm"),
     "checks beyond the paper": (
-        "max_extended", "min_snr", "double_min_snr",
+        "max_extended", "max_flux_excess", "min_snr", "double_min_snr",
         "theta_e_min_fwhm", "max_peak_offset", "light_limit"),
     "decision (Section 4) and the Case 3/4 retry": (
         "chi2_quad", "chi2_double", "retry", "quad_over_double", "retry_all"),

@@ -3,6 +3,7 @@
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from chitah.columns import COLUMNS
 from chitah.method.attempt import Attempt, ImageFit, QuasarImage
@@ -116,11 +117,28 @@ def test_faint_images_every_image_in_the_model_must_be_detected():
     assert off.status == "ok"
 
 
-def test_an_unresolved_double_gets_no_flux_excess():
-    small, large = _attempt(flux=(3.0, 1.0)), _attempt(flux=(3.0, 1.0))
-    small.fit = SimpleNamespace(theta_e=0.1, magnification=np.array([2.5, 0.5]))
-    large.fit = SimpleNamespace(theta_e=1.2, magnification=np.array([2.5, 0.5]))
-    run_checks([small, large], Settings(theta_e_min_fwhm=0.5), "after_fit",
-               checks=[Unresolved(), FluxExcess()])
-    assert small.status == "unresolved" and np.isnan(small.flux_excess)
-    assert large.status == "ok" and np.isfinite(large.flux_excess)
+def test_a_bright_inner_image_on_the_galaxy_centre_is_vetoed_only_where_the_galaxy_dominates():
+    """The SIS says F_in / F_out = r_in / r_out: a "double" whose inner image sits 0.05"
+    from the light centre with half the outer's flux is 3.3 mag too bright; an image
+    pair with the SIS's own ratio has 0.  In Cases 2 and 4 (the quasar outshines the
+    lens in z) the light centre is pulled onto quasar light: not checked there."""
+    s = Settings(max_flux_excess=3.0)
+    core = _attempt(x=(2.0, -0.05), flux=(1.0, 0.5))
+    sis = _attempt(x=(2.0, -0.4), flux=(1.0, 0.2))
+    quasar_dominated = _attempt(case=2, x=(2.0, -0.05), flux=(1.0, 0.5))
+    run_checks([core, sis, quasar_dominated], s, "before_fit", checks=[FluxExcess()])
+    assert core.status == "flux_excess" and "3.3 mag" in core.note
+    assert core.flux_excess == pytest.approx(2.5 * np.log10(0.5 / (0.05 / 2.0)))
+    assert sis.status == "ok" and abs(sis.flux_excess) < 1e-12
+    assert quasar_dominated.status == "ok" and np.isnan(quasar_dominated.flux_excess)
+    off = _attempt(x=(2.0, -0.05), flux=(1.0, 0.5))
+    run_checks([off], Settings.paper(), "before_fit", checks=[FluxExcess()])
+    assert off.status == "ok" and off.flux_excess > 3  # recorded with the veto off
+
+
+def test_flux_excess_is_nan_for_a_flux_that_is_not_positive_and_inf_on_the_centre():
+    assert np.isnan(FluxExcess.excess([2.0, -0.4], [0.0, 0.0], [1.0, -0.1], (0.0, 0.0)))
+    assert FluxExcess.excess([2.0, 0.0], [0.0, 0.0], [1.0, 0.1], (0.0, 0.0)) == np.inf
+    # which image is inner is decided by the radii, not by the order or the fluxes
+    assert FluxExcess.excess([-0.4, 2.0], [0.0, 0.0], [0.2, 1.0], (0.0, 0.0)) == \
+        pytest.approx(0.0, abs=1e-12)

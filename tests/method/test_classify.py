@@ -264,37 +264,35 @@ def test_flux_term_allows_one_faint_saddle_and_compares_an_unresolved_pair_by_it
     assert chi2(split, mu, 0.7, x, y, 0.1) == chi2(split, mu, 0.7)  # too far to be one
 
 
-def test_flux_excess_of_a_double_is_measured_against_its_model():
-    """An SIS double fitted to its exact images: with the model's fluxes the excess of the
-    demagnified image is 0, with the fluxes swapped (a bright blob at the inner image's
-    place, as a galaxy's own centre) it is the model's ratio twice over; it is recorded
-    and vetoes nothing."""
-    from chitah.lensmodel import fit_sie_double_batch
+def test_flux_excess_agrees_with_the_sis_fit_of_a_double():
+    """For an SIS double fitted to its exact images, r_in / r_out (the check's prediction,
+    from the lens centre) is the fitted model's |mu_in / mu_out|: with the model's fluxes
+    the excess is 0, with the fluxes swapped (a bright blob at the inner image's place,
+    as a galaxy's own centre) it is the model's ratio twice over, and a real anomaly of
+    1 mag reads 1 mag."""
+    from chitah.lensmodel import fit_sis_batch
     from chitah.method.attempt import Attempt, ImageFit
     from chitah.method.checks import FluxExcess
 
     theta_e, beta = 1.2, 0.8  # inner image at 0.4", outer at 2.0": |mu| 0.5 and 2.5
     x = np.array([[theta_e + beta, -(theta_e - beta)]])
-    fit = fit_sie_double_batch(x, np.zeros((1, 2)), np.zeros((1, 2)))[0]
+    fit = fit_sis_batch(x, np.zeros((1, 2)), np.zeros((1, 2)))[0]
     mu = np.abs(fit.magnification)
-    np.testing.assert_allclose(mu, [2.5, 0.5], rtol=0.05)
+    np.testing.assert_allclose(mu, [2.5, 0.5], rtol=1e-3)
 
     def attempt(flux):
-        a = Attempt("blue", kind="double", images=ImageFit(x[0], np.zeros(2),
-                                                           np.asarray(flux, float)))
-        a.fit = fit
+        a = Attempt("blue", kind="double", case=1,
+                    images=ImageFit(x[0], np.zeros(2), np.asarray(flux, float)))
+        a.center = np.zeros(2)
         return a
 
     good, flipped = attempt(3 * mu), attempt(3 * mu[::-1])
-    anomalous, bad = attempt(3 * mu * [1.0, 10**0.4]), attempt([1.0, -1.0])
-    for a in (good, flipped, anomalous, bad):
+    anomalous = attempt(3 * mu * [1.0, 10**0.4])
+    for a in (good, flipped, anomalous):
         FluxExcess().measure(a, Settings())
-    assert not FluxExcess().enabled(Settings())
-    assert abs(good.flux_excess) < 1e-9
-    assert flipped.flux_excess == pytest.approx(5 * np.log10(mu[0] / mu[1]), abs=1e-9)
-    assert anomalous.flux_excess == pytest.approx(1.0, abs=1e-9)
-    assert np.isnan(bad.flux_excess)  # no excess of a negative flux
-    assert all(a.status == "ok" for a in (good, flipped, anomalous, bad))
+    assert abs(good.flux_excess) < 1e-3
+    assert flipped.flux_excess == pytest.approx(5 * np.log10(mu[0] / mu[1]), abs=1e-3)
+    assert anomalous.flux_excess == pytest.approx(1.0, abs=1e-3)
 
 
 def test_a_star_forming_ring_is_not_taken_for_a_quad():

@@ -33,9 +33,9 @@ def test_every_step_declares_what_it_reads_sets_and_fills(step):
     assert set(step.columns) <= {c[0] for c in COLUMNS}
 
 
-def test_the_default_runs_every_step_but_the_record_only_flux_excess():
+def test_the_default_runs_every_step():
     on = {s.name for s in STEPS if s.enabled(Settings())}
-    assert on == {s.name for s in STEPS} - {"FluxExcess"}
+    assert on == {s.name for s in STEPS}
     assert len({s.name for s in STEPS}) == len(STEPS)  # each once
     own = {n for s in STEPS for n in s.settings if n in PAPER}
     turned_off = Settings(**{n: PAPER[n] for n in own})  # the paper's stages otherwise not

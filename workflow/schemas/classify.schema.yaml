@@ -235,6 +235,18 @@ properties:
       rings, spiral arms and colour gradients, not a quasar''s point-like images.  0 disables it.  It
       would also reject a lensed quasar whose host''s arc is that bright in the quasar image.  Beyond
       the paper. Default 0.2, paper 0.0.'
+  max_flux_excess:
+    type: number
+    minimum: 0
+    description: '[checks beyond the paper] Potential doubles whose inner image (the one nearer the lens-light
+      centre) is brighter, relative to the outer, than a singular isothermal sphere allows by more than
+      this many magnitudes get ``status = "flux_excess"`` (fitted for the record), in Cases 1 and 3 (the
+      lens outshines the quasar in its band, so its light centre is its own).  An SIS images a source
+      into ``F_in / F_out = r_in / r_out`` (radii from the lens centre): an "inner image" on the galaxy''s
+      own centre and nearly as bright as the outer one is the galaxy''s core, not a demagnified quasar
+      image.  The 38 CASTLES doubles reach at most 2.2 mag (HE1104-1805, in HST photometry; rms 1.1 mag,
+      most below 0), and blending with the lens in ground-based seeing adds to the measured inner flux.  0
+      disables it.  Beyond the paper. Default 3.0, paper 0.0.'
   min_snr:
     type: number
     minimum: 0
