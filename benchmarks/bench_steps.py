@@ -182,7 +182,8 @@ def validate(data, out, changes):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", nargs="+", required=True, help="bench_survey.py --keep folders")
-    ap.add_argument("--study", help="folder of the realistic study mocks (made if absent)")
+    ap.add_argument("--study", help="folder of the study mocks of --population and "
+                                    "--study-seed (made if absent)")
     ap.add_argument("--study-seed", type=int, default=67)
     ap.add_argument("--population", choices=("realistic", "study"), default="realistic",
                     help="the mocks of --study: realistic (default) or the paper's bench")
@@ -230,7 +231,9 @@ def main():
             done = out / name / "result.json"
             inputs = {"changes": changes, "code": code, "runs": [str(p) for p in args.runs],
                       "study": args.study, "study_seed": args.study_seed,
-                      "population": args.population, "data": args.data}
+                      "population": args.population, "n_mocks": [args.n_quads, args.n_doubles,
+                                                                 args.n_duds],
+                      "data": args.data}
             if done.exists():  # an earlier run of the same variant, inputs and code: reused
                 r = json.loads(done.read_text())
                 if r.get("inputs") == inputs:

@@ -371,9 +371,9 @@ def build_parser():
     p.add_argument("--chi2-double", type=float, help="threshold of doubles (default: the "
                                                      "catalogue's)")
     p.add_argument("--allow", nargs="*", default=[], metavar="VETO",
-                   help="vetoes to switch off: faint_images, extended, fifth_source (catalogues "
-                        "made before 2026-12-18), "
-                        "case_conflict, red_extended, underluminous")
+                   help="vetoes to switch off: faint_images, extended, case_conflict, "
+                        "flux_excess, red_extended, underluminous, fifth_source (catalogues "
+                        "made before 2026-12-18)")
     p.set_defaults(func=_cmd_redecide)
 
     p = sub.add_parser("evaluate", help="TPR/FPR/ROC of a classified mock set",

@@ -68,7 +68,8 @@ COLUMNS = [
                                "outer, than an SIS allows: 2.5 log10 of the observed "
                                "flux ratio over r_in / r_out; large when the galaxy's own "
                                "centre was taken for the inner image (the 'flux_excess' "
-                               "veto: above max_flux_excess)"),
+                               "veto: above max_flux_excess; NaN where an earlier veto "
+                               "removed the double)"),
     ("n_model_images", "i1", "", "images of the best model (image-plane refinement only)"),
     ("theta_e_circ", _F, "arcsec", "circularised Einstein radius sqrt(q) theta_e"),
     ("q", _F, "", "axis ratio of the mass (1 for the SIS)"),

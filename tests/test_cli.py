@@ -170,3 +170,12 @@ def test_show_keeps_every_figure_in_its_folder(evil_stack, tmp_path, monkeypatch
     monkeypatch.chdir(out)  # one id, no -o: ID.png in the working folder
     assert main(["show", str(cat), "../../evil", "--stack", str(evil_stack)]) == 0
     assert len(list(tmp_path.rglob("*.png"))) == 2
+
+
+def test_redecide_help_names_every_veto_it_can_take_back(capsys):
+    from chitah.evaluation.evaluate import ALLOWABLE
+
+    with pytest.raises(SystemExit):
+        main(["redecide", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert all(status in text for status in ALLOWABLE), ALLOWABLE

@@ -197,21 +197,25 @@ class FluxExcess(Check):
     ``flux_excess``, recorded also with the veto off).
 
     An SIS images a source into two images on opposite sides of its centre with
-    ``|mu_in / mu_out| = r_in / r_out`` (radii from the centre; exact for the SIS, to a
-    factor of ~2 for the ellipticities and shears of real lenses), so
-    ``flux_excess = 2.5 log10[(F_in / F_out) / (r_in / r_out)]``, the radii from the
-    lens-light centre.  A galaxy's own core read as the inner image (0.02-0.15" from the
-    light centre and a quarter to all of the outer image's flux: the commonest false
-    double on survey fields) has 3-6 mag.  Real doubles are anomalous (microlensing,
-    dust), mostly fainter than the SIS says: the 38 CASTLES doubles (HST photometry)
-    reach +2.2 mag (HE1104-1805), with an rms of 1.1 mag; in ground-based seeing the
-    lens light adds to the measured inner flux, hence the limit of 3.
+    ``|mu_in / mu_out| = r_in / r_out`` (radii from the centre; exact for the SIS; for an
+    SIE of axis ratio 0.5 within -1.2 to +1.3 mag of it for 90% of sources, +2.8 at
+    most), so ``flux_excess = 2.5 log10[(F_in / F_out) / (r_in / r_out)]``, the radii
+    from the lens-light centre.  A galaxy's own core read as the inner image (0.02-0.19"
+    from the light centre, often with a fifth to all of the outer image's flux: the
+    commonest false double on survey fields) has up to 3-6 mag.  Real doubles are
+    anomalous (microlensing, dust), mostly fainter than the SIS says: the 38 CASTLES
+    doubles (HST photometry) reach +2.2 mag in F160W (HE1104-1805; rms 1.1 mag), +2.5 in
+    F555W (HE1104-1805) and +2.65 in F814W (B0218+357, 0.33" apart); in ground-based
+    seeing the lens light adds to the measured inner flux.  Hence the limit of 3.
 
     Only Cases 1 and 3 are checked, where the lens outshines the quasar in its band
     (Table 1): in Cases 2 and 4 the lens-light centroid is pulled onto the quasar's
     brightest image (0.6" in the rendered HE1104-1805), which then reads as a bright
-    inner image.  A vetoed double is still fitted (its numbers recorded; ``chitah
-    redecide --allow flux_excess`` takes the veto back) and the templates may mend it.
+    inner image.  Nor is a double measured that an earlier veto removed (``faint_images``,
+    ``red_extended``): its column stays NaN.  A vetoed double is still fitted (its
+    numbers recorded; ``chitah redecide --allow flux_excess`` takes the veto back), gives
+    way only to an alternative that is a lens, and the templates may mend it; the Case
+    3/4 retry may find the same pair again as a Case 4 double, which is not checked.
     """
 
     status, settings, column, kinds = "flux_excess", ("max_flux_excess",), "flux_excess", \

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from .checks import VETOES
+
 __all__ = ["decide", "needs_retry", "replaces"]
 
 
@@ -55,7 +57,11 @@ def replaces(attempt, alternative, settings):
 
     The lower ``chi2 / chi2_th`` wins; with ``settings.quad_over_double`` a quad lens
     wins over a double either way (a double attempt gives way to a quad lens, a quad lens
-    keeps its place against a double alternative).
+    keeps its place against a double alternative).  An attempt a check vetoed before its
+    lens model (:data:`~chitah.method.checks.VETOES`: fitted for the record, never a lens)
+    gives way only to an alternative that is a lens, so that its row keeps its own fit
+    (and ``chitah redecide --allow`` can take the veto back) where nothing better was
+    found.
 
     Parameters
     ----------
@@ -67,6 +73,8 @@ def replaces(attempt, alternative, settings):
     bool
     """
     a, b = attempt, alternative
+    if a.status in VETOES:
+        return b.is_lens(settings)
     if settings.quad_over_double:
         if a.kind == "double" and b.kind == "quad" and b.is_lens(settings):
             return True

@@ -134,6 +134,20 @@ def test_a_bright_inner_image_on_the_galaxy_centre_is_vetoed_only_where_the_gala
     off = _attempt(x=(2.0, -0.05), flux=(1.0, 0.5))
     run_checks([off], Settings.paper(), "before_fit", checks=[FluxExcess()])
     assert off.status == "ok" and off.flux_excess > 3  # recorded with the veto off
+    # Case 3 (a redder quasar, the lens still brighter in its band) is checked, Case 4 not
+    case3, case4 = (_attempt(case=c, x=(2.0, -0.05), flux=(1.0, 0.5)) for c in (3, 4))
+    run_checks([case3, case4], s, "before_fit", checks=[FluxExcess()])
+    assert case3.status == "flux_excess" and case4.status == "ok"
+
+
+def test_the_flux_excess_veto_is_one_whose_fit_is_recorded_and_can_be_taken_back():
+    from chitah.evaluation.evaluate import ALLOWABLE
+    from chitah.method.alternatives import Templates
+    from chitah.method.checks import VETOES
+
+    assert any(isinstance(c, FluxExcess) for c in CHECKS["before_fit"])
+    assert "flux_excess" in VETOES and "flux_excess" in ALLOWABLE
+    assert "flux_excess" in Templates.mends
 
 
 def test_flux_excess_is_nan_for_a_flux_that_is_not_positive_and_inf_on_the_centre():

@@ -101,6 +101,11 @@ def test_an_alternative_replaces_by_score_but_a_quad_lens_beats_a_double_either_
     assert replaces(good_double, quad_lens, Settings())  # a quad lens over a double lens
     assert not replaces(good_double, quad_lens, Settings(quad_over_double=False))
     assert not replaces(failed_quad, Attempt("bluer", kind="quad", chi2=70.0), Settings())
+    # a vetoed attempt (fitted for the record) gives way to a lens only, keeping its fit
+    vetoed = Attempt("bluer", kind="double", chi2=0.01, status="flux_excess")
+    assert not replaces(vetoed, failed_quad, Settings())
+    assert replaces(vetoed, quad_lens, Settings())
+    assert replaces(vetoed, good_double, Settings())
 
 
 def test_variance_and_thresholds():
@@ -293,6 +298,36 @@ def test_flux_excess_agrees_with_the_sis_fit_of_a_double():
     assert abs(good.flux_excess) < 1e-3
     assert flipped.flux_excess == pytest.approx(5 * np.log10(mu[0] / mu[1]), abs=1e-3)
     assert anomalous.flux_excess == pytest.approx(1.0, abs=1e-3)
+
+
+def test_a_vetoed_double_keeps_its_fit_and_redecide_takes_the_veto_back(monkeypatch):
+    """Two clean doubles with their inner images made to read 7 mag too bright: each
+    row keeps the double's own fit under status "flux_excess" (not a quad alternative's,
+    not NaN), is no lens, and re-decided with the veto allowed is the lens it is with the
+    veto off."""
+    from astropy.table import Table
+
+    from chitah.evaluation.evaluate import accepted
+    from chitah.method.checks import FluxExcess
+
+    systems = [make_system("double", theta_e=te, seed=s, qso_z=qz, lens_z=lz)
+               for te, s, qz, lz in [(1.2, 1, 22.5, 18.0), (1.6, 3, 22.0, 17.5)]]
+    var = {"var_g": np.array([s.var_g for s in systems]),
+           "var_z": np.array([s.var_z for s in systems])}
+    off = classify_batch(*_stack(systems), SCALE, **var,
+                         settings=Settings(max_flux_excess=0.0))
+    assert all(off["is_lens"] & (off["kind"] == "double"))
+    assert all(off["case"] == 1) and np.all(np.isfinite(off["flux_excess"]))
+    real = FluxExcess.excess
+    monkeypatch.setattr(FluxExcess, "excess", staticmethod(lambda *a: real(*a) + 7.0))
+    rows = classify_batch(*_stack(systems), SCALE, **var, settings=Settings(retry=False))
+    assert not any(rows["is_lens"])
+    assert list(rows["status_1"]) == ["flux_excess"] * 2
+    assert list(rows["kind_1"]) == ["double"] * 2
+    np.testing.assert_allclose(rows["chi2_1"], off["chi2_1"], rtol=1e-6)
+    assert all("SIS allows" in n for n in rows["note"])
+    kind, is_lens, _ = accepted(Table(rows), allow=("flux_excess",))
+    assert list(is_lens) == list(off["is_lens"]) and list(kind) == list(off["kind"])
 
 
 def test_a_star_forming_ring_is_not_taken_for_a_quad():

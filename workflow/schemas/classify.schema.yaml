@@ -244,9 +244,9 @@ properties:
       lens outshines the quasar in its band, so its light centre is its own).  An SIS images a source
       into ``F_in / F_out = r_in / r_out`` (radii from the lens centre): an "inner image" on the galaxy''s
       own centre and nearly as bright as the outer one is the galaxy''s core, not a demagnified quasar
-      image.  The 38 CASTLES doubles reach at most 2.2 mag (HE1104-1805, in HST photometry; rms 1.1 mag,
-      most below 0), and blending with the lens in ground-based seeing adds to the measured inner flux.  0
-      disables it.  Beyond the paper. Default 3.0, paper 0.0.'
+      image.  The 38 CASTLES doubles (HST photometry) reach +2.2 mag in F160W (rms 1.1 mag, most below
+      0), +2.5 in F555W and +2.65 in F814W, and blending with the lens in ground-based seeing adds to
+      the measured inner flux.  0 disables it.  Beyond the paper. Default 3.0, paper 0.0.'
   min_snr:
     type: number
     minimum: 0
