@@ -116,11 +116,14 @@ def evaluate(workdir, truth_path):
     pre = [Table.read(p) for p in sorted((wd / "results/bench/preselect").glob("*.ecsv"))]
     # a tile that failed (e.g. at its PSF) has an empty table without the columns, as
     # chitah.steps.release.summarize_release knows them: its objects' fate is "tile failed"
-    n_pre = len(pre)
+    failed = {str(t.meta.get("tile")) for t in pre if t.meta.get("status") == "failed"}
     pre = [t for t in pre if t.meta.get("status") != "failed"]
-    if len(pre) < n_pre:
-        print(f"{wd}: {n_pre - len(pre)} tile(s) failed")
-    tiles = sorted(Path(truth_path).parent.glob("*_z.fits"))
+    if failed:
+        print(f"{wd}: {len(failed)} tile(s) failed ({', '.join(sorted(failed))}): the area "
+              f"is that of the others")
+    # the area of the tiles that were classified (a failed tile's sky has no candidates)
+    tiles = [p for p in sorted(Path(truth_path).parent.glob("*_z.fits"))
+             if p.name[:-len("_z.fits")] not in failed]
     area = release_area([str(p) for p in tiles])
     if pre and "cut" in pre[0].colnames:
         stacked = vstack([t[["ra", "dec", "ra_det", "dec_det", "cut"]] for t in pre],
