@@ -152,13 +152,17 @@ def _preselect(release_dir, tile, blue, red, detections, psf_blue, psf_red, cuts
             gx[measure], gy[measure] = m["x"], m["y"]
         fwhm_pix = max(m["fwhm"], 1.0) if len(measure) else 1.0
     keep, failed, counts = apply_cuts(mag, masked, cols["colour_gal"], cols["spread"], gx, gy,
-                                      cuts, duplicate_radius=fwhm_pix)
+                                      cuts, duplicate_radius=fwhm_pix,
+                                      two_colour=cols["two_colour"])
     table = table.copy()
     table["number"] = np.arange(n)
     table["ra_det"], table["dec_det"] = table["ra"], table["dec"]
     table["ra"], table["dec"] = ra, dec
     for k, v in cols.items():
         table[k] = v
+    with np.errstate(invalid="ignore"):
+        table["in_colour_range"] = (cols["colour_gal"] >= cuts["colour_min"]) & \
+            (cols["colour_gal"] <= cuts["colour_max"])
     table["cut"] = failed
     table["selected"] = keep
     record = {"cuts": cuts, "counts": counts}
@@ -331,7 +335,7 @@ def _cutouts(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size,
                                      ("x", "f8"), ("y", "f8"), ("mag", "f8"), ("edge", "?"),
                                      ("edge_dist", "f8"), ("colour_gal", "f8"),
                                      ("composite", "?"), ("two_colour", "?"),
-                                     ("red_point", "?"),
+                                     ("red_point", "?"), ("in_colour_range", "?"),
                                      ("cd1_1", "f8"), ("cd1_2", "f8"),
                                      ("cd2_1", "f8"), ("cd2_2", "f8")])
         objects["id"] = ids
@@ -343,11 +347,11 @@ def _cutouts(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size,
         ny, nx = tr.shape
         objects["edge_dist"] = np.minimum.reduce([c["x"], c["y"], nx - 1 - c["x"],
                                                   ny - 1 - c["y"]])
-        for k in ("colour_gal", "composite", "two_colour", "red_point"):
+        for k in ("colour_gal", "composite", "two_colour", "red_point", "in_colour_range"):
             if k in sel.colnames:
                 objects[k] = sel[k]
-            elif k in ("two_colour", "red_point"):  # no decomposition: no gate
-                objects[k] = True
+            elif k in ("two_colour", "red_point", "in_colour_range"):  # no decomposition:
+                objects[k] = True                                      # no gate
         cd = tr.wcs.pixel_scale_matrix
         objects["cd1_1"], objects["cd1_2"] = cd[0, 0], cd[0, 1]
         objects["cd2_1"], objects["cd2_2"] = cd[1, 0], cd[1, 1]

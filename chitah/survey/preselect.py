@@ -17,7 +17,10 @@ re-centred on the galaxy.  The cuts, in order, each recorded with the number lef
     ``colour_min <= colour <= colour_max`` on the galaxy's colour (blue - red, AB):
     the colour at the galaxy's centre once the blue point sources of a composite are
     removed.  Keeps red (early-type) lens galaxies whatever their quasars; removes blue
-    galaxies, blue stars and quasars.
+    galaxies, blue stars and quasars.  An object in which the decomposition found light
+    of two colours (``two_colour``) passes whatever its colour: under the images of a
+    bright quad the galaxy's colour is not measured (0.4-0.7, or 8, for four bright
+    large quads of the survey benchmark whose galaxies have 1.4-2.1).
 ``extended``
     ``spread >= spread_min`` (SExtractor's ``SPREAD_MODEL`` of the galaxy's red light):
     removes stars and single point sources at every magnitude, the extendedness not
@@ -58,7 +61,8 @@ def check_cuts(cuts):
     return c
 
 
-def apply_cuts(mag, masked, colour, spread, x, y, cuts=None, *, duplicate_radius=4.0):
+def apply_cuts(mag, masked, colour, spread, x, y, cuts=None, *, duplicate_radius=4.0,
+               two_colour=None):
     """Which objects pass, and the first cut each one failed.
 
     Parameters
@@ -75,6 +79,9 @@ def apply_cuts(mag, masked, colour, spread, x, y, cuts=None, *, duplicate_radius
         Overrides of :data:`DEFAULT_CUTS`.
     duplicate_radius : float
         Pixels within which two galaxy centres are one object.
+    two_colour : ndarray of bool, optional
+        Where the decomposition found light of two colours: such objects pass the colour
+        cut (None: none does).
 
     Returns
     -------
@@ -90,7 +97,9 @@ def apply_cuts(mag, masked, colour, spread, x, y, cuts=None, *, duplicate_radius
     with np.errstate(invalid="ignore"):
         tests = {"magnitude": (mag >= c["mag_min"]) & (mag <= c["mag_max"]),
                  "masked": ~np.asarray(masked, dtype=bool),
-                 "colour": (colour >= c["colour_min"]) & (colour <= c["colour_max"]),
+                 "colour": ((colour >= c["colour_min"]) & (colour <= c["colour_max"]))
+                 | (np.zeros(n, bool) if two_colour is None
+                    else np.asarray(two_colour, dtype=bool)),
                  "extended": spread >= c["spread_min"]}
     keep = np.ones(n, bool)
     failed = np.full(n, "", dtype="U9")

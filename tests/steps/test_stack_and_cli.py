@@ -293,3 +293,18 @@ def test_the_classifier_names_the_missing_variance():
         classify_batch(sys_.g, sys_.z, sys_.psf_g, sys_.psf_z, 0.186, var_g=sys_.var_g)
     with pytest.raises(ValueError, match=r"pixel_scale must be >= 0\.01 and <= 5\.0"):
         classify_batch(sys_.g, sys_.z, sys_.psf_g, sys_.psf_z, 1e6)
+
+
+def test_an_object_outside_the_colour_cut_is_tried_with_a_bluer_quasar_only():
+    """Passed as two-coloured only (its galaxy's colour outside the cut, hidden by a bright
+    blue quasar's images), an object is tried as Cases 1/2; one-coloured objects not at
+    all; a stack without the column (older stacks) as before."""
+    from chitah.steps.classify import _hypotheses
+
+    objects = np.zeros(3, dtype=[("two_colour", "?"), ("in_colour_range", "?")])
+    objects["two_colour"] = [True, True, False]
+    objects["in_colour_range"] = [True, False, True]
+    assert _hypotheses(objects).tolist() == [[True, True], [True, False], [False, False]]
+    older = np.zeros(2, dtype=[("two_colour", "?")])
+    older["two_colour"] = [True, False]
+    assert _hypotheses(older).tolist() == [[True, True], [False, False]]

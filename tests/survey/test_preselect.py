@@ -24,6 +24,19 @@ def test_each_object_fails_the_first_cut_it_does_not_pass():
     assert list(counts)[1:] == list(CUTS)
 
 
+def test_a_two_coloured_object_passes_the_colour_cut_and_the_others_still_apply():
+    """Under a bright quad's images the galaxy's colour is not measured: an object with
+    light of two colours passes the colour cut whatever it reads, one-coloured blue or
+    unmeasured ones do not, and the extendedness cut still applies to both."""
+    colour = [0.4, 0.4, 8.0, np.nan, 0.4]
+    spread = [0.01, 0.01, 0.01, 0.01, 0.0]
+    two = [True, False, True, True, True]
+    keep, failed, _ = apply_cuts([19.0] * 5, [False] * 5, colour, spread, [0, 10, 20, 30, 40],
+                                 [0.0] * 5, two_colour=two)
+    assert list(failed) == ["", "colour", "", "", "extended"]
+    assert list(keep) == [True, False, True, True, False]
+
+
 def test_unmeasured_objects_fail_rather_than_pass():
     keep, failed, _ = apply_cuts([19.0], [False], [np.nan], [0.01], [0.0], [0.0])
     assert not keep[0] and failed[0] == "colour"
