@@ -126,9 +126,10 @@ EXTRA_COLUMNS = [
                             "blue light the red band's light and a smooth gradient do not "
                             "explain (`colour_residual`); only then is it classified; True "
                             "without a decomposition"),
-    ("in_colour_range", "?", "", "the galaxy's colour is within the preselection's colour "
+    ("colour_in_range", "?", "", "the galaxy's colour is within the preselection's colour "
                                  "cut (False: it passed as a two-coloured object only, and "
-                                 "is tried as Cases 1/2 only); True without a "
+                                 "is tried as Cases 1/2 only, with the two_colour "
+                                 "gate); True without a "
                                  "decomposition"),
     ("red_point", "?", "", "the peaks found the second colour's light point-like and "
                            "redder, or found none (its sign then unknown): a Case 3/4 "

@@ -177,7 +177,10 @@ class Settings:
         a second colour; an object of one colour (no quasar to be lensed) gets
         ``status = "one_colour"``.  A Case 3/4 double also needs that light point-like (a
         red quasar's two images; extended red light is the lens galaxy of a bluer
-        quasar), else ``status = "red_extended"`` with its fit kept.  Beyond the paper.
+        quasar), else ``status = "red_extended"`` with its fit kept.  An object whose
+        galaxy colour was outside the preselection's colour cut (``colour_in_range``
+        False: it passed as two-coloured only) is tried as Cases 1/2 only.  Beyond the
+        paper.
     light_limit : float
         Lenses whose red-band magnitude (of the whole object, when the cutout stack
         gives one) and Einstein radius have ``mag + 5 log10(theta_e / 1") >

@@ -76,13 +76,13 @@ def _column(objects, name, dtype=float):
 def _hypotheses(objects):
     """The colour hypotheses the preselection allows (column ``two_colour`` of the stack's
     objects: both where it found light of a second colour, "bluer" only where the galaxy's
-    colour was outside the colour cut, column ``in_colour_range``: such an object passed
+    colour was outside the colour cut, column ``colour_in_range``: such an object passed
     for a bright blue quasar hiding its galaxy's colour;
     :func:`chitah.method.classify.classify_batch`), or None without it."""
     two = _column(objects, "two_colour", bool)
     if two is None:
         return None
-    red = _column(objects, "in_colour_range", bool)
+    red = _column(objects, "colour_in_range", bool)
     return np.column_stack([two, two if red is None else two & red])
 
 

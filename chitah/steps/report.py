@@ -39,7 +39,7 @@ FUNNEL_WORDS = {
     "detected": "detected (red-band segmentation)",
     "after magnitude": "galaxy magnitude {mag_min:g} to {mag_max:g}",
     "after masked": "not masked",
-    "after colour": "galaxy colour {colour_min:g} to {colour_max:g}",
+    "after colour": "galaxy colour {colour_min:g} to {colour_max:g}, or two colours",
     "after extended": "extended (spread above {spread_min:g})",
     "after duplicate": "not a second detection of one object",
     "cut out": "cut out (the preselected objects)",
@@ -165,8 +165,8 @@ def summary_section(summary, catalogue, out, *, release, links=None):
             ("bands", f"blue {html.escape(str(blue))}, red {html.escape(str(red))}"
              + (f" (zeropoints {zp.get(blue, '?')}, {zp.get(red, '?')})" if zp else "")),
             ("preselection", f"galaxy magnitude {cuts['mag_min']:g} to {cuts['mag_max']:g}, "
-             f"colour {cuts['colour_min']:g} to {cuts['colour_max']:g}, extended (spread "
-             f"above {cuts['spread_min']:g})"),
+             f"colour {cuts['colour_min']:g} to {cuts['colour_max']:g} (or two colours), "
+             f"extended (spread above {cuts['spread_min']:g})"),
             ("classification", _settings_words(meta, config)),
             ("chitah", f"version {html.escape(str(meta.get('chitah_version', __version__)))}"
              f"; settings {html.escape(str(meta.get('settings_hash', '')))}")]

@@ -122,7 +122,7 @@ def preselect_step(release_dir, tile, blue, red, detections, psf_blue, psf_red, 
 
 def _preselect(release_dir, tile, blue, red, detections, psf_blue, psf_red, cuts, out,
                catalogue):
-    from ..survey.preselect import apply_cuts
+    from ..survey.preselect import apply_cuts, colour_in_range
 
     det = Table.read(detections)
     table = read_catalogue(catalogue) if catalogue else det
@@ -160,9 +160,7 @@ def _preselect(release_dir, tile, blue, red, detections, psf_blue, psf_red, cuts
     table["ra"], table["dec"] = ra, dec
     for k, v in cols.items():
         table[k] = v
-    with np.errstate(invalid="ignore"):
-        table["in_colour_range"] = (cols["colour_gal"] >= cuts["colour_min"]) & \
-            (cols["colour_gal"] <= cuts["colour_max"])
+    table["colour_in_range"] = colour_in_range(cols["colour_gal"], cuts)
     table["cut"] = failed
     table["selected"] = keep
     record = {"cuts": cuts, "counts": counts}
@@ -335,7 +333,7 @@ def _cutouts(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size,
                                      ("x", "f8"), ("y", "f8"), ("mag", "f8"), ("edge", "?"),
                                      ("edge_dist", "f8"), ("colour_gal", "f8"),
                                      ("composite", "?"), ("two_colour", "?"),
-                                     ("red_point", "?"), ("in_colour_range", "?"),
+                                     ("red_point", "?"), ("colour_in_range", "?"),
                                      ("cd1_1", "f8"), ("cd1_2", "f8"),
                                      ("cd2_1", "f8"), ("cd2_2", "f8")])
         objects["id"] = ids
@@ -347,10 +345,10 @@ def _cutouts(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size,
         ny, nx = tr.shape
         objects["edge_dist"] = np.minimum.reduce([c["x"], c["y"], nx - 1 - c["x"],
                                                   ny - 1 - c["y"]])
-        for k in ("colour_gal", "composite", "two_colour", "red_point", "in_colour_range"):
+        for k in ("colour_gal", "composite", "two_colour", "red_point", "colour_in_range"):
             if k in sel.colnames:
                 objects[k] = sel[k]
-            elif k in ("two_colour", "red_point", "in_colour_range"):  # no decomposition:
+            elif k in ("two_colour", "red_point", "colour_in_range"):  # no decomposition:
                 objects[k] = True                                      # no gate
         cd = tr.wcs.pixel_scale_matrix
         objects["cd1_1"], objects["cd1_2"] = cd[0, 0], cd[0, 1]

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["CUTS", "DEFAULT_CUTS", "apply_cuts"]
+__all__ = ["CUTS", "DEFAULT_CUTS", "apply_cuts", "colour_in_range"]
 
 #: The cuts in the order they are applied.
 CUTS = ("magnitude", "masked", "colour", "extended", "duplicate")
@@ -61,6 +61,27 @@ def check_cuts(cuts):
     return c
 
 
+def colour_in_range(colour, cuts=None):
+    """Whether each galaxy colour is within ``colour_min`` .. ``colour_max`` (inclusive;
+    NaN: not), the colour cut without its two-colour exception.
+
+    Parameters
+    ----------
+    colour : array_like
+        Galaxy colours (blue - red, AB mag).
+    cuts : dict, optional
+        Overrides of :data:`DEFAULT_CUTS`.
+
+    Returns
+    -------
+    ndarray of bool
+    """
+    c = check_cuts(cuts)
+    colour = np.asarray(colour, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return (colour >= c["colour_min"]) & (colour <= c["colour_max"])
+
+
 def apply_cuts(mag, masked, colour, spread, x, y, cuts=None, *, duplicate_radius=4.0,
                two_colour=None):
     """Which objects pass, and the first cut each one failed.
@@ -72,7 +93,8 @@ def apply_cuts(mag, masked, colour, spread, x, y, cuts=None, *, duplicate_radius
     masked : ndarray of bool
         The galaxy's centre is masked.
     colour, spread : ndarray
-        Of the galaxy (NaN where not measured: such objects fail the cut).
+        Of the galaxy (NaN where not measured: such objects fail the cut, the colour cut
+        unless ``two_colour``).
     x, y : ndarray
         Galaxy centres (pixels of one frame), for the duplicate test.
     cuts : dict, optional
@@ -97,7 +119,7 @@ def apply_cuts(mag, masked, colour, spread, x, y, cuts=None, *, duplicate_radius
     with np.errstate(invalid="ignore"):
         tests = {"magnitude": (mag >= c["mag_min"]) & (mag <= c["mag_max"]),
                  "masked": ~np.asarray(masked, dtype=bool),
-                 "colour": ((colour >= c["colour_min"]) & (colour <= c["colour_max"]))
+                 "colour": colour_in_range(colour, c)
                  | (np.zeros(n, bool) if two_colour is None
                     else np.asarray(two_colour, dtype=bool)),
                  "extended": spread >= c["spread_min"]}

@@ -301,9 +301,9 @@ def test_an_object_outside_the_colour_cut_is_tried_with_a_bluer_quasar_only():
     all; a stack without the column (older stacks) as before."""
     from chitah.steps.classify import _hypotheses
 
-    objects = np.zeros(3, dtype=[("two_colour", "?"), ("in_colour_range", "?")])
+    objects = np.zeros(3, dtype=[("two_colour", "?"), ("colour_in_range", "?")])
     objects["two_colour"] = [True, True, False]
-    objects["in_colour_range"] = [True, False, True]
+    objects["colour_in_range"] = [True, False, True]
     assert _hypotheses(objects).tolist() == [[True, True], [True, False], [False, False]]
     older = np.zeros(2, dtype=[("two_colour", "?")])
     older["two_colour"] = [True, False]

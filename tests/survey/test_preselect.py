@@ -5,7 +5,7 @@ import pytest
 from astropy.table import Table
 
 from chitah.io.files import read_catalogue
-from chitah.survey.preselect import CUTS, apply_cuts, check_cuts
+from chitah.survey.preselect import CUTS, apply_cuts, check_cuts, colour_in_range
 
 
 def test_each_object_fails_the_first_cut_it_does_not_pass():
@@ -26,8 +26,8 @@ def test_each_object_fails_the_first_cut_it_does_not_pass():
 
 def test_a_two_coloured_object_passes_the_colour_cut_and_the_others_still_apply():
     """Under a bright quad's images the galaxy's colour is not measured: an object with
-    light of two colours passes the colour cut whatever it reads, one-coloured blue or
-    unmeasured ones do not, and the extendedness cut still applies to both."""
+    light of two colours passes the colour cut whatever it reads (NaN too), a
+    one-coloured blue one does not, and the extendedness cut still applies to both."""
     colour = [0.4, 0.4, 8.0, np.nan, 0.4]
     spread = [0.01, 0.01, 0.01, 0.01, 0.0]
     two = [True, False, True, True, True]
@@ -35,6 +35,8 @@ def test_a_two_coloured_object_passes_the_colour_cut_and_the_others_still_apply(
                                  [0.0] * 5, two_colour=two)
     assert list(failed) == ["", "colour", "", "", "extended"]
     assert list(keep) == [True, False, True, True, False]
+    assert list(colour_in_range([0.4, 0.8, 3.5, 8.0, np.nan])) == [False, True, True, False,
+                                                                   False]
 
 
 def test_unmeasured_objects_fail_rather_than_pass():

@@ -180,3 +180,22 @@ def test_lint():
     res = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"),
                           "--lint", "-d", str(ROOT)], capture_output=True, text=True)
     assert "Congratulations" in res.stdout + res.stderr, res.stdout + res.stderr
+
+
+def test_the_stacks_carry_the_colour_cut_and_its_two_colour_exception(demo_run):
+    """Each stack's objects carry ``colour_in_range`` as the preselection measured it (the
+    classifier reads it to try Cases 3/4); every object kept is in range or two-coloured."""
+    from chitah.survey.preselect import colour_in_range
+
+    wd, _, _ = demo_run
+    with h5py.File(wd / "results/demo/candidates.h5") as f:
+        cuts = json.loads(f.attrs["config"])["preselect"]
+    n = 0
+    for path in sorted((wd / "results/demo/cutouts").glob("*.h5")):
+        with CutoutStack(path) as s:
+            o = s.objects
+            inside = colour_in_range(o["colour_gal"], cuts)
+            np.testing.assert_array_equal(o["colour_in_range"], inside)
+            assert np.all(inside | o["two_colour"])
+            n += int(inside.sum())
+    assert n > 0

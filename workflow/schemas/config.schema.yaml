@@ -86,7 +86,7 @@ properties:
     properties:
       mag_min: {type: number, minimum: 0, maximum: 40, default: 16.0, description: "Brightest red-band magnitude of the whole object (galaxy and quasar); below mag_max (checked at load)."}
       mag_max: {type: number, minimum: 0, maximum: 40, default: 22.5, description: "Faintest red-band magnitude of the whole object."}
-      colour_min: {type: number, minimum: -5, maximum: 10, default: 0.8, description: "Bluest blue - red colour (AB) of the galaxy, measured with a composite's blue point sources removed; below colour_max (checked at load). An object with light of two colours passes the colour cut whatever its colour (under a bright quad's images the galaxy's colour is not measured) and is then tried as Cases 1/2 only."}
+      colour_min: {type: number, minimum: -5, maximum: 10, default: 0.8, description: "Bluest blue - red colour (AB) of the galaxy, measured with a composite's blue point sources removed; below colour_max (checked at load). An object with light of two colours passes the colour cut whatever its colour (under a bright quad's images the galaxy's colour is not measured) and is then tried as Cases 1/2 only (with the classifier's two_colour gate, the default)."}
       colour_max: {type: number, minimum: -5, maximum: 10, default: 3.5, description: "Reddest colour of the galaxy."}
       spread_min: {type: number, minimum: -1, maximum: 1, default: 0.0015, description: "Least SPREAD_MODEL of the galaxy's red light (0 for point sources; extended galaxies above)."}
   psf:
