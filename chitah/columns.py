@@ -106,6 +106,10 @@ COLUMNS = [
                         "limit) or the failure"),
 ]
 
+#: The stack's bool columns from the preselection's decomposition that gate the colour
+#: hypotheses; True (no gate) where a stack or an older tile catalogue lacks them.
+GATE_COLUMNS = ("two_colour", "red_point", "colour_in_range")
+
 #: (name, dtype, unit, description) of the columns the workflow's cutout stacks carry
 #: over into the catalogue (``/objects``), and of those the release and its summary add.
 EXTRA_COLUMNS = [

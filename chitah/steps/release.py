@@ -12,7 +12,7 @@ from astropy.coordinates import SkyCoord
 from astropy.io import fits
 from astropy.table import Table
 
-from ..columns import describe_table, empty_rows, to_storage
+from ..columns import GATE_COLUMNS, describe_table, empty_rows, to_storage
 from ..io.catalog import describe_catalog, failure_attrs, read_catalog, read_rows
 from ..io.files import (
     AtomicOutput,
@@ -250,10 +250,6 @@ def release_area(paths, *, step=5.0):
     return len(seen) * (step / 3600.0) ** 2
 
 
-#: The stack's bool columns that gate the colour hypotheses (True without them).
-_GATES = ("two_colour", "red_point", "colour_in_range")
-
-
 def concatenate_rows(parts):
     """The rows of several catalogues (structured arrays) one after the other: the columns
     of the first, each text column as wide as its longest value in any part (nothing cut).
@@ -283,7 +279,7 @@ def concatenate_rows(parts):
                 part[name] = p[name]
             elif part.dtype[name].kind == "f":  # a column an older part lacks: unknown
                 part[name] = np.nan
-            elif name in _GATES:  # a gate an older stack lacked: it let everything by
+            elif name in GATE_COLUMNS:  # a gate an older stack lacked: it let everything by
                 part[name] = True
         out.append(part)
     return np.concatenate(out)

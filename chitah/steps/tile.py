@@ -17,6 +17,7 @@ from astropy.io import fits
 from astropy.table import Table
 
 from .. import __version__
+from ..columns import GATE_COLUMNS
 from ..io.files import read_catalogue, write_image, write_json, write_table
 from ..io.tiles import open_tile, read_image
 from .failure import FAILED, BadInputError, guarded
@@ -345,11 +346,11 @@ def _cutouts(release_dir, tile, blue, red, preselected, psf_blue, psf_red, size,
         ny, nx = tr.shape
         objects["edge_dist"] = np.minimum.reduce([c["x"], c["y"], nx - 1 - c["x"],
                                                   ny - 1 - c["y"]])
-        for k in ("colour_gal", "composite", "two_colour", "red_point", "colour_in_range"):
+        for k in ("colour_gal", "composite", *GATE_COLUMNS):
             if k in sel.colnames:
                 objects[k] = sel[k]
-            elif k in ("two_colour", "red_point", "colour_in_range"):  # no decomposition:
-                objects[k] = True                                      # no gate
+            elif k in GATE_COLUMNS:  # no decomposition: no gate
+                objects[k] = True
         cd = tr.wcs.pixel_scale_matrix
         objects["cd1_1"], objects["cd1_2"] = cd[0, 0], cd[0, 1]
         objects["cd2_1"], objects["cd2_2"] = cd[1, 0], cd[1, 1]
